@@ -1,0 +1,25 @@
+//! # cruiser: a self-propelled intruder in 2D granular media under gravity
+//!
+//! Reference implementation of G.-J. J. Gao's cruiser model (see `MODEL.md` in
+//! the shared folder and `ARCHITECTURE.md`). Reduced units throughout: [`units`].
+//!
+//! Physics modules, one concept each:
+//! - [`units`], [`params`]: unit system and the validated model parameters
+//! - [`particles`], [`cruiser`], [`walls`], [`system`]: the objects and the state
+//! - [`contact_laws`]: the force laws as pure functions
+//! - [`forces`]: the one loop applying the laws to contact candidates
+//! - [`detection`]: contact-detection backends (native, brute force, rapier)
+//! - [`simulation`]: the velocity-Verlet time step and health checks
+//! - [`state_io`]: state files (CSV)
+//! - [`scenario`]: scenario files (TOML) into validated parameters
+
+pub mod contact_laws;
+pub mod cruiser;
+pub mod detection;
+pub mod forces;
+pub mod params;
+pub mod particles;
+pub mod simulation;
+pub mod system;
+pub mod units;
+pub mod walls;

@@ -1,0 +1,249 @@
+//! Model parameters: one validated struct, every default from the paper (MODEL.md).
+//!
+//! Units are the reduced units of [`crate::units`]. Each field documents its
+//! meaning, unit and default; each **(choice)** of MODEL.md is a named field here.
+//! [`ModelParams::validate`] is the only gate: a value that passes it cannot make the
+//! force law produce NaN.
+
+use serde::{Deserialize, Serialize};
+
+/// Which potential the box-wall and notch-wall image laws report.
+///
+/// MODEL.md gives the wall force `F = eps_W / d^2 * (d - 2h)` and the potential
+/// `eps_W / (2 d^2) * (d - 2h)^2`. That potential is the image *pair's* energy: as
+/// the particle moves by `dh` its image moves too, so `-dV/dh = 2 F`, twice the
+/// force. The potential whose gradient *is* the force is `eps_W / (4 d^2) (d-2h)^2`
+/// (also what LAMMPS `fix wall/gran hooke` reports). We default to that one so
+/// energy is conserved and force = -grad V holds; the MODEL.md literal stays
+/// available for exact reproduction of the specification.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum WallEnergy {
+    /// `V = eps_W / (4 d^2) delta^2`: the potential of the wall force (default).
+    #[default]
+    Consistent,
+    /// `V = eps_W / (2 d^2) delta^2`: MODEL.md's table, read literally.
+    ImagePair,
+}
+
+/// The physical model: force-law constants, gravity and time step.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ModelParams {
+    /// Elastic energy scale `eps` (energy unit). Default 1.
+    pub eps: f64,
+    /// Wall stiffness ratio `eps_W / eps`. Default 2 (the image-disc law).
+    pub wall_stiffness_ratio: f64,
+    /// Particle-particle normal damping `b` (mass / time). Default 0.5.
+    pub damping: f64,
+    /// Notch-wall damping ratio `b_C / b`. Default 50 (so `b_C = 25`).
+    pub notch_damping_ratio: f64,
+    /// Gravitational acceleration `g` along `-y` (length / time^2). Default 1e-3.
+    /// At exactly 0 no gravity term is evaluated at all.
+    pub gravity: f64,
+    /// Time step `dt` (time). Default 0.01.
+    pub dt: f64,
+    /// **(choice)** Wall potential convention; see [`WallEnergy`].
+    pub wall_energy: WallEnergy,
+}
+
+impl Default for ModelParams {
+    fn default() -> Self {
+        Self {
+            eps: crate::units::EPS,
+            wall_stiffness_ratio: 2.0,
+            damping: 0.5,
+            notch_damping_ratio: 50.0,
+            gravity: 1e-3,
+            dt: 0.01,
+            wall_energy: WallEnergy::Consistent,
+        }
+    }
+}
+
+/// A value outside its allowed range: names the key, the value and the range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("key `{key}` = {value} is out of range: allowed {allowed}")]
+pub struct RangeError {
+    /// Dotted key as written in a scenario file, e.g. `model.dt`.
+    pub key: String,
+    /// The offending value, as text.
+    pub value: String,
+    /// Human-readable allowed range.
+    pub allowed: String,
+}
+
+/// Check `lo <= v <= hi` (with `lo_open`/`hi_open` making an end strict), finite.
+pub fn check_range(
+    key: &str,
+    v: f64,
+    lo: f64,
+    lo_open: bool,
+    hi: f64,
+    hi_open: bool,
+) -> Result<(), RangeError> {
+    let ok_lo = if lo_open { v > lo } else { v >= lo };
+    let ok_hi = if hi_open { v < hi } else { v <= hi };
+    if v.is_finite() && ok_lo && ok_hi {
+        Ok(())
+    } else {
+        let l = if lo_open { "<" } else { "<=" };
+        let h = if hi_open { "<" } else { "<=" };
+        Err(RangeError {
+            key: key.to_string(),
+            value: format!("{v}"),
+            allowed: format!(
+                "{lo} {l} {} {h} {hi}",
+                key.rsplit('.').next().unwrap_or(key)
+            ),
+        })
+    }
+}
+
+impl ModelParams {
+    /// Validate every field against its physical range; `prefix` is the TOML table.
+    pub fn validate(&self, prefix: &str) -> Result<(), RangeError> {
+        let k = |s: &str| format!("{prefix}{s}");
+        check_range(&k("eps"), self.eps, 0.0, true, 1e6, false)?;
+        check_range(
+            &k("wall_stiffness_ratio"),
+            self.wall_stiffness_ratio,
+            0.0,
+            true,
+            1e6,
+            false,
+        )?;
+        check_range(&k("damping"), self.damping, 0.0, false, 1e4, false)?;
+        check_range(
+            &k("notch_damping_ratio"),
+            self.notch_damping_ratio,
+            0.0,
+            false,
+            1e6,
+            false,
+        )?;
+        check_range(&k("gravity"), self.gravity, 0.0, false, 10.0, false)?;
+        check_range(&k("dt"), self.dt, 0.0, true, 1.0, false)?;
+        Ok(())
+    }
+
+    /// Wall stiffness `eps_W = ratio * eps`.
+    #[inline]
+    pub fn eps_wall(&self) -> f64 {
+        self.wall_stiffness_ratio * self.eps
+    }
+
+    /// Notch-wall damping `b_C = ratio * b`.
+    #[inline]
+    pub fn notch_damping(&self) -> f64 {
+        self.notch_damping_ratio * self.damping
+    }
+
+    /// Prefactor `c` of the wall potential `V = c * eps_W / d^2 * delta^2`.
+    #[inline]
+    pub fn wall_energy_factor(&self) -> f64 {
+        match self.wall_energy {
+            WallEnergy::Consistent => 0.25,
+            WallEnergy::ImagePair => 0.5,
+        }
+    }
+}
+
+/// Predicted critical time steps of one linear spring-dashpot contact.
+///
+/// For `m_eff x'' + c x' + k x = 0` integrated by velocity Verlet, the undamped
+/// limit is `2 / omega_0`; with damping it shrinks to
+/// `(2 / omega_0) (sqrt(1 + zeta^2) - zeta)`, `zeta = c / (2 sqrt(k m_eff))`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactTimescale {
+    /// Natural frequency `omega_0 = sqrt(k / m_eff)`.
+    pub omega0: f64,
+    /// Damping ratio `zeta`.
+    pub zeta: f64,
+}
+
+impl ContactTimescale {
+    /// Build from stiffness `k` (force / overlap), damping `c` and effective mass.
+    pub fn new(k: f64, c: f64, m_eff: f64) -> Self {
+        let omega0 = (k / m_eff).sqrt();
+        Self {
+            omega0,
+            zeta: c / (2.0 * (k * m_eff).sqrt()),
+        }
+    }
+    /// Undamped stability limit `2 / omega_0`.
+    pub fn dt_crit_undamped(&self) -> f64 {
+        2.0 / self.omega0
+    }
+    /// Damped stability limit `(2/omega_0)(sqrt(1+zeta^2) - zeta)`.
+    pub fn dt_crit_damped(&self) -> f64 {
+        2.0 / self.omega0 * ((1.0 + self.zeta * self.zeta).sqrt() - self.zeta)
+    }
+    /// Restitution coefficient `e = exp(-pi zeta / sqrt(1 - zeta^2))` (underdamped).
+    pub fn restitution(&self) -> f64 {
+        if self.zeta >= 1.0 {
+            0.0
+        } else {
+            (-std::f64::consts::PI * self.zeta / (1.0 - self.zeta * self.zeta).sqrt()).exp()
+        }
+    }
+    /// Contact duration `t_c = pi / (omega_0 sqrt(1 - zeta^2))` (underdamped).
+    pub fn contact_time(&self) -> f64 {
+        std::f64::consts::PI / (self.omega0 * (1.0 - self.zeta * self.zeta).sqrt())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_papers() {
+        let p = ModelParams::default();
+        assert_eq!(p.damping, 0.5);
+        assert_eq!(p.notch_damping(), 25.0);
+        assert_eq!(p.eps_wall(), 2.0);
+        assert_eq!(p.gravity, 1e-3);
+        assert_eq!(p.dt, 0.01);
+        p.validate("model.").unwrap();
+    }
+
+    #[test]
+    fn out_of_range_names_key_and_range() {
+        let p = ModelParams {
+            dt: -1.0,
+            ..Default::default()
+        };
+        let e = p.validate("model.").unwrap_err().to_string();
+        assert!(
+            e.contains("model.dt") && e.contains("-1") && e.contains("0 < dt"),
+            "{e}"
+        );
+        let p = ModelParams {
+            damping: f64::NAN,
+            ..Default::default()
+        };
+        assert!(p.validate("model.").is_err());
+    }
+
+    #[test]
+    fn paper_restitution_values() {
+        // small-small: k = 1, m_eff = 1/2; small-large: k = 1/1.2^2, m_eff = 1.96/2.96.
+        let ss = ContactTimescale::new(1.0, 0.5, 0.5);
+        assert!(
+            (ss.restitution() - 0.305).abs() < 1e-3,
+            "{}",
+            ss.restitution()
+        );
+        let sl = ContactTimescale::new(1.0 / 1.44, 0.5, 1.96 / 2.96);
+        assert!(
+            (sl.restitution() - 0.288).abs() < 1e-3,
+            "{}",
+            sl.restitution()
+        );
+        // Notch wall, small disc: k_eff = 4 eps / d^2, b_C = 25 -> zeta = 6.25.
+        let nw = ContactTimescale::new(4.0, 25.0, 1.0);
+        assert!((nw.zeta - 6.25).abs() < 1e-12);
+        assert!((nw.dt_crit_damped() - 0.0746).abs() < 1e-3);
+    }
+}

@@ -1,0 +1,311 @@
+//! The time step: velocity Verlet (kick-drift-kick) over the shared force loop.
+//!
+//! One step, top to bottom:
+//! 1. half kick   `v += F / m * dt/2`   (particles, and the cruiser unless held)
+//! 2. drift       `x += v * dt`
+//! 3. detect      the backend refreshes the contact candidates if needed
+//! 4. forces      `F(x(t+dt), v(t+dt/2))`: damping sees the half-step velocity,
+//!                as in LAMMPS
+//! 5. half kick   `v += F / m * dt/2`
+//!
+//! Every [`Simulation::check_every`] steps the force pass also sums the energy
+//! terms (same arithmetic for the forces, so observing never changes a trajectory)
+//! and a health check stops the run on NaN, runaway overlap or a cruiser at a wall.
+
+use crate::detection::Detector;
+use crate::forces::{accumulate, Candidates, Energies, LawContext, SumSink};
+use crate::params::ModelParams;
+use crate::system::System;
+
+/// Why a run was stopped.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BlowUp {
+    /// A position, velocity or energy became NaN or infinite.
+    #[error("non-finite state at t = {time} (step {step}): {what}. The time step is probably above the stability limit (dt = {dt}); lower model.dt")]
+    NonFinite {
+        /// Simulated time.
+        time: f64,
+        /// Step count.
+        step: u64,
+        /// Which quantity.
+        what: String,
+        /// The time step in use.
+        dt: f64,
+    },
+    /// An overlap grew past the allowed limit.
+    #[error("runaway overlap {overlap:.3} d_s (limit {limit}) at t = {time} (step {step}): contacts are too stiff for dt = {dt} or bodies were driven together; lower model.dt or raise run.max_overlap")]
+    Overlap {
+        /// Simulated time.
+        time: f64,
+        /// Step count.
+        step: u64,
+        /// The largest overlap seen.
+        overlap: f64,
+        /// The configured limit.
+        limit: f64,
+        /// The time step in use.
+        dt: f64,
+    },
+    /// The cruiser reached a box wall, which the model has no law for.
+    #[error("the cruiser touches the box wall at t = {time} (step {step}), centre ({x:.3}, {y:.3}): the model has no cruiser-wall law; start it further from the walls or use a bigger box")]
+    CruiserAtWall {
+        /// Simulated time.
+        time: f64,
+        /// Step count.
+        step: u64,
+        /// Cruiser centre x.
+        x: f64,
+        /// Cruiser centre y.
+        y: f64,
+    },
+}
+
+/// Health and energy figures from the last checked step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepStats {
+    /// Energy terms (potential from the force pass, kinetic at full step).
+    pub energies: Energies,
+    /// Largest particle overlap or wall penetration.
+    pub max_overlap: f64,
+    /// Particles touching the cruiser.
+    pub cruiser_contacts: usize,
+}
+
+/// A system, its model, a detection backend and the integrator state.
+pub struct Simulation {
+    /// The state being integrated.
+    pub sys: System,
+    /// The model parameters (validated).
+    pub model: ModelParams,
+    ctx: LawContext,
+    detector: Box<dyn Detector>,
+    cand: Candidates,
+    /// Steps taken since construction.
+    pub steps: u64,
+    /// Health-check and energy interval in steps.
+    pub check_every: u64,
+    /// Overlap above which the run is stopped (length).
+    pub max_overlap: f64,
+    /// Figures from the last checked step.
+    pub stats: StepStats,
+    scratch_fx: Vec<f64>,
+    scratch_fy: Vec<f64>,
+}
+
+impl Simulation {
+    /// Default health-check interval.
+    pub const DEFAULT_CHECK_EVERY: u64 = 200;
+    /// Default runaway-overlap limit: half a small diameter.
+    pub const DEFAULT_MAX_OVERLAP: f64 = 0.5;
+
+    /// Set up and evaluate the initial forces (so the first half kick is right).
+    pub fn new(sys: System, model: ModelParams, detector: Box<dyn Detector>) -> Self {
+        let mut s = Self {
+            ctx: LawContext::new(&model),
+            sys,
+            model,
+            detector,
+            cand: Candidates::default(),
+            steps: 0,
+            check_every: Self::DEFAULT_CHECK_EVERY,
+            max_overlap: Self::DEFAULT_MAX_OVERLAP,
+            stats: StepStats::default(),
+            scratch_fx: Vec::new(),
+            scratch_fy: Vec::new(),
+        };
+        s.detector.update(&s.sys, &mut s.cand);
+        s.compute_forces::<true>();
+        s
+    }
+
+    /// The detection backend's name.
+    pub fn backend_name(&self) -> String {
+        self.detector.name()
+    }
+
+    /// Number of full contact detections so far.
+    pub fn detections(&self) -> u64 {
+        self.detector.detections()
+    }
+
+    /// Current contact candidates.
+    pub fn candidates(&self) -> &Candidates {
+        &self.cand
+    }
+
+    /// Positions were changed by hand: re-detect and recompute forces now.
+    pub fn positions_changed(&mut self) {
+        self.detector.invalidate();
+        self.detector.update(&self.sys, &mut self.cand);
+        self.compute_forces::<true>();
+    }
+
+    /// Replace the model (e.g. switch gravity on) and recompute forces.
+    pub fn set_model(&mut self, model: ModelParams) {
+        self.ctx = LawContext::new(&model);
+        self.model = model;
+        self.compute_forces::<true>();
+    }
+
+    /// One velocity-Verlet step (see the module doc).
+    #[inline]
+    pub fn step(&mut self) {
+        let dt = self.model.dt;
+        self.half_kick(dt);
+        self.drift(dt);
+        self.detector.update(&self.sys, &mut self.cand);
+        self.steps += 1;
+        if self.steps % self.check_every == 0 {
+            self.compute_forces::<true>();
+        } else {
+            self.compute_forces::<false>();
+        }
+        self.half_kick(dt);
+        self.sys.time += dt;
+    }
+
+    /// Run `n` steps, stopping at the first failed health check.
+    pub fn run(&mut self, n: u64) -> Result<(), BlowUp> {
+        for _ in 0..n {
+            self.step();
+            if self.steps % self.check_every == 0 {
+                self.health()?;
+            }
+        }
+        Ok(())
+    }
+
+    fn half_kick(&mut self, dt: f64) {
+        let h = 0.5 * dt;
+        let p = &mut self.sys.particles;
+        for i in 0..p.x.len() {
+            let s = h * p.inv_m[i];
+            p.vx[i] += s * p.fx[i];
+            p.vy[i] += s * p.fy[i];
+        }
+        if let Some(c) = &mut self.sys.cruiser {
+            if !c.fixed {
+                let s = h / c.mass;
+                c.vel[0] += s * c.force[0];
+                c.vel[1] += s * c.force[1];
+            }
+        }
+    }
+
+    fn drift(&mut self, dt: f64) {
+        let p = &mut self.sys.particles;
+        for i in 0..p.x.len() {
+            p.x[i] += dt * p.vx[i];
+            p.y[i] += dt * p.vy[i];
+        }
+        if let Some(c) = &mut self.sys.cruiser {
+            if !c.fixed {
+                c.pos[0] += dt * c.vel[0];
+                c.pos[1] += dt * c.vel[1];
+            }
+        }
+    }
+
+    fn compute_forces<const E: bool>(&mut self) {
+        let p = &mut self.sys.particles;
+        let mut fx = std::mem::take(&mut p.fx);
+        let mut fy = std::mem::take(&mut p.fy);
+        fx.iter_mut().for_each(|f| *f = 0.0);
+        fy.iter_mut().for_each(|f| *f = 0.0);
+        let mut sink = SumSink::<E>::new(&mut fx, &mut fy);
+        accumulate(&self.sys, &self.cand, &self.ctx, &mut sink);
+        let (fc, energies, max_overlap, contacts) = (
+            sink.fc,
+            sink.energies,
+            sink.max_overlap,
+            sink.cruiser_contacts,
+        );
+        self.sys.particles.fx = fx;
+        self.sys.particles.fy = fy;
+        if let Some(c) = &mut self.sys.cruiser {
+            c.force = fc;
+        }
+        if E {
+            self.stats = StepStats {
+                energies,
+                max_overlap,
+                cruiser_contacts: contacts,
+            };
+        }
+    }
+
+    /// Energy terms at the current positions (kinetic from the current velocities).
+    /// Uses scratch force arrays: observing never changes the trajectory.
+    pub fn energies(&mut self) -> Energies {
+        self.detector.update(&self.sys, &mut self.cand);
+        let n = self.sys.particles.len();
+        self.scratch_fx.clear();
+        self.scratch_fx.resize(n, 0.0);
+        self.scratch_fy.clear();
+        self.scratch_fy.resize(n, 0.0);
+        let mut sink = SumSink::<true>::new(&mut self.scratch_fx, &mut self.scratch_fy);
+        accumulate(&self.sys, &self.cand, &self.ctx, &mut sink);
+        let mut e = sink.energies;
+        e.kinetic = self.sys.kinetic_energy();
+        e
+    }
+
+    /// The checks that stop a run: non-finite values, runaway overlap, cruiser at a wall.
+    pub fn health(&self) -> Result<(), BlowUp> {
+        let (time, step, dt) = (self.sys.time, self.steps, self.model.dt);
+        let p = &self.sys.particles;
+        let sum: f64 = p.x.iter().chain(&p.y).chain(&p.vx).chain(&p.vy).sum();
+        let e = self.stats.energies.potential();
+        if !sum.is_finite() || !e.is_finite() {
+            let bad = (0..p.len()).find(|&i| {
+                !(p.x[i].is_finite()
+                    && p.y[i].is_finite()
+                    && p.vx[i].is_finite()
+                    && p.vy[i].is_finite())
+            });
+            let what = match bad {
+                Some(i) => format!(
+                    "particle id {} has position ({}, {}), velocity ({}, {})",
+                    p.id[i], p.x[i], p.y[i], p.vx[i], p.vy[i]
+                ),
+                None => format!("potential energy {e}"),
+            };
+            return Err(BlowUp::NonFinite {
+                time,
+                step,
+                what,
+                dt,
+            });
+        }
+        if self.stats.max_overlap > self.max_overlap {
+            return Err(BlowUp::Overlap {
+                time,
+                step,
+                overlap: self.stats.max_overlap,
+                limit: self.max_overlap,
+                dt,
+            });
+        }
+        if let Some(c) = &self.sys.cruiser {
+            let ok = c.pos.iter().all(|v| v.is_finite());
+            if !ok {
+                return Err(BlowUp::NonFinite {
+                    time,
+                    step,
+                    what: format!("cruiser at ({}, {})", c.pos[0], c.pos[1]),
+                    dt,
+                });
+            }
+            let h = self.sys.sim_box.half();
+            if c.pos[0].abs() + c.radius > h || c.pos[1].abs() + c.radius > h {
+                return Err(BlowUp::CruiserAtWall {
+                    time,
+                    step,
+                    x: c.pos[0],
+                    y: c.pos[1],
+                });
+            }
+        }
+        Ok(())
+    }
+}
