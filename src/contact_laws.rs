@@ -15,6 +15,9 @@ pub struct LawOut {
     pub v: f64,
     /// Overlap `delta` (positive when in contact, else 0).
     pub overlap: f64,
+    /// Length the overlap is measured against (`d_ij`, `d_i` or `d_iC`), for
+    /// relative-overlap health checks.
+    pub scale: f64,
 }
 
 /// Particle-particle spring and normal dashpot.
@@ -44,6 +47,7 @@ pub fn pair(rij: [f64; 2], vij: [f64; 2], dij: f64, eps: f64, b: f64) -> LawOut 
         f: [fmag * n[0], fmag * n[1]],
         v: 0.5 * k * delta * delta,
         overlap: delta,
+        scale: dij,
     }
 }
 
@@ -64,6 +68,7 @@ pub fn wall(h: f64, n: [f64; 2], d: f64, eps_w: f64, energy_factor: f64) -> LawO
         f: [k * delta * n[0], k * delta * n[1]],
         v: energy_factor * k * delta * delta,
         overlap: delta,
+        scale: d,
     }
 }
 
@@ -92,6 +97,7 @@ pub fn cruiser_body(ric: [f64; 2], d: f64, radius: f64, heading: [f64; 2], eps: 
         f: [k * delta * n[0], k * delta * n[1]],
         v: 0.5 * k * delta * delta,
         overlap: delta,
+        scale: dic,
     }
 }
 
@@ -137,6 +143,7 @@ pub fn gravity(m: f64, y: f64, g: f64, half_side: f64) -> LawOut {
         f: [0.0, -m * g],
         v: m * g * (y + half_side),
         overlap: 0.0,
+        scale: 0.0,
     }
 }
 

@@ -222,8 +222,11 @@ pub struct SumSink<'a, const E: bool> {
     pub fc: [f64; 2],
     /// Energy terms (only when `E`).
     pub energies: Energies,
-    /// Largest particle-particle overlap or wall penetration (only when `E`).
+    /// Largest relative overlap `delta / d_ij` of a pair or `(d_i - 2h) / d_i` of a
+    /// wall contact (only when `E`); 1 means a centre reached its partner or the wall.
     pub max_overlap: f64,
+    /// Largest relative particle-cruiser overlap (body or notch; only when `E`).
+    pub max_cruiser_overlap: f64,
     /// Number of particles touching the cruiser (body or notch; only when `E`).
     pub cruiser_contacts: usize,
 }
@@ -237,6 +240,7 @@ impl<'a, const E: bool> SumSink<'a, E> {
             fc: [0.0; 2],
             energies: Energies::default(),
             max_overlap: 0.0,
+            max_cruiser_overlap: 0.0,
             cruiser_contacts: 0,
         }
     }
@@ -252,7 +256,7 @@ impl<const E: bool> ForceSink for SumSink<'_, E> {
         self.fy[j] -= o.f[1];
         if E {
             self.energies.pair += o.v;
-            self.max_overlap = self.max_overlap.max(o.overlap);
+            self.max_overlap = self.max_overlap.max(o.overlap / o.scale);
         }
     }
     #[inline(always)]
@@ -261,8 +265,7 @@ impl<const E: bool> ForceSink for SumSink<'_, E> {
         self.fy[i] += o.f[1];
         if E {
             self.energies.wall += o.v;
-            // The centre's penetration past the wall is half the image overlap.
-            self.max_overlap = self.max_overlap.max(0.5 * o.overlap);
+            self.max_overlap = self.max_overlap.max(o.overlap / o.scale);
         }
     }
     #[inline(always)]
@@ -273,6 +276,7 @@ impl<const E: bool> ForceSink for SumSink<'_, E> {
         self.fc[1] -= o.f[1];
         if E {
             self.energies.cruiser += o.v;
+            self.max_cruiser_overlap = self.max_cruiser_overlap.max(o.overlap / o.scale);
             self.cruiser_contacts += 1;
         }
     }
@@ -284,6 +288,7 @@ impl<const E: bool> ForceSink for SumSink<'_, E> {
         self.fc[1] -= o.f[1];
         if E {
             self.energies.notch += o.v;
+            self.max_cruiser_overlap = self.max_cruiser_overlap.max(o.overlap / o.scale);
             self.cruiser_contacts += 1;
         }
     }

@@ -1,1 +1,340 @@
-fn main() {}
+//! Command-line interface: a thin layer over the `cruiser` library.
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand};
+use cruiser::forces::{accumulate, Breakdown};
+use cruiser::protocol::campaign::{self, CampaignOptions, Shard};
+use cruiser::scenario::{Backend, Scenario};
+use cruiser::{plots, state_io};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Simulator of a self-propelled cruiser in 2D granular media under gravity
+/// (G.-J. J. Gao's model). Reduced units: d_s = m_s = eps = 1.
+#[derive(Parser)]
+#[command(version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scene end to end: prepare packings, eject, relax, write CSVs, plots and
+    /// a summary. Rerunning the same command resumes an interrupted run.
+    Scenario {
+        /// Scenario file; a bare name such as `upward.toml` resolves to `scenarios/upward.toml`.
+        file: String,
+        /// Override protocol.configurations.
+        #[arg(long)]
+        configurations: Option<u32>,
+        /// Override protocol.deltas (comma separated, e.g. 0.5,2,3.5).
+        #[arg(long, value_delimiter = ',')]
+        deltas: Option<Vec<f64>>,
+        /// Override protocol.ejections.
+        #[arg(long)]
+        ejections: Option<u32>,
+        /// Override the backend (rapier or native).
+        #[arg(long, value_parser = parse_backend)]
+        backend: Option<Backend>,
+        /// The paper-sized campaign: 10 configurations, deltas 0.5, 2, 3.5, 20 ejections.
+        #[arg(long)]
+        paper: bool,
+        /// Worker threads (default: all cores).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        /// Output directory (default: output.dir of the scene, else output/<name>).
+        #[arg(long)]
+        output: Option<PathBuf>,
+        /// Run only slice i of n of the runs (for job arrays); combine with `summarize`.
+        #[arg(long)]
+        shard: Option<Shard>,
+        /// No progress bars.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Aggregate whatever runs (or shards) are in an output directory; say which are missing.
+    Summarize {
+        /// Output directory of a `scenario` run (holds scenario.toml).
+        dir: PathBuf,
+    },
+    /// Write every particle's force and energy terms and the cruiser's total force (CSV).
+    Forces {
+        /// State file (CSV, as written by the simulator).
+        state: PathBuf,
+        /// Take the model parameters from this scenario (default: the paper's).
+        #[arg(long)]
+        scenario: Option<String>,
+        /// Output CSV (default: standard output).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Integrate plain dynamics from a state and write the final state.
+    Simulate {
+        /// State file to start from.
+        state: PathBuf,
+        /// Number of steps.
+        #[arg(long)]
+        steps: u64,
+        /// Take the model and backend from this scenario (default: the paper's).
+        #[arg(long)]
+        scenario: Option<String>,
+        /// Final state file.
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+fn parse_backend(s: &str) -> Result<Backend, String> {
+    match s {
+        "rapier" => Ok(Backend::Rapier),
+        "native" => Ok(Backend::Native),
+        _ => Err(format!("unknown backend `{s}`: expected rapier or native")),
+    }
+}
+
+fn load_scenario(arg: Option<&str>) -> Result<Scenario> {
+    match arg {
+        None => Ok(Scenario::default()),
+        Some(a) => Ok(Scenario::load(&Scenario::resolve(a))?),
+    }
+}
+
+fn main() {
+    if let Err(e) = real_main() {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn real_main() -> Result<()> {
+    match Cli::parse().command {
+        Command::Scenario {
+            file,
+            configurations,
+            deltas,
+            ejections,
+            backend,
+            paper,
+            threads,
+            output,
+            shard,
+            quiet,
+        } => {
+            let path = Scenario::resolve(&file);
+            let mut sc = Scenario::load(&path)?;
+            if paper {
+                sc.protocol.configurations = 10;
+                sc.protocol.deltas = vec![0.5, 2.0, 3.5];
+                sc.protocol.ejections = 20;
+            }
+            if let Some(c) = configurations {
+                sc.protocol.configurations = c;
+            }
+            if let Some(d) = deltas {
+                sc.protocol.deltas = d;
+            }
+            if let Some(n) = ejections {
+                sc.protocol.ejections = n;
+            }
+            if let Some(b) = backend {
+                sc.backend = b;
+            }
+            sc.validate()
+                .with_context(|| format!("{} (after command-line overrides)", path.display()))?;
+            let out = output.unwrap_or_else(|| default_out(&sc));
+            eprintln!(
+                "scene {} from {}: {} configuration(s) x deltas {:?} x {} ejections, backend {:?}, output {}",
+                sc.name,
+                path.display(),
+                sc.protocol.configurations,
+                sc.protocol.deltas,
+                sc.protocol.ejections,
+                sc.backend,
+                out.display()
+            );
+            let t = std::time::Instant::now();
+            let opt = CampaignOptions {
+                out: out.clone(),
+                threads,
+                shard,
+                progress: !quiet,
+            };
+            campaign::run_campaign(&sc, &opt)?;
+            let text = finish(&sc, &out)?;
+            eprintln!(
+                "{text}wall time {:.1} s; results in {}",
+                t.elapsed().as_secs_f64(),
+                out.display()
+            );
+        }
+        Command::Summarize { dir } => {
+            let sc = Scenario::load(&dir.join("scenario.toml")).with_context(|| {
+                format!(
+                    "{} does not look like a scenario output directory",
+                    dir.display()
+                )
+            })?;
+            let text = finish(&sc, &dir)?;
+            print!("{text}");
+        }
+        Command::Forces {
+            state,
+            scenario,
+            out,
+        } => {
+            let sc = load_scenario(scenario.as_deref())?;
+            let sys = state_io::read(&state)?;
+            let text = forces_csv(&sc, &sys)?;
+            match out {
+                Some(p) => cruiser::output::atomic_write(&p, text.as_bytes())
+                    .with_context(|| p.display().to_string())?,
+                None => print!("{text}"),
+            }
+        }
+        Command::Simulate {
+            state,
+            steps,
+            scenario,
+            out,
+        } => {
+            let sc = load_scenario(scenario.as_deref())?;
+            let sys = state_io::read(&state)?;
+            let mut sim = cruiser::protocol::simulation(&sc, sys)?;
+            let t = std::time::Instant::now();
+            let res = sim.run(steps);
+            state_io::write(&sim.sys, &out)?;
+            if let Err(e) = res {
+                bail!(
+                    "{e} (the state at the stop was written to {})",
+                    out.display()
+                );
+            }
+            eprintln!(
+                "{} steps of {} particles in {:.2} s ({:.3e} particle-steps/s), backend {}; final state {}",
+                steps,
+                sim.sys.particles.len(),
+                t.elapsed().as_secs_f64(),
+                steps as f64 * sim.sys.particles.len() as f64 / t.elapsed().as_secs_f64(),
+                sim.backend_name(),
+                out.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+fn default_out(sc: &Scenario) -> PathBuf {
+    if sc.output.dir.is_empty() {
+        Path::new("output").join(&sc.name)
+    } else {
+        PathBuf::from(&sc.output.dir)
+    }
+}
+
+/// Aggregate, write summary CSVs and plots, and return the summary text.
+fn finish(sc: &Scenario, out: &Path) -> Result<String> {
+    let agg = campaign::aggregate(sc, out);
+    campaign::write_aggregate(&agg, out)?;
+    let pd = out.join("plots");
+    std::fs::create_dir_all(&pd)?;
+    let deltas = &sc.protocol.deltas;
+    plots::ensemble_vs_n(
+        &agg,
+        deltas,
+        false,
+        &format!("{}: displacement vs N", sc.name),
+        &pd.join("displacement_vs_n.svg"),
+    )
+    .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+    plots::ensemble_vs_n(
+        &agg,
+        deltas,
+        true,
+        &format!("{}: particles ejected vs N", sc.name),
+        &pd.join("ejected_vs_n.svg"),
+    )
+    .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+    // One ejection's time series per delta: the first with exactly two particles
+    // ejected (as in the paper's figure), else the first ejection.
+    for &d in deltas {
+        let pick = agg
+            .rows
+            .iter()
+            .filter(|r| r.delta == d)
+            .find(|r| r.ejected == 2)
+            .or_else(|| agg.rows.iter().find(|r| r.delta == d));
+        if let Some(r) = pick {
+            let series = cruiser::protocol::run::run_dir(out, r.configuration, d)
+                .join(format!("series_{:03}.csv", r.ejection));
+            if series.exists() {
+                plots::ejection_series(
+                    &series,
+                    &format!(
+                        "{}: config {}, delta {d}, ejection {} (n = {})",
+                        sc.name, r.configuration, r.ejection, r.ejected
+                    ),
+                    None,
+                    &pd.join(format!("series_delta{d}.svg")),
+                )
+                .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+            }
+        }
+    }
+    let text = campaign::summary_text(sc, &agg);
+    cruiser::output::atomic_write(&out.join("SUMMARY.txt"), text.as_bytes())?;
+    Ok(text)
+}
+
+fn forces_csv(sc: &Scenario, sys: &cruiser::system::System) -> Result<String> {
+    let mut det = cruiser::detection::for_scenario(sc.backend, &sc.detection, sys)
+        .map_err(anyhow::Error::msg)?;
+    let mut cand = Default::default();
+    det.update(sys, &mut cand);
+    let mut b = Breakdown::new(sys.particles.len());
+    accumulate(
+        sys,
+        &cand,
+        &cruiser::forces::LawContext::new(&sc.model),
+        &mut b,
+    );
+    let p = &sys.particles;
+    let mut s = String::from(
+        "kind,id,fx,fy,pair_fx,pair_fy,wall_fx,wall_fy,body_fx,body_fy,notch_fx,notch_fy,gravity_fx,gravity_fy,energy\n",
+    );
+    for i in p.order_by_id() {
+        let f = b.total(i);
+        let _ = writeln!(
+            s,
+            "particle,{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            p.id[i],
+            f[0],
+            f[1],
+            b.pair[i][0],
+            b.pair[i][1],
+            b.wall[i][0],
+            b.wall[i][1],
+            b.body[i][0],
+            b.body[i][1],
+            b.notch[i][0],
+            b.notch[i][1],
+            b.gravity[i][0],
+            b.gravity[i][1],
+            b.energy[i]
+        );
+    }
+    if sys.cruiser.is_some() {
+        let _ = writeln!(
+            s,
+            "cruiser,0,{},{},,,,,,,,,,,",
+            b.cruiser_force[0], b.cruiser_force[1]
+        );
+    }
+    let e = b.energies;
+    let _ = writeln!(
+        s,
+        "# V_pair = {}, V_wall = {}, V_cruiser = {}, V_notch = {}, V_G = {}",
+        e.pair, e.wall, e.cruiser, e.notch, e.gravity
+    );
+    Ok(s)
+}

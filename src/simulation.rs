@@ -33,7 +33,7 @@ pub enum BlowUp {
         dt: f64,
     },
     /// An overlap grew past the allowed limit.
-    #[error("runaway overlap {overlap:.3} d_s (limit {limit}) at t = {time} (step {step}): contacts are too stiff for dt = {dt} or bodies were driven together; lower model.dt or raise run.max_overlap")]
+    #[error("runaway overlap: relative overlap {overlap:.3} (limit {limit}) at t = {time} (step {step}): contacts are too stiff for dt = {dt} or bodies were driven together; lower model.dt or raise run.max_overlap")]
     Overlap {
         /// Simulated time.
         time: f64,
@@ -65,8 +65,10 @@ pub enum BlowUp {
 pub struct StepStats {
     /// Energy terms (potential from the force pass, kinetic at full step).
     pub energies: Energies,
-    /// Largest particle overlap or wall penetration.
+    /// Largest relative pair or wall overlap.
     pub max_overlap: f64,
+    /// Largest particle-cruiser overlap (large on purpose right after an ejection).
+    pub max_cruiser_overlap: f64,
     /// Particles touching the cruiser.
     pub cruiser_contacts: usize,
 }
@@ -84,7 +86,8 @@ pub struct Simulation {
     pub steps: u64,
     /// Health-check and energy interval in steps.
     pub check_every: u64,
-    /// Overlap above which the run is stopped (length).
+    /// Relative overlap (`delta / d_ij`, wall `(d_i - 2h)/d_i`) above which the run
+    /// is stopped.
     pub max_overlap: f64,
     /// Figures from the last checked step.
     pub stats: StepStats,
@@ -95,8 +98,10 @@ pub struct Simulation {
 impl Simulation {
     /// Default health-check interval.
     pub const DEFAULT_CHECK_EVERY: u64 = 200;
-    /// Default runaway-overlap limit: half a small diameter.
-    pub const DEFAULT_MAX_OVERLAP: f64 = 0.5;
+    /// Default runaway-overlap limit: a centre reached its partner's centre or the
+    /// wall. Ejections in this soft model legitimately reach ~0.85 (an ejected
+    /// particle carries ~0.35 eps into a single collision).
+    pub const DEFAULT_MAX_OVERLAP: f64 = 1.0;
 
     /// Set up and evaluate the initial forces (so the first half kick is right).
     pub fn new(sys: System, model: ModelParams, detector: Box<dyn Detector>) -> Self {
@@ -136,6 +141,13 @@ impl Simulation {
     /// Positions were changed by hand: re-detect and recompute forces now.
     pub fn positions_changed(&mut self) {
         self.detector.invalidate();
+        self.detector.update(&self.sys, &mut self.cand);
+        self.compute_forces::<true>();
+    }
+
+    /// Bodies were moved by a small step (e.g. a minimiser): let the detector
+    /// decide whether to re-detect, then recompute forces.
+    pub fn refresh_forces(&mut self) {
         self.detector.update(&self.sys, &mut self.cand);
         self.compute_forces::<true>();
     }
@@ -214,10 +226,11 @@ impl Simulation {
         fy.iter_mut().for_each(|f| *f = 0.0);
         let mut sink = SumSink::<E>::new(&mut fx, &mut fy);
         accumulate(&self.sys, &self.cand, &self.ctx, &mut sink);
-        let (fc, energies, max_overlap, contacts) = (
+        let (fc, energies, max_overlap, max_cruiser_overlap, contacts) = (
             sink.fc,
             sink.energies,
             sink.max_overlap,
+            sink.max_cruiser_overlap,
             sink.cruiser_contacts,
         );
         self.sys.particles.fx = fx;
@@ -229,6 +242,7 @@ impl Simulation {
             self.stats = StepStats {
                 energies,
                 max_overlap,
+                max_cruiser_overlap,
                 cruiser_contacts: contacts,
             };
         }

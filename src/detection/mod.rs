@@ -64,3 +64,19 @@ impl Detector for BruteForce {
         self.detections
     }
 }
+
+/// The detector a scenario asks for.
+pub fn for_scenario(
+    backend: crate::scenario::Backend,
+    spec: &crate::scenario::DetectionSpec,
+    _sys: &System,
+) -> Result<Box<dyn Detector>, String> {
+    use crate::scenario::Backend;
+    match backend {
+        Backend::Native => Ok(Box::new(native::VerletList::new(spec.skin))),
+        Backend::Rapier => Err(
+            "backend = \"rapier\" is not available in this build yet; use backend = \"native\""
+                .into(),
+        ),
+    }
+}

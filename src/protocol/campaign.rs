@@ -1,0 +1,419 @@
+//! The ensemble: configurations x deltas, run in parallel, resumable and sharded.
+//!
+//! Every run is deterministic from the scenario seed and its configuration index,
+//! so results do not depend on the thread count or the shard split. A prepared
+//! configuration is saved once (`prepared/config_KKK.csv`) and every `delta` of it
+//! starts from that same state, as in the paper.
+
+use super::run::{self, EjectionSummary, SUMMARY_HEADER};
+use super::{prepare, ProtocolError};
+use crate::output::atomic_write;
+use crate::scenario::Scenario;
+use crate::state_io;
+use crate::system::System;
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rayon::prelude::*;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// A slice `index/count` of the run list (`0 <= index < count`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// This shard's index.
+    pub index: u32,
+    /// Number of shards.
+    pub count: u32,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let (a, b) = s
+            .split_once('/')
+            .ok_or_else(|| format!("--shard `{s}`: expected i/n, e.g. 0/4"))?;
+        let index: u32 = a
+            .trim()
+            .parse()
+            .map_err(|_| format!("--shard `{s}`: bad index"))?;
+        let count: u32 = b
+            .trim()
+            .parse()
+            .map_err(|_| format!("--shard `{s}`: bad count"))?;
+        if count == 0 || index >= count {
+            return Err(format!("--shard `{s}`: need 0 <= i < n"));
+        }
+        Ok(Self { index, count })
+    }
+}
+
+/// One run of the campaign.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunId {
+    /// Configuration index.
+    pub configuration: u32,
+    /// Shift parameter.
+    pub delta: f64,
+}
+
+/// All runs of a scenario, in a fixed order (configuration-major).
+pub fn all_runs(sc: &Scenario) -> Vec<RunId> {
+    let mut v = Vec::new();
+    for c in 0..sc.protocol.configurations {
+        for &d in &sc.protocol.deltas {
+            v.push(RunId {
+                configuration: c,
+                delta: d,
+            });
+        }
+    }
+    v
+}
+
+/// Options of a campaign.
+#[derive(Debug, Clone)]
+pub struct CampaignOptions {
+    /// Output directory.
+    pub out: PathBuf,
+    /// Worker threads (0: all cores).
+    pub threads: usize,
+    /// Which slice of the runs to do.
+    pub shard: Option<Shard>,
+    /// Show progress bars.
+    pub progress: bool,
+}
+
+/// The settings that must match for results in one directory to belong together:
+/// everything except the run counts (which a resumed run may extend) and names.
+fn fingerprint(sc: &Scenario) -> String {
+    let mut s = sc.clone();
+    s.name.clear();
+    s.description.clear();
+    s.protocol.configurations = 1;
+    s.protocol.deltas = vec![0.0];
+    s.protocol.ejections = 1;
+    s.output = Default::default();
+    toml::to_string(&s).unwrap_or_default()
+}
+
+/// Path of a prepared configuration.
+pub fn prepared_path(out: &Path, configuration: u32) -> PathBuf {
+    out.join("prepared")
+        .join(format!("config_{configuration:03}.csv"))
+}
+
+/// Load a prepared configuration, or prepare and save it.
+pub fn prepared(
+    sc: &Scenario,
+    configuration: u32,
+    out: &Path,
+    bar: &ProgressBar,
+) -> Result<System, ProtocolError> {
+    let path = prepared_path(out, configuration);
+    if path.exists() {
+        return state_io::read(&path).map_err(|e| ProtocolError::Io(e.to_string()));
+    }
+    let t = std::time::Instant::now();
+    let (sys, rep) = prepare(sc, configuration, &mut |stage, k, total| {
+        bar.set_length(total);
+        bar.set_position(k);
+        bar.set_message(format!("config {configuration}: {stage}"));
+    })?;
+    state_io::write(&sys, &path).map_err(|e| ProtocolError::Io(e.to_string()))?;
+    let report = format!(
+        "configuration,particles,removed,fire_steps,fire_max_overlap,relax_steps,relax_time,relax_converged,relax_eta,wall_seconds\n{},{},{},{},{},{},{},{},{},{:.2}\n",
+        configuration,
+        sys.particles.len(),
+        rep.removed,
+        rep.fire.steps,
+        rep.fire.max_overlap,
+        rep.relax.steps,
+        rep.relax.time,
+        rep.relax.converged,
+        rep.relax.eta,
+        t.elapsed().as_secs_f64()
+    );
+    let rp = out
+        .join("prepared")
+        .join(format!("config_{configuration:03}.report.csv"));
+    atomic_write(&rp, report.as_bytes())
+        .map_err(|e| ProtocolError::Io(format!("{}: {e}", rp.display())))?;
+    bar.println(format!(
+        "config {configuration}: removed {} particles, FIRE {} steps, settled in {} steps ({}converged), {:.1} s",
+        rep.removed,
+        rep.fire.steps,
+        rep.relax.steps,
+        if rep.relax.converged { "" } else { "NOT " },
+        t.elapsed().as_secs_f64()
+    ));
+    Ok(sys)
+}
+
+/// Run the campaign (or its shard), resuming whatever is already done.
+pub fn run_campaign(
+    sc: &Scenario,
+    opt: &CampaignOptions,
+) -> Result<Vec<EjectionSummary>, ProtocolError> {
+    crate::output::ensure_writable_dir(&opt.out).map_err(|e| {
+        ProtocolError::Io(format!(
+            "output directory {} is not writable: {e}",
+            opt.out.display()
+        ))
+    })?;
+    let scen_text = toml::to_string(sc).map_err(|e| ProtocolError::Io(e.to_string()))?;
+    let sp = opt.out.join("scenario.toml");
+    if let Ok(old) = Scenario::load(&sp) {
+        if fingerprint(&old) != fingerprint(sc) {
+            return Err(ProtocolError::Setup(format!(
+                "{} holds results of a different scenario (model, packing, cruiser, protocol settings or backend differ); resuming would mix them: choose another --output or delete that directory",
+                opt.out.display()
+            )));
+        }
+    }
+    atomic_write(&sp, scen_text.as_bytes())
+        .map_err(|e| ProtocolError::Io(format!("{}: {e}", sp.display())))?;
+
+    let runs: Vec<RunId> = all_runs(sc)
+        .into_iter()
+        .enumerate()
+        .filter(|(k, _)| opt.shard.is_none_or(|s| *k as u32 % s.count == s.index))
+        .map(|(_, r)| r)
+        .collect();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opt.threads)
+        .build()
+        .map_err(|e| ProtocolError::Setup(e.to_string()))?;
+
+    let mp = MultiProgress::with_draw_target(if opt.progress {
+        ProgressDrawTarget::stderr()
+    } else {
+        ProgressDrawTarget::hidden()
+    });
+    let total = mp.add(ProgressBar::new(runs.len() as u64));
+    total.set_style(
+        ProgressStyle::with_template(
+            "{prefix:>10} [{bar:30}] {pos}/{len} runs, elapsed {elapsed}, ETA {eta}",
+        )
+        .unwrap()
+        .progress_chars("=> "),
+    );
+    total.set_prefix(sc.name.clone());
+    let style = ProgressStyle::with_template("{prefix:>10} [{bar:30}] {msg}")
+        .unwrap()
+        .progress_chars("=> ");
+
+    // Prepare each configuration needed, in parallel.
+    let mut configs: Vec<u32> = runs.iter().map(|r| r.configuration).collect();
+    configs.dedup();
+    let prepared_states: Vec<(u32, System)> = pool.install(|| {
+        configs
+            .par_iter()
+            .map(|&c| {
+                let bar = mp.add(ProgressBar::new(1));
+                bar.set_style(style.clone());
+                bar.set_prefix(format!("prepare {c}"));
+                let s = prepared(sc, c, &opt.out, &bar);
+                bar.finish_and_clear();
+                s.map(|s| (c, s))
+            })
+            .collect::<Result<_, _>>()
+    })?;
+
+    let results = Mutex::new(Vec::new());
+    pool.install(|| {
+        runs.par_iter()
+            .try_for_each(|r| -> Result<(), ProtocolError> {
+                let prep = &prepared_states
+                    .iter()
+                    .find(|(c, _)| *c == r.configuration)
+                    .expect("prepared")
+                    .1;
+                let bar = mp.add(ProgressBar::new(sc.protocol.ejections as u64));
+                bar.set_style(style.clone());
+                bar.set_prefix(format!("c{} d{}", r.configuration, r.delta));
+                let max_steps = super::relax_settings(sc).max_steps;
+                let rows = run::run(sc, prep, r.configuration, r.delta, &opt.out, &mut |n, k| {
+                    bar.set_position(n as u64 - 1);
+                    bar.set_message(format!(
+                        "ejection {n}/{}, relaxation step {k} (limit {max_steps})",
+                        sc.protocol.ejections
+                    ));
+                })?;
+                bar.finish_and_clear();
+                if let Some(last) = rows.last() {
+                    total.println(format!(
+                    "config {} delta {}: {} ejections, displacement {:.3} d_s, {} not converged",
+                    r.configuration,
+                    r.delta,
+                    rows.len(),
+                    last.displacement,
+                    rows.iter().filter(|s| !s.converged).count()
+                ));
+                }
+                total.inc(1);
+                results.lock().expect("results lock").extend(rows);
+                Ok(())
+            })
+    })?;
+    total.finish_and_clear();
+    let mut rows = results.into_inner().expect("results lock");
+    sort_rows(&mut rows);
+    Ok(rows)
+}
+
+fn sort_rows(rows: &mut [EjectionSummary]) {
+    rows.sort_by(|a, b| {
+        (a.configuration, a.delta, a.ejection)
+            .partial_cmp(&(b.configuration, b.delta, b.ejection))
+            .expect("finite deltas")
+    });
+}
+
+/// What `summarize` found.
+#[derive(Debug, Clone)]
+pub struct Aggregate {
+    /// Every ejection row found, sorted.
+    pub rows: Vec<EjectionSummary>,
+    /// Runs of the scenario with fewer than `ejections` rows (and how many they have).
+    pub incomplete: Vec<(RunId, usize)>,
+    /// Per `(delta, N)`: mean and standard deviation of the displacement, mean `n`,
+    /// number of configurations.
+    pub stats: Vec<NStats>,
+}
+
+/// Ensemble statistics at one `(delta, N)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NStats {
+    /// Shift parameter.
+    pub delta: f64,
+    /// Ejection number.
+    pub ejection: u32,
+    /// Configurations contributing.
+    pub count: usize,
+    /// Mean displacement.
+    pub mean_displacement: f64,
+    /// Standard deviation of the displacement over configurations.
+    pub std_displacement: f64,
+    /// Mean number ejected.
+    pub mean_ejected: f64,
+    /// Standard deviation of the number ejected.
+    pub std_ejected: f64,
+}
+
+fn mean_std(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let var = if v.len() > 1 {
+        v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)
+    } else {
+        0.0
+    };
+    (m, var.sqrt())
+}
+
+/// Read every run of the scenario in `out` and aggregate.
+pub fn aggregate(sc: &Scenario, out: &Path) -> Aggregate {
+    let mut rows = Vec::new();
+    let mut incomplete = Vec::new();
+    for r in all_runs(sc) {
+        let done = run::completed(&run::run_dir(out, r.configuration, r.delta));
+        if done.len() < sc.protocol.ejections as usize {
+            incomplete.push((r, done.len()));
+        }
+        rows.extend(done);
+    }
+    sort_rows(&mut rows);
+    let mut stats = Vec::new();
+    for &d in &sc.protocol.deltas {
+        for n in 1..=sc.protocol.ejections {
+            let sel: Vec<&EjectionSummary> = rows
+                .iter()
+                .filter(|s| s.delta == d && s.ejection == n)
+                .collect();
+            if sel.is_empty() {
+                continue;
+            }
+            let (md, sd) = mean_std(&sel.iter().map(|s| s.displacement).collect::<Vec<_>>());
+            let (mn, sn) = mean_std(&sel.iter().map(|s| s.ejected as f64).collect::<Vec<_>>());
+            stats.push(NStats {
+                delta: d,
+                ejection: n,
+                count: sel.len(),
+                mean_displacement: md,
+                std_displacement: sd,
+                mean_ejected: mn,
+                std_ejected: sn,
+            });
+        }
+    }
+    Aggregate {
+        rows,
+        incomplete,
+        stats,
+    }
+}
+
+/// Write `summary.csv` (every ejection) and `ensemble.csv` (per delta and N).
+pub fn write_aggregate(agg: &Aggregate, out: &Path) -> Result<(), ProtocolError> {
+    let mut s = String::new();
+    s.push_str(SUMMARY_HEADER);
+    s.push('\n');
+    for r in &agg.rows {
+        s.push_str(&r.csv_row());
+        s.push('\n');
+    }
+    let p = out.join("summary.csv");
+    atomic_write(&p, s.as_bytes())
+        .map_err(|e| ProtocolError::Io(format!("{}: {e}", p.display())))?;
+    let mut s = String::from("delta,ejection,configurations,mean_displacement,std_displacement,mean_ejected,std_ejected\n");
+    for t in &agg.stats {
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{}",
+            t.delta,
+            t.ejection,
+            t.count,
+            t.mean_displacement,
+            t.std_displacement,
+            t.mean_ejected,
+            t.std_ejected
+        );
+    }
+    let p = out.join("ensemble.csv");
+    atomic_write(&p, s.as_bytes()).map_err(|e| ProtocolError::Io(format!("{}: {e}", p.display())))
+}
+
+/// The end-of-run summary: per delta, mean displacement after the last ejection
+/// with its spread, and mean `n` per ejection.
+pub fn summary_text(sc: &Scenario, agg: &Aggregate) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "scene {}: {} ejection rows", sc.name, agg.rows.len());
+    for &d in &sc.protocol.deltas {
+        let last = agg
+            .stats
+            .iter()
+            .filter(|t| t.delta == d)
+            .max_by_key(|t| t.ejection);
+        let rows: Vec<&EjectionSummary> = agg.rows.iter().filter(|r| r.delta == d).collect();
+        let mean_n = rows.iter().map(|r| r.ejected as f64).sum::<f64>() / rows.len().max(1) as f64;
+        let nc = rows.iter().filter(|r| !r.converged).count();
+        if let Some(t) = last {
+            let _ = writeln!(
+                s,
+                "  delta {d}: after N = {} ejections displacement {:.3} +- {:.3} d_s over {} configuration(s); mean n = {:.2} per ejection; {} relaxation(s) hit the time limit",
+                t.ejection, t.mean_displacement, t.std_displacement, t.count, mean_n, nc
+            );
+        }
+    }
+    if !agg.incomplete.is_empty() {
+        let _ = writeln!(s, "  incomplete runs:");
+        for (r, n) in &agg.incomplete {
+            let _ = writeln!(
+                s,
+                "    config {} delta {}: {n} of {} ejections",
+                r.configuration, r.delta, sc.protocol.ejections
+            );
+        }
+    }
+    s
+}

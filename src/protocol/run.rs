@@ -1,0 +1,279 @@
+//! One run: a prepared configuration at one `delta`, ejected `N = 1..` times, each
+//! ejection relaxed to convergence, with a summary row and a time series each.
+//!
+//! Files of a run (in its own directory), each written atomically, in this order:
+//! `series_NNN.csv`, `state_NNN.csv` (the relaxed state, for resuming),
+//! `ejection_NNN.csv` (the summary row, whose presence marks the ejection done).
+//! A rerun resumes after the last complete ejection with identical results: after
+//! a shift the simulation is rebuilt from the state either way.
+
+use super::{ejection, relax, simulation, ProtocolError};
+use crate::contact_laws;
+use crate::output::atomic_write;
+use crate::scenario::Scenario;
+use crate::simulation::Simulation;
+use crate::state_io;
+use crate::system::System;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// The summary of one ejection.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EjectionSummary {
+    /// Configuration index.
+    pub configuration: u32,
+    /// Shift parameter.
+    pub delta: f64,
+    /// Ejection number `N` (from 1).
+    pub ejection: u32,
+    /// Particles ejected (`n`).
+    pub ejected: usize,
+    /// `(X_C - X_C^0) . e / d_s` after the relaxation.
+    pub displacement: f64,
+    /// Displacement gained in this ejection.
+    pub step_displacement: f64,
+    /// Relaxation time.
+    pub relax_time: f64,
+    /// Relaxation steps.
+    pub relax_steps: u64,
+    /// Whether `eta < tolerance` was reached.
+    pub converged: bool,
+    /// Final `eta`.
+    pub eta: f64,
+    /// Peak velocity along `e` during the relaxation.
+    pub peak_velocity: f64,
+}
+
+/// Column names of the summary CSV (documented in the README).
+pub const SUMMARY_HEADER: &str =
+    "configuration,delta,ejection,ejected,displacement,step_displacement,relax_time,relax_steps,converged,eta,peak_velocity";
+
+impl EjectionSummary {
+    /// One CSV row (no newline).
+    pub fn csv_row(&self) -> String {
+        format!(
+            "{},{},{},{},{},{},{},{},{},{},{}",
+            self.configuration,
+            self.delta,
+            self.ejection,
+            self.ejected,
+            self.displacement,
+            self.step_displacement,
+            self.relax_time,
+            self.relax_steps,
+            self.converged,
+            self.eta,
+            self.peak_velocity
+        )
+    }
+
+    /// Parse a row written by [`EjectionSummary::csv_row`].
+    pub fn parse(row: &str) -> Option<Self> {
+        let f: Vec<&str> = row.trim().split(',').collect();
+        if f.len() != 11 {
+            return None;
+        }
+        Some(Self {
+            configuration: f[0].parse().ok()?,
+            delta: f[1].parse().ok()?,
+            ejection: f[2].parse().ok()?,
+            ejected: f[3].parse().ok()?,
+            displacement: f[4].parse().ok()?,
+            step_displacement: f[5].parse().ok()?,
+            relax_time: f[6].parse().ok()?,
+            relax_steps: f[7].parse().ok()?,
+            converged: f[8].parse().ok()?,
+            eta: f[9].parse().ok()?,
+            peak_velocity: f[10].parse().ok()?,
+        })
+    }
+}
+
+/// Column names of a time series (documented in the README).
+pub const SERIES_HEADER: &str = "t,force_e,force_perp,contact_force_e,contact_force_perp,velocity_e,velocity_perp,displacement_e,kinetic,v_pair,v_wall,v_cruiser,v_notch,v_gravity,touching,ejected_touching";
+
+/// Whether particle `i` touches the cruiser (body or notch, by MODEL.md's rule).
+pub fn touches_cruiser(sys: &System, i: usize) -> bool {
+    let Some(c) = &sys.cruiser else { return false };
+    let p = &sys.particles;
+    let pos = [p.x[i], p.y[i]];
+    if c.in_channel(pos) {
+        c.notch_segments().iter().any(|s| {
+            let o = s.offset_to(pos);
+            4.0 * (o[0] * o[0] + o[1] * o[1]) < p.d[i] * p.d[i]
+        })
+    } else {
+        contact_laws::cruiser_body(
+            [pos[0] - c.pos[0], pos[1] - c.pos[1]],
+            p.d[i],
+            c.radius,
+            c.heading,
+            1.0,
+        )
+        .overlap
+            > 0.0
+    }
+}
+
+/// One time-series row.
+fn series_row(sim: &mut Simulation, t0: f64, x0: [f64; 2], ejected: &[usize], out: &mut String) {
+    let e = sim.energies();
+    let sys = &sim.sys;
+    let c = sys.cruiser.as_ref().expect("a run has a cruiser");
+    let (h, t) = (c.heading, c.tangent());
+    let along = |v: [f64; 2]| v[0] * h[0] + v[1] * h[1];
+    let across = |v: [f64; 2]| v[0] * t[0] + v[1] * t[1];
+    let grav = [0.0, -c.mass * sim.model.gravity];
+    let contact = [c.force[0] - grav[0], c.force[1] - grav[1]];
+    let disp = [c.pos[0] - x0[0], c.pos[1] - x0[1]];
+    let touching = (0..sys.particles.len())
+        .filter(|&i| touches_cruiser(sys, i))
+        .count();
+    let ej = ejected.iter().filter(|&&i| touches_cruiser(sys, i)).count();
+    let _ = writeln!(
+        out,
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        sys.time - t0,
+        along(c.force),
+        across(c.force),
+        along(contact),
+        across(contact),
+        along(c.vel),
+        across(c.vel),
+        along(disp),
+        e.kinetic,
+        e.pair,
+        e.wall,
+        e.cruiser,
+        e.notch,
+        e.gravity,
+        touching,
+        ej
+    );
+}
+
+/// Directory name of a run.
+pub fn run_dir(out: &Path, configuration: u32, delta: f64) -> PathBuf {
+    out.join("runs")
+        .join(format!("c{configuration:03}_d{delta}"))
+}
+
+/// Summaries already on disk for a run, in ejection order (stops at a gap).
+pub fn completed(dir: &Path) -> Vec<EjectionSummary> {
+    let mut v = Vec::new();
+    for n in 1.. {
+        let f = dir.join(format!("ejection_{n:03}.csv"));
+        let Ok(text) = std::fs::read_to_string(&f) else {
+            break;
+        };
+        match text.lines().nth(1).and_then(EjectionSummary::parse) {
+            Some(s) => v.push(s),
+            None => break,
+        }
+    }
+    v
+}
+
+fn io_err(path: &Path, e: impl std::fmt::Display) -> ProtocolError {
+    ProtocolError::Io(format!("{}: {e}", path.display()))
+}
+
+/// Run (or resume) the ejections of one configuration at one `delta`, starting
+/// from the `prepared` state. `progress(ejection, relax_step)` reports work.
+pub fn run(
+    sc: &Scenario,
+    prepared: &System,
+    configuration: u32,
+    delta: f64,
+    out: &Path,
+    progress: &mut dyn FnMut(u32, u64),
+) -> Result<Vec<EjectionSummary>, ProtocolError> {
+    let dir = run_dir(out, configuration, delta);
+    std::fs::create_dir_all(&dir).map_err(|e| io_err(&dir, e))?;
+    let x0 = prepared
+        .cruiser
+        .as_ref()
+        .ok_or_else(|| ProtocolError::Setup("the scene has no cruiser to eject with".into()))?
+        .pos;
+    let mut done = completed(&dir);
+    let mut sys = match done.last() {
+        None => prepared.clone(),
+        Some(s) => {
+            let f = dir.join(format!("state_{:03}.csv", s.ejection));
+            state_io::read(&f).map_err(|e| ProtocolError::Io(e.to_string()))?
+        }
+    };
+    let settings = super::relax_settings(sc);
+    let heading = sys
+        .cruiser
+        .as_ref()
+        .map(|c| c.heading)
+        .unwrap_or([1.0, 0.0]);
+    let along = |p: [f64; 2]| (p[0] - x0[0]) * heading[0] + (p[1] - x0[1]) * heading[1];
+    for n in (done.len() as u32 + 1)..=sc.protocol.ejections {
+        let before = along(sys.cruiser.as_ref().map(|c| c.pos).unwrap_or(x0));
+        let ids = ejection::shift_pocketed(&mut sys, delta);
+        let ejected_idx: Vec<usize> = (0..sys.particles.len())
+            .filter(|&i| ids.contains(&sys.particles.id[i]))
+            .collect();
+        let mut sim = simulation(sc, sys)?;
+        let t0 = sim.sys.time;
+        let mut series = String::with_capacity(1 << 16);
+        series.push_str(SERIES_HEADER);
+        series.push('\n');
+        let mut peak = f64::NEG_INFINITY;
+        let rep = relax::relax(&mut sim, &settings, &mut |s, k| {
+            series_row(s, t0, x0, &ejected_idx, &mut series);
+            if let Some(c) = &s.sys.cruiser {
+                peak = peak.max(c.vel[0] * heading[0] + c.vel[1] * heading[1]);
+            }
+            progress(n, k);
+        });
+        let rep = match rep {
+            Ok(r) => r,
+            Err(cause) => {
+                // Keep the state at the stop for inspection (`cruiser forces FILE`).
+                let bf = dir.join(format!("blowup_{n:03}.csv"));
+                let _ = state_io::write(&sim.sys, &bf);
+                return Err(ProtocolError::BlowUp {
+                    stage: format!(
+                        "configuration {configuration}, delta {delta}, ejection {n} (state at the stop: {})",
+                        bf.display()
+                    ),
+                    cause,
+                });
+            }
+        };
+        sys = sim.sys;
+        let disp = along(sys.cruiser.as_ref().map(|c| c.pos).unwrap_or(x0));
+        let summary = EjectionSummary {
+            configuration,
+            delta,
+            ejection: n,
+            ejected: ids.len(),
+            displacement: disp,
+            step_displacement: disp - before,
+            relax_time: rep.time,
+            relax_steps: rep.steps,
+            converged: rep.converged,
+            eta: rep.eta,
+            peak_velocity: peak,
+        };
+        let sf = dir.join(format!("series_{n:03}.csv"));
+        atomic_write(&sf, series.as_bytes()).map_err(|e| io_err(&sf, e))?;
+        let st = dir.join(format!("state_{n:03}.csv"));
+        state_io::write(&sys, &st).map_err(|e| ProtocolError::Io(e.to_string()))?;
+        let ef = dir.join(format!("ejection_{n:03}.csv"));
+        atomic_write(
+            &ef,
+            format!("{SUMMARY_HEADER}\n{}\n", summary.csv_row()).as_bytes(),
+        )
+        .map_err(|e| io_err(&ef, e))?;
+        // Only the latest state is needed to resume.
+        if n > 1 {
+            let _ = std::fs::remove_file(dir.join(format!("state_{:03}.csv", n - 1)));
+        }
+        done.push(summary);
+    }
+    Ok(done)
+}

@@ -1,0 +1,595 @@
+//! Scenario files: TOML in, one validated [`Scenario`] out.
+//!
+//! A scene file lists only what it changes; everything omitted takes the paper's
+//! default (MODEL.md). Unknown keys are errors, and so is any value outside its
+//! range; every error names the file, the key, the value and what is allowed.
+//! Lengths are in `d_s`, positions of the cruiser in units of the box side `L`.
+
+use crate::cruiser::{Cruiser, Notch};
+use crate::params::{check_range, ModelParams, RangeError};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The scenario-file format version this build reads.
+pub const VERSION: u32 = 1;
+
+/// A scenario could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// The file could not be read.
+    #[error("{file}: cannot read: {source}")]
+    Io {
+        /// The file.
+        file: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// TOML syntax error, unknown key or wrong type (the message names the key).
+    #[error("{file}: {message}")]
+    Parse {
+        /// The file.
+        file: PathBuf,
+        /// The parser's message, which names the key and the line.
+        message: String,
+    },
+    /// A value out of its range.
+    #[error("{file}: {source}")]
+    Range {
+        /// The file.
+        file: PathBuf,
+        /// Key, value and allowed range.
+        source: RangeError,
+    },
+}
+
+/// Which contact-detection backend runs the scene.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Backend {
+    /// rapier2d detects contacts; the paper's laws replace rapier's contacts.
+    Rapier,
+    /// The native cell-list / Verlet-list backend (the reference).
+    #[default]
+    Native,
+}
+
+/// How often the rapier backend re-runs its detection.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum DetectionMode {
+    /// Detect with a prediction distance (skin) and reuse candidates (default).
+    #[default]
+    Amortised,
+    /// Detect every step.
+    EveryStep,
+}
+
+/// `[packing]`: the granular medium.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PackingSpec {
+    /// Number of small discs before the cruiser is inserted. Paper: 2048.
+    pub n_small: usize,
+    /// Number of large discs before the cruiser is inserted. Paper: 2048.
+    pub n_large: usize,
+    /// Small diameter `d_s` (the length unit; must stay 1). Paper: 1.
+    pub d_small: f64,
+    /// Large diameter. Paper: 1.4.
+    pub d_large: f64,
+    /// Packing fraction `phi` that sets the box side. Paper: 0.833.
+    pub packing_fraction: f64,
+}
+
+impl Default for PackingSpec {
+    fn default() -> Self {
+        Self {
+            n_small: 2048,
+            n_large: 2048,
+            d_small: crate::units::D_SMALL,
+            d_large: crate::units::D_LARGE,
+            packing_fraction: 0.833,
+        }
+    }
+}
+
+impl PackingSpec {
+    /// Box side `L` from `phi = pi/(4 L^2) (N_s d_s^2 + N_l d_l^2)`.
+    pub fn box_side(&self) -> f64 {
+        let sum_d2 =
+            self.n_small as f64 * self.d_small.powi(2) + self.n_large as f64 * self.d_large.powi(2);
+        crate::walls::SimBox::side_for_packing_fraction(sum_d2, self.packing_fraction)
+    }
+}
+
+/// `[cruiser]`: the intruder.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CruiserSpec {
+    /// Whether the scene has a cruiser at all.
+    pub enabled: bool,
+    /// `R / L`. Paper: 0.1.
+    pub radius_fraction: f64,
+    /// Start point in units of `L` (horizontal `[-0.2, 0]`, upward `[0, -0.2]`,
+    /// downward `[0, 0.2]`).
+    pub start: [f64; 2],
+    /// Heading `e` (normalised on load).
+    pub heading: [f64; 2],
+    /// Notch width across the heading. Paper: `Delta = 2`.
+    pub notch_width: f64,
+    /// Notch depth along the heading. Paper: `Delta = 2`.
+    pub notch_depth: f64,
+    /// **(choice)** Mass over `(2R)^2` (the full disc's area, notch ignored). Default 1.
+    pub mass_factor: f64,
+}
+
+impl Default for CruiserSpec {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            radius_fraction: 0.1,
+            start: [0.0, -0.2],
+            heading: [0.0, 1.0],
+            notch_width: 2.0,
+            notch_depth: 2.0,
+            mass_factor: 1.0,
+        }
+    }
+}
+
+impl CruiserSpec {
+    /// The cruiser this spec places in a box of side `l`.
+    pub fn build(&self, l: f64) -> Cruiser {
+        let r = self.radius_fraction * l;
+        let mut c = Cruiser::new(
+            [self.start[0] * l, self.start[1] * l],
+            r,
+            self.heading,
+            Notch {
+                width: self.notch_width,
+                depth: self.notch_depth,
+            },
+        );
+        c.mass *= self.mass_factor;
+        c
+    }
+}
+
+/// `[detection]`: contact-detection settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DetectionSpec {
+    /// Verlet skin / rapier prediction distance (length).
+    pub skin: f64,
+    /// Rapier only: amortised (default) or every step.
+    pub mode: DetectionMode,
+}
+
+impl Default for DetectionSpec {
+    fn default() -> Self {
+        Self {
+            skin: crate::detection::native::VerletList::DEFAULT_SKIN,
+            mode: DetectionMode::Amortised,
+        }
+    }
+}
+
+/// `[fire]`: FIRE minimisation for overlap removal (LAMMPS defaults).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FireSpec {
+    /// Steps with `P > 0` before the time step may grow.
+    pub n_delay: u32,
+    /// Time-step growth factor.
+    pub f_inc: f64,
+    /// Time-step shrink factor on `P <= 0`.
+    pub f_dec: f64,
+    /// Initial mixing parameter `alpha_0`.
+    pub alpha0: f64,
+    /// Mixing decay factor.
+    pub f_alpha: f64,
+    /// `dt_max / dt`.
+    pub dt_max_factor: f64,
+    /// Stop when no relative overlap (`delta / d_ij`, walls and cruiser alike) exceeds this.
+    pub overlap_tolerance: f64,
+    /// Give up after this many FIRE steps (reported).
+    pub max_steps: u64,
+}
+
+impl Default for FireSpec {
+    fn default() -> Self {
+        Self {
+            n_delay: 5,
+            f_inc: 1.1,
+            f_dec: 0.5,
+            alpha0: 0.1,
+            f_alpha: 0.99,
+            dt_max_factor: 10.0,
+            overlap_tolerance: 1e-6,
+            max_steps: 200_000,
+        }
+    }
+}
+
+/// `[protocol]`: preparation, ejections and relaxation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ProtocolSpec {
+    /// Shift parameters `delta` (a pocketed particle moves by `-(R + delta) e`).
+    pub deltas: Vec<f64>,
+    /// Ejections per run (`N = 1..ejections`).
+    pub ejections: u32,
+    /// Independent configurations (packings).
+    pub configurations: u32,
+    /// **(choice)** Energy check interval `Delta_t` in time units (1000 = 1e5 steps).
+    pub check_interval: f64,
+    /// Relaxation tolerance on `eta = |V(t) - V(t - Delta_t)| / |V(t - Delta_t)|`.
+    pub tolerance: f64,
+    /// Longest relaxation (time units); reaching it is reported as not converged.
+    pub max_time: f64,
+}
+
+impl Default for ProtocolSpec {
+    fn default() -> Self {
+        Self {
+            deltas: vec![0.5, 2.0, 3.5],
+            ejections: 20,
+            configurations: 10,
+            check_interval: 1000.0,
+            tolerance: 1e-5,
+            max_time: 50_000.0,
+        }
+    }
+}
+
+/// `[run]`: health checks.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunSpec {
+    /// Health-check interval in steps.
+    pub check_every: u64,
+    /// Relative overlap (`delta / d_ij`) above which a run is stopped as blown up.
+    pub max_overlap: f64,
+}
+
+impl Default for RunSpec {
+    fn default() -> Self {
+        Self {
+            check_every: crate::simulation::Simulation::DEFAULT_CHECK_EVERY,
+            max_overlap: crate::simulation::Simulation::DEFAULT_MAX_OVERLAP,
+        }
+    }
+}
+
+/// `[output]`: where results go.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputSpec {
+    /// Output directory (relative to the working directory). Empty: `output/<name>`.
+    pub dir: String,
+    /// Time-series stride in steps.
+    pub series_stride: u64,
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        Self {
+            dir: String::new(),
+            series_stride: 100,
+        }
+    }
+}
+
+/// A whole scenario file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// File format version; must be [`VERSION`].
+    pub version: u32,
+    /// Scene name (used for the default output directory).
+    #[serde(default)]
+    pub name: String,
+    /// Free text.
+    #[serde(default)]
+    pub description: String,
+    /// Master seed: configuration `k` uses a stream derived from it.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Contact-detection backend.
+    #[serde(default)]
+    pub backend: Backend,
+    /// Contact-detection settings.
+    #[serde(default)]
+    pub detection: DetectionSpec,
+    /// The physical model.
+    #[serde(default)]
+    pub model: ModelParams,
+    /// The granular medium.
+    #[serde(default)]
+    pub packing: PackingSpec,
+    /// The cruiser.
+    #[serde(default)]
+    pub cruiser: CruiserSpec,
+    /// FIRE overlap removal.
+    #[serde(default)]
+    pub fire: FireSpec,
+    /// The protocol.
+    #[serde(default)]
+    pub protocol: ProtocolSpec,
+    /// Health checks.
+    #[serde(default)]
+    pub run: RunSpec,
+    /// Outputs.
+    #[serde(default)]
+    pub output: OutputSpec,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+
+impl Default for Scenario {
+    fn default() -> Self {
+        Self {
+            version: VERSION,
+            name: "default".into(),
+            description: String::new(),
+            seed: default_seed(),
+            backend: Backend::default(),
+            detection: DetectionSpec::default(),
+            model: ModelParams::default(),
+            packing: PackingSpec::default(),
+            cruiser: CruiserSpec::default(),
+            fire: FireSpec::default(),
+            protocol: ProtocolSpec::default(),
+            run: RunSpec::default(),
+            output: OutputSpec::default(),
+        }
+    }
+}
+
+impl Scenario {
+    /// Read and validate a scenario file.
+    pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+            file: path.to_path_buf(),
+            source,
+        })?;
+        let mut s = Self::parse(&text, path)?;
+        if s.name.is_empty() {
+            s.name = path
+                .file_stem()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "scenario".into());
+        }
+        Ok(s)
+    }
+
+    /// Parse and validate scenario text; `file` is only used in messages.
+    pub fn parse(text: &str, file: &Path) -> Result<Self, ScenarioError> {
+        let s: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+            file: file.to_path_buf(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        s.validate().map_err(|source| ScenarioError::Range {
+            file: file.to_path_buf(),
+            source,
+        })?;
+        Ok(s)
+    }
+
+    /// Check every value against its range.
+    pub fn validate(&self) -> Result<(), RangeError> {
+        let range_err = |key: &str, value: String, allowed: &str| RangeError {
+            key: key.into(),
+            value,
+            allowed: allowed.into(),
+        };
+        if self.version != VERSION {
+            return Err(range_err(
+                "version",
+                self.version.to_string(),
+                &format!("exactly {VERSION}"),
+            ));
+        }
+        self.model.validate("model.")?;
+        check_range(
+            "detection.skin",
+            self.detection.skin,
+            0.0,
+            true,
+            10.0,
+            false,
+        )?;
+
+        let p = &self.packing;
+        if p.n_small + p.n_large == 0 || p.n_small + p.n_large > 50_000_000 {
+            return Err(range_err(
+                "packing.n_small + packing.n_large",
+                (p.n_small + p.n_large).to_string(),
+                "1 <= n_small + n_large <= 50000000",
+            ));
+        }
+        check_range("packing.d_small", p.d_small, 0.01, false, 100.0, false)?;
+        check_range("packing.d_large", p.d_large, 0.01, false, 100.0, false)?;
+        check_range(
+            "packing.packing_fraction",
+            p.packing_fraction,
+            0.0,
+            true,
+            0.9069,
+            false,
+        )?;
+
+        let c = &self.cruiser;
+        if c.enabled {
+            check_range(
+                "cruiser.radius_fraction",
+                c.radius_fraction,
+                0.0,
+                true,
+                0.5,
+                true,
+            )?;
+            for (k, v) in [
+                ("cruiser.start[0]", c.start[0]),
+                ("cruiser.start[1]", c.start[1]),
+            ] {
+                check_range(k, v, -0.5, false, 0.5, false)?;
+            }
+            let hn = c.heading[0].hypot(c.heading[1]);
+            if !(hn.is_finite() && hn > 1e-12) {
+                return Err(range_err(
+                    "cruiser.heading",
+                    format!("{:?}", c.heading),
+                    "a finite non-zero vector",
+                ));
+            }
+            check_range("cruiser.mass_factor", c.mass_factor, 0.0, true, 1e6, false)?;
+            let l = p.box_side();
+            let r = c.radius_fraction * l;
+            Cruiser::validate_geometry(
+                r,
+                &Notch {
+                    width: c.notch_width,
+                    depth: c.notch_depth,
+                },
+            )?;
+            let half = 0.5 * l;
+            let reach = (c.start[0].abs().max(c.start[1].abs())) * l + r;
+            if reach >= half {
+                return Err(range_err(
+                    "cruiser.start",
+                    format!("{:?}", c.start),
+                    &format!("|start| + radius_fraction < 0.5 (the cruiser must start inside the box; here it reaches {:.3} L)", reach / l),
+                ));
+            }
+        }
+
+        let f = &self.fire;
+        check_range("fire.f_inc", f.f_inc, 1.0, false, 10.0, false)?;
+        check_range("fire.f_dec", f.f_dec, 0.0, true, 1.0, true)?;
+        check_range("fire.alpha0", f.alpha0, 0.0, false, 1.0, true)?;
+        check_range("fire.f_alpha", f.f_alpha, 0.0, true, 1.0, false)?;
+        check_range(
+            "fire.dt_max_factor",
+            f.dt_max_factor,
+            1.0,
+            false,
+            1000.0,
+            false,
+        )?;
+        check_range(
+            "fire.overlap_tolerance",
+            f.overlap_tolerance,
+            0.0,
+            true,
+            1.0,
+            false,
+        )?;
+        if f.max_steps == 0 {
+            return Err(range_err("fire.max_steps", "0".into(), "max_steps >= 1"));
+        }
+
+        let pr = &self.protocol;
+        if pr.deltas.is_empty() {
+            return Err(range_err(
+                "protocol.deltas",
+                "[]".into(),
+                "at least one value",
+            ));
+        }
+        for d in &pr.deltas {
+            check_range("protocol.deltas", *d, -100.0, false, 100.0, false)?;
+        }
+        if pr.configurations == 0 {
+            return Err(range_err(
+                "protocol.configurations",
+                "0".into(),
+                "configurations >= 1",
+            ));
+        }
+        check_range(
+            "protocol.check_interval",
+            pr.check_interval,
+            self.model.dt,
+            false,
+            1e7,
+            false,
+        )?;
+        check_range("protocol.tolerance", pr.tolerance, 0.0, true, 1.0, true)?;
+        check_range(
+            "protocol.max_time",
+            pr.max_time,
+            pr.check_interval,
+            false,
+            1e9,
+            false,
+        )?;
+
+        if self.run.check_every == 0 {
+            return Err(range_err("run.check_every", "0".into(), "check_every >= 1"));
+        }
+        check_range(
+            "run.max_overlap",
+            self.run.max_overlap,
+            0.0,
+            true,
+            1e3,
+            false,
+        )?;
+        if self.output.series_stride == 0 {
+            return Err(range_err(
+                "output.series_stride",
+                "0".into(),
+                "series_stride >= 1",
+            ));
+        }
+        Ok(())
+    }
+
+    /// Resolve a scenario argument: an existing path, else `scenarios/<name>`.
+    pub fn resolve(arg: &str) -> PathBuf {
+        let p = PathBuf::from(arg);
+        if p.exists() {
+            return p;
+        }
+        let in_dir = Path::new("scenarios").join(arg);
+        if in_dir.exists() {
+            return in_dir;
+        }
+        let with_ext = Path::new("scenarios").join(format!("{arg}.toml"));
+        if with_ext.exists() {
+            return with_ext;
+        }
+        p
+    }
+
+    /// Steps per energy check, `Delta_t / dt`, rounded.
+    pub fn steps_per_check(&self) -> u64 {
+        (self.protocol.check_interval / self.model.dt)
+            .round()
+            .max(1.0) as u64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn minimal_file_takes_paper_defaults() {
+        let s = Scenario::parse("version = 1\n", Path::new("x.toml")).unwrap();
+        assert_eq!(s.model, ModelParams::default());
+        assert_eq!(s.protocol.deltas, vec![0.5, 2.0, 3.5]);
+        assert!((s.packing.box_side() - 75.60).abs() < 0.01);
+        assert_eq!(s.steps_per_check(), 100_000);
+    }
+
+    #[test]
+    fn unknown_key_is_named() {
+        let e = Scenario::parse("version = 1\n[model]\ndtt = 0.1\n", Path::new("bad.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("bad.toml") && e.contains("dtt"), "{e}");
+    }
+}
