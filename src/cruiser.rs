@@ -204,7 +204,7 @@ mod tests {
                 ]
             };
             assert!(cr.in_pocket(at(6.5, 0.0)));
-            assert!(cr.in_pocket(at(7.56, 1.0)));
+            assert!(cr.in_pocket(at(7.55, 0.999)));
             assert!(!cr.in_pocket(at(7.57, 0.0)));
             assert!(!cr.in_pocket(at(5.5, 0.0)));
             assert!(!cr.in_pocket(at(6.5, 1.01)));

@@ -244,6 +244,7 @@ mod tests {
         // Notch wall, small disc: k_eff = 4 eps / d^2, b_C = 25 -> zeta = 6.25.
         let nw = ContactTimescale::new(4.0, 25.0, 1.0);
         assert!((nw.zeta - 6.25).abs() < 1e-12);
-        assert!((nw.dt_crit_damped() - 0.0746).abs() < 1e-3);
+        // (2/omega_0)(sqrt(1 + zeta^2) - zeta) = sqrt(40.0625) - 6.25 = 0.0795.
+        assert!((nw.dt_crit_damped() - 0.0795).abs() < 1e-4);
     }
 }
