@@ -44,10 +44,10 @@ fn sweep(di: f64, dj: f64, dt: f64) -> Sweep {
     for k in 0..PHASES {
         let (e, tc) = collide(di, dj, dt, k as f64 / PHASES as f64);
         let err = [e / e_th - 1.0, tc / tc_th - 1.0];
-        for q in 0..2 {
-            s.max[q] = s.max[q].max(err[q]);
-            s.min[q] = s.min[q].min(err[q]);
-            s.mean[q] += err[q] / PHASES as f64;
+        for (q, &x) in err.iter().enumerate() {
+            s.max[q] = s.max[q].max(x);
+            s.min[q] = s.min[q].min(x);
+            s.mean[q] += x / PHASES as f64;
         }
     }
     s
