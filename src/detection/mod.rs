@@ -6,6 +6,7 @@
 //! [`BruteForce`] (all pairs, the test oracle) and the rapier engine.
 
 pub mod native;
+pub mod rapier;
 
 use crate::forces::Candidates;
 use crate::system::System;
