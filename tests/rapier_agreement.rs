@@ -363,12 +363,38 @@ fn max_position_gap(a: &System, b: &System) -> f64 {
         .max((c.pos[1] - d.pos[1]).abs())
 }
 
+/// A native Verlet list whose candidate lists are sorted after each rebuild: the
+/// same summation order as the rapier detector (which sorts its lists).
+struct SortedNative(VerletList);
+
+impl Detector for SortedNative {
+    fn update(&mut self, sys: &System, cand: &mut Candidates) -> bool {
+        let rebuilt = self.0.update(sys, cand);
+        if rebuilt {
+            cand.pairs.sort_unstable();
+            cand.walls.sort_unstable();
+            cand.cruiser.sort_unstable();
+        }
+        rebuilt
+    }
+    fn invalidate(&mut self) {
+        self.0.invalidate()
+    }
+    fn name(&self) -> String {
+        "native-sorted".into()
+    }
+    fn detections(&self) -> u64 {
+        self.0.detections()
+    }
+}
+
 #[test]
 fn trajectories_agree_with_native() {
     // Same scene, same shared force loop, same integrator: the only difference is the
     // order of the candidate lists (cell order for native, sorted for rapier), hence
     // the order of the force sums, so positions agree to rounding, amplified by the
-    // dynamics over the run.
+    // dynamics over the run. With the native lists sorted the same way, the
+    // trajectories are bit-identical.
     let steps = 3000;
     let sys = moving_scene(21, 400);
     let model = ModelParams::default();
@@ -380,10 +406,15 @@ fn trajectories_agree_with_native() {
     );
     let mut re = Simulation::new(
         sys.clone(),
-        model,
+        model.clone(),
         Box::new(RapierDetector::new(&sys, RapierMode::EveryStep)),
     );
-    for s in [&mut nat, &mut ra, &mut re] {
+    let mut ns = Simulation::new(
+        sys.clone(),
+        model,
+        Box::new(SortedNative(VerletList::new(0.3))),
+    );
+    for s in [&mut nat, &mut ra, &mut re, &mut ns] {
         s.max_overlap = RANDOM_PACKING_MAX_OVERLAP;
     }
     let mut worst_a: f64 = 0.0;
@@ -392,13 +423,19 @@ fn trajectories_agree_with_native() {
         nat.run(100).unwrap();
         ra.run(100).unwrap();
         re.run(100).unwrap();
+        ns.run(100).unwrap();
+        // Same summation order: bit-identical trajectories (the candidate supersets
+        // differ, but a candidate that is not touching adds nothing).
+        assert_eq!(ra.sys, ns.sys, "rapier-amortised vs sorted native at step {}", ra.steps);
+        assert_eq!(re.sys, ns.sys, "rapier-every-step vs sorted native at step {}", re.steps);
         worst_a = worst_a.max(max_position_gap(&nat.sys, &ra.sys));
         worst_e = worst_e.max(max_position_gap(&nat.sys, &re.sys));
     }
+    assert!(ra.detections() < re.detections() / 10);
     let c0 = sys.cruiser.as_ref().unwrap().pos;
     let c1 = nat.sys.cruiser.as_ref().unwrap().pos;
     println!(
-        "{steps} steps: max |dx| native vs rapier-amortised {worst_a:e}, vs rapier-every-step {worst_e:e} (cruiser moved {:.3})",
+        "{steps} steps: rapier (both modes) bit-identical to native with sorted candidates; max |dx| native (cell order) vs rapier-amortised {worst_a:e}, vs rapier-every-step {worst_e:e} (cruiser moved {:.3})",
         (c1[0] - c0[0]).hypot(c1[1] - c0[1])
     );
     assert!(worst_a < 1e-9 && worst_e < 1e-9);
