@@ -31,7 +31,14 @@ fn close(a: f64, b: f64) -> bool {
 /// `n` discs (d = 1 or 1.4, m = d^2), uniform in a box of packing fraction `phi`
 /// (overlaps allowed), random velocities of scale `v`, optional cruiser of radius
 /// `r` at a random spot with a random heading. `carve`: remove the centres within `R`.
-fn random_system(seed: u64, n: usize, phi: f64, v: f64, cruiser_r: Option<f64>, carve: bool) -> System {
+fn random_system(
+    seed: u64,
+    n: usize,
+    phi: f64,
+    v: f64,
+    cruiser_r: Option<f64>,
+    carve: bool,
+) -> System {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let ds: Vec<f64> = (0..n)
         .map(|_| if rng.random::<bool>() { 1.0 } else { 1.4 })
@@ -149,7 +156,11 @@ fn rapier_forces_agree_on_random_packings() {
         // The packing must be a real test: many contacts of every kind.
         let (bf, _) = breakdown(&sys, &mut BruteForce::default());
         assert!(bf.energies.pair > 0.0 && bf.energies.cruiser > 0.0);
-        touching += bf.body.iter().filter(|f| f[0] != 0.0 || f[1] != 0.0).count();
+        touching += bf
+            .body
+            .iter()
+            .filter(|f| f[0] != 0.0 || f[1] != 0.0)
+            .count();
         worst = worst.max(agree_on(&sys));
     }
     assert!(touching > 20, "too few cruiser contacts: {touching}");
@@ -163,31 +174,36 @@ fn extreme_system(heading: [f64; 2]) -> System {
     let c = Cruiser::new([1.0, -0.5], r, heading, Notch::default());
     let e = c.heading;
     let t = c.tangent();
-    let at = |u: f64, w: f64| [c.pos[0] + u * e[0] + w * t[0], c.pos[1] + u * e[1] + w * t[1]];
+    let at = |u: f64, w: f64| {
+        [
+            c.pos[0] + u * e[0] + w * t[0],
+            c.pos[1] + u * e[1] + w * t[1],
+        ]
+    };
     let u0 = r - c.notch.depth;
     let u1 = c.side_wall_end();
     let hw = 0.5 * c.notch.width;
     let mut pos: Vec<([f64; 2], f64)> = vec![
-        (at(-2.0, 0.3), 1.0),          // deep inside the body
-        (c.pos, 1.4),                   // exactly at the centre
-        (at(u0, hw), 1.0),              // exactly at a notch bottom corner
-        (at(u0, -hw), 1.4),             // the other bottom corner
-        (at(u0 + 0.3, hw - 0.3), 1.0),  // in the channel, touching bottom and side
-        (at(u0 + 0.2, -hw + 0.25), 1.4), // same, other side
-        (at(u0 + 0.4, 0.0), 1.0),       // on the channel axis, touching the bottom
-        (at(u1, hw), 1.0),              // on the mouth corner (segment end on the circle)
-        (at(u1 + 0.2, hw - 0.05), 1.4), // in the channel, outside the disc, near the mouth
-        (at(u1 + 0.2, hw + 0.05), 1.0), // just outside the channel, near the mouth
-        (at(u0 + 1.0, hw), 1.0),        // exactly on a side wall (channel edge)
-        (at(r + 0.45, 0.0), 1.0),       // in the mouth, touching nothing
-        (at(-r - 0.5, 0.0), 1.0),       // exactly touching the rear of the body
+        (at(-2.0, 0.3), 1.0),              // deep inside the body
+        (c.pos, 1.4),                      // exactly at the centre
+        (at(u0, hw), 1.0),                 // exactly at a notch bottom corner
+        (at(u0, -hw), 1.4),                // the other bottom corner
+        (at(u0 + 0.3, hw - 0.3), 1.0),     // in the channel, touching bottom and side
+        (at(u0 + 0.2, -hw + 0.25), 1.4),   // same, other side
+        (at(u0 + 0.4, 0.0), 1.0),          // on the channel axis, touching the bottom
+        (at(u1, hw), 1.0),                 // on the mouth corner (segment end on the circle)
+        (at(u1 + 0.2, hw - 0.05), 1.4),    // in the channel, outside the disc, near the mouth
+        (at(u1 + 0.2, hw + 0.05), 1.0),    // just outside the channel, near the mouth
+        (at(u0 + 1.0, hw), 1.0),           // exactly on a side wall (channel edge)
+        (at(r + 0.45, 0.0), 1.0),          // in the mouth, touching nothing
+        (at(-r - 0.5, 0.0), 1.0),          // exactly touching the rear of the body
         ([-half + 0.3, -half + 0.3], 1.0), // box corner
         ([half - 0.2, half - 0.6], 1.4),   // other corner
-        ([-half - 0.1, 3.0], 1.0),          // centre past the left wall
-        ([4.0, half], 1.4),                 // centre exactly on the top wall
-        ([5.0, 8.0], 1.0),                  // two coincident centres
+        ([-half - 0.1, 3.0], 1.0),         // centre past the left wall
+        ([4.0, half], 1.4),                // centre exactly on the top wall
+        ([5.0, 8.0], 1.0),                 // two coincident centres
         ([5.0, 8.0], 1.4),
-        ([-6.0, 8.0], 1.0),                 // exactly touching pair
+        ([-6.0, 8.0], 1.0), // exactly touching pair
         ([-5.0, 8.0], 1.0),
     ];
     // A few random neighbours around the notch.
@@ -220,7 +236,11 @@ fn rapier_forces_agree_on_extreme_configurations() {
         let mut det = RapierDetector::new(&sys, RapierMode::EveryStep);
         breakdown(&sys, &mut det);
         let raw = det.raw_contacts();
-        for part in [CruiserPart::Body, CruiserPart::NotchWall(0), CruiserPart::NotchWall(1)] {
+        for part in [
+            CruiserPart::Body,
+            CruiserPart::NotchWall(0),
+            CruiserPart::NotchWall(1),
+        ] {
             assert!(
                 raw.contains(&RapierContact::Cruiser { particle: 4, part }),
                 "{heading:?}: particle 4 lacks {part:?}: {raw:?}"
@@ -245,7 +265,10 @@ fn verification_check_can_fail() {
     // are missing from a candidate list.
     let sys = extreme_system([1.0, 0.0]);
     let missing = missing_contacts(&sys, &Candidates::default());
-    assert!(missing.iter().any(|m| m.starts_with("pair [17, 18]")), "{missing:?}");
+    assert!(
+        missing.iter().any(|m| m.starts_with("pair [17, 18]")),
+        "{missing:?}"
+    );
     assert!(missing.iter().any(|m| m.starts_with("cruiser 4")));
     assert!(missing.iter().any(|m| m.starts_with("wall 13")));
     let (_, cand) = breakdown(&sys, &mut BruteForce::default());
@@ -289,7 +312,9 @@ fn amortised_candidates_never_miss_a_contact() {
         // Amortisation must be real, and the scene must really move.
         assert!(det > 5 && det < steps / 2, "detections {det}");
         assert!(moved > 0.05, "cruiser moved only {moved}");
-        println!("skin {skin}: {det} detections in {steps} steps, cruiser moved {moved:.3}, 0 misses");
+        println!(
+            "skin {skin}: {det} detections in {steps} steps, cruiser moved {moved:.3}, 0 misses"
+        );
     }
 }
 
@@ -344,7 +369,10 @@ fn unmoved_bodies_are_still_detected() {
 #[test]
 fn names() {
     let sys = extreme_system([1.0, 0.0]);
-    assert_eq!(RapierDetector::new(&sys, RapierMode::EveryStep).name(), "rapier-every-step");
+    assert_eq!(
+        RapierDetector::new(&sys, RapierMode::EveryStep).name(),
+        "rapier-every-step"
+    );
     assert_eq!(
         RapierDetector::new(&sys, RapierMode::default()).name(),
         "rapier-amortised"
@@ -402,7 +430,10 @@ fn trajectories_agree_with_native() {
     let mut ra = Simulation::new(
         sys.clone(),
         model.clone(),
-        Box::new(RapierDetector::new(&sys, RapierMode::Amortised { skin: 0.3 })),
+        Box::new(RapierDetector::new(
+            &sys,
+            RapierMode::Amortised { skin: 0.3 },
+        )),
     );
     let mut re = Simulation::new(
         sys.clone(),
@@ -426,8 +457,16 @@ fn trajectories_agree_with_native() {
         ns.run(100).unwrap();
         // Same summation order: bit-identical trajectories (the candidate supersets
         // differ, but a candidate that is not touching adds nothing).
-        assert_eq!(ra.sys, ns.sys, "rapier-amortised vs sorted native at step {}", ra.steps);
-        assert_eq!(re.sys, ns.sys, "rapier-every-step vs sorted native at step {}", re.steps);
+        assert_eq!(
+            ra.sys, ns.sys,
+            "rapier-amortised vs sorted native at step {}",
+            ra.steps
+        );
+        assert_eq!(
+            re.sys, ns.sys,
+            "rapier-every-step vs sorted native at step {}",
+            re.steps
+        );
         worst_a = worst_a.max(max_position_gap(&nat.sys, &ra.sys));
         worst_e = worst_e.max(max_position_gap(&nat.sys, &re.sys));
     }
