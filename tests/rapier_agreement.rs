@@ -82,12 +82,13 @@ fn breakdown(sys: &System, det: &mut dyn Detector) -> (Breakdown, Candidates) {
     (b, cand)
 }
 
-/// Largest deviation found, as (max relative-or-absolute excess, description).
-fn compare(sys: &System, a: &Breakdown, b: &Breakdown, what: &str) -> f64 {
-    let mut worst: f64 = 0.0;
+/// Largest deviations found: `[deviation / tolerance, absolute deviation]`.
+fn compare(sys: &System, a: &Breakdown, b: &Breakdown, what: &str) -> [f64; 2] {
+    let mut worst = [0.0f64; 2];
     let mut check = |x: f64, y: f64, label: &dyn Fn() -> String| {
         let dev = (x - y).abs();
-        worst = worst.max(dev / ABS.max(REL * x.abs().max(y.abs())));
+        worst[0] = worst[0].max(dev / ABS.max(REL * x.abs().max(y.abs())));
+        worst[1] = worst[1].max(dev);
         assert!(close(x, y), "{what}: {} differ: {x:e} vs {y:e}", label());
     };
     for i in 0..sys.particles.len() {
@@ -123,6 +124,10 @@ fn compare(sys: &System, a: &Breakdown, b: &Breakdown, what: &str) -> f64 {
     worst
 }
 
+fn wmax(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    [a[0].max(b[0]), a[1].max(b[1])]
+}
+
 fn modes() -> [RapierMode; 3] {
     [
         RapierMode::EveryStep,
@@ -132,8 +137,8 @@ fn modes() -> [RapierMode; 3] {
 }
 
 /// Forces from rapier vs native and brute force; returns the worst normalised
-/// deviation (<= 1 means within tolerance).
-fn agree_on(sys: &System) -> f64 {
+/// deviations `[deviation / tolerance (<= 1 passes), absolute]`.
+fn agree_on(sys: &System) -> [f64; 2] {
     let (bf, _) = breakdown(sys, &mut BruteForce::default());
     let (nat, _) = breakdown(sys, &mut VerletList::new(VerletList::DEFAULT_SKIN));
     let mut worst = compare(sys, &nat, &bf, "native vs brute force");
@@ -141,15 +146,21 @@ fn agree_on(sys: &System) -> f64 {
         let mut det = RapierDetector::new(sys, mode);
         let (rb, cand) = breakdown(sys, &mut det);
         assert!(missing_contacts(sys, &cand).is_empty(), "{mode:?}");
-        worst = worst.max(compare(sys, &rb, &nat, &format!("{mode:?} vs native")));
-        worst = worst.max(compare(sys, &rb, &bf, &format!("{mode:?} vs brute force")));
+        worst = wmax(
+            worst,
+            compare(sys, &rb, &nat, &format!("{mode:?} vs native")),
+        );
+        worst = wmax(
+            worst,
+            compare(sys, &rb, &bf, &format!("{mode:?} vs brute force")),
+        );
     }
     worst
 }
 
 #[test]
 fn rapier_forces_agree_on_random_packings() {
-    let mut worst: f64 = 0.0;
+    let mut worst = [0.0; 2];
     let mut touching = 0;
     for seed in 0..8 {
         let sys = random_system(seed, 300, 0.9, 0.3, Some(4.0 + seed as f64 * 0.3), false);
@@ -161,10 +172,13 @@ fn rapier_forces_agree_on_random_packings() {
             .iter()
             .filter(|f| f[0] != 0.0 || f[1] != 0.0)
             .count();
-        worst = worst.max(agree_on(&sys));
+        worst = wmax(worst, agree_on(&sys));
     }
     assert!(touching > 20, "too few cruiser contacts: {touching}");
-    println!("random packings: worst deviation {worst:.3} of tolerance (1e-12 rel / 1e-14 abs)");
+    println!(
+        "random packings: worst deviation {:.3} of tolerance (1e-12 rel / 1e-14 abs), max |dF| {:e}",
+        worst[0], worst[1]
+    );
 }
 
 fn extreme_system(heading: [f64; 2]) -> System {
@@ -227,10 +241,10 @@ fn extreme_system(heading: [f64; 2]) -> System {
 
 #[test]
 fn rapier_forces_agree_on_extreme_configurations() {
-    let mut worst: f64 = 0.0;
+    let mut worst = [0.0; 2];
     for heading in [[1.0, 0.0], [0.0, 1.0], [0.0, -1.0], [0.6, 0.8]] {
         let sys = extreme_system(heading);
-        worst = worst.max(agree_on(&sys));
+        worst = wmax(worst, agree_on(&sys));
         // The notch sub-shapes are reported with their compound index: particle 4
         // touches the bottom (sub-shape 1) and the +t side (sub-shape 2).
         let mut det = RapierDetector::new(&sys, RapierMode::EveryStep);
@@ -256,7 +270,10 @@ fn rapier_forces_agree_on_extreme_configurations() {
         assert!(bf.notch[4] != [0.0; 2] && bf.notch[5] != [0.0; 2]);
         assert!(bf.body[1] != [0.0; 2] && bf.wall[13] != [0.0; 2]);
     }
-    println!("extreme configurations: worst deviation {worst:.3} of tolerance");
+    println!(
+        "extreme configurations: worst deviation {:.3} of tolerance, max |dF| {:e}",
+        worst[0], worst[1]
+    );
 }
 
 #[test]

@@ -37,6 +37,25 @@
 //!   (the rule of [`super::native`]), or [`Detector::invalidate`] was called, or the
 //!   particle set changed.
 //!
+//! Facts of rapier 0.36.1 this relies on (read in its source):
+//! - math types are glamx (`Vector = DVec2`, `Pose = DPose2`); build vectors with
+//!   `Vector::new` (the prelude's `vector!` is nalgebra's);
+//! - collider density defaults to 1 (set 0 here, masses given explicitly) and
+//!   `contact_skin` to 0 (kept 0, set explicitly);
+//! - `modify_solver_contacts` runs once per manifold (one per compound sub-shape whose
+//!   AABB is near the particle, `subshape` = index in the compound's list), only for
+//!   pairs passing `ActiveCollisionTypes` (default DYNAMIC_DYNAMIC | DYNAMIC_FIXED |
+//!   DYNAMIC_KINEMATIC; a parent-less collider counts as fixed) and only with
+//!   `ActiveHooks::MODIFY_SOLVER_CONTACTS` on one of the colliders;
+//! - a solver contact is kept iff `dist < prediction` (`dt = 0` removes the
+//!   velocity-based speculative term);
+//! - the narrow phase SKIPS a pair when neither collider changed (nor belongs to an
+//!   awake body, and the collision pipeline has no islands): a body whose position
+//!   did not change must have its collider flagged, else its pairs never reach the
+//!   hook (see `World::sync`);
+//! - contact recycling (stale `dist`) is off in the collision pipeline (it passes a
+//!   recycle distance of 0) and never applies to pairs with active hooks anyway.
+//!
 //! The world is rebuilt from scratch when the particle count or the diameters (a
 //! storage permutation), the cruiser's presence or geometry, or the box side change.
 
@@ -65,7 +84,8 @@ use crate::walls::Wall;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum RapierMode {
     /// Detect at every update (prediction distance
-    /// [`RapierDetector::EVERY_STEP_MARGIN`]). Measured ~4 ms/step for 4000 discs.
+    /// [`RapierDetector::EVERY_STEP_MARGIN`]). Rough cost on ~4000 discs: 4-10 ms
+    /// per step, ~10-20x the native cell list (`tests/rapier_timing.rs`).
     EveryStep,
     /// Detect with a prediction distance `skin` (length) and reuse the candidates
     /// until some body moved more than half the skin (the native rebuild rule).
@@ -522,8 +542,7 @@ impl RapierDetector {
     /// Check every update against brute force ([`missing_contacts`], O(N^2)); the
     /// returned handle counts checks and misses.
     pub fn enable_verification(&mut self) -> Arc<VerifyStats> {
-        let s = self.verify.get_or_insert_with(Default::default).clone();
-        s
+        self.verify.get_or_insert_with(Default::default).clone()
     }
 
     /// The contacts of the last detection, one per rapier manifold with a solver
