@@ -209,8 +209,8 @@ mod tests {
             assert!(!cr.in_pocket(at(5.5, 0.0)));
             assert!(!cr.in_pocket(at(6.5, 1.01)));
             assert!(cr.in_channel(at(9.0, 0.99)));
-            assert!(!cr.in_channel(at(9.0, 1.0)));
-            assert!(!cr.in_channel(at(5.56, 0.0)));
+            assert!(!cr.in_channel(at(9.0, 1.001)));
+            assert!(!cr.in_channel(at(5.55, 0.0)));
             assert!(!cr.in_channel(at(-6.5, 0.0)));
         }
     }

@@ -123,8 +123,8 @@ pub fn accumulate<S: ForceSink>(sys: &System, cand: &Candidates, ctx: &LawContex
     let half = sys.sim_box.half();
 
     if ctx.g != 0.0 {
-        for i in 0..p.len() {
-            sink.gravity(i, &contact_laws::gravity(p.m[i], y[i], ctx.g, half));
+        for (i, (&m, &yi)) in p.m.iter().zip(y).enumerate() {
+            sink.gravity(i, &contact_laws::gravity(m, yi, ctx.g, half));
         }
         if let Some(c) = &sys.cruiser {
             sink.cruiser_gravity(&contact_laws::gravity(c.mass, c.pos[1], ctx.g, half));

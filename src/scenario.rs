@@ -47,9 +47,9 @@ pub enum ScenarioError {
 #[serde(rename_all = "snake_case")]
 pub enum Backend {
     /// rapier2d detects contacts; the paper's laws replace rapier's contacts.
+    #[default]
     Rapier,
     /// The native cell-list / Verlet-list backend (the reference).
-    #[default]
     Native,
 }
 

@@ -4,8 +4,8 @@
 //! 1. half kick   `v += F / m * dt/2`   (particles, and the cruiser unless held)
 //! 2. drift       `x += v * dt`
 //! 3. detect      the backend refreshes the contact candidates if needed
-//! 4. forces      `F(x(t+dt), v(t+dt/2))`: damping sees the half-step velocity,
-//!                as in LAMMPS
+//! 4. forces      `F(x(t+dt), v(t+dt/2))`: damping sees the half-step
+//!    velocity, as in LAMMPS
 //! 5. half kick   `v += F / m * dt/2`
 //!
 //! Every [`Simulation::check_every`] steps the force pass also sums the energy
@@ -167,7 +167,7 @@ impl Simulation {
         self.drift(dt);
         self.detector.update(&self.sys, &mut self.cand);
         self.steps += 1;
-        if self.steps % self.check_every == 0 {
+        if self.steps.is_multiple_of(self.check_every) {
             self.compute_forces::<true>();
         } else {
             self.compute_forces::<false>();
@@ -180,7 +180,7 @@ impl Simulation {
     pub fn run(&mut self, n: u64) -> Result<(), BlowUp> {
         for _ in 0..n {
             self.step();
-            if self.steps % self.check_every == 0 {
+            if self.steps.is_multiple_of(self.check_every) {
                 self.health()?;
             }
         }

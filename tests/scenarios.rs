@@ -14,7 +14,10 @@ fn shipped_scenarios_load() {
             n += 1;
         }
     }
-    assert!(n >= 4, "expected the three paper scenes and a small one, found {n}");
+    assert!(
+        n >= 4,
+        "expected the three paper scenes and a small one, found {n}"
+    );
 }
 
 #[test]
@@ -30,7 +33,11 @@ fn paper_scenes_have_the_papers_setup() {
         assert_eq!(s.protocol.deltas, vec![0.5, 2.0, 3.5], "{name}");
         assert_eq!(s.protocol.ejections, 20, "{name}");
         assert_eq!(s.model, cruiser::params::ModelParams::default(), "{name}");
-        assert_eq!(s.packing, cruiser::scenario::PackingSpec::default(), "{name}");
+        assert_eq!(
+            s.packing,
+            cruiser::scenario::PackingSpec::default(),
+            "{name}"
+        );
     }
 }
 
@@ -52,9 +59,17 @@ fn bad_scenario_corpus_gives_the_expected_errors() {
             Ok(_) => panic!("{} loaded but should fail with: {expect}", p.display()),
             Err(e) => e.to_string(),
         };
-        assert!(err.contains(&*p.to_string_lossy()), "{}: error does not name the file: {err}", p.display());
+        assert!(
+            err.contains(&*p.to_string_lossy()),
+            "{}: error does not name the file: {err}",
+            p.display()
+        );
         for part in expect.split('|').map(str::trim) {
-            assert!(err.contains(part), "{}: expected `{part}` in error:\n{err}", p.display());
+            assert!(
+                err.contains(part),
+                "{}: expected `{part}` in error:\n{err}",
+                p.display()
+            );
         }
         n += 1;
     }

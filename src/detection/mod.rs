@@ -3,7 +3,8 @@
 //! A [`Detector`] keeps a [`Candidates`] list that is a superset of every contact
 //! at the current positions; [`crate::forces`] evaluates the laws on it. Backends:
 //! [`native::VerletList`] (cell list + Verlet list, the reference and the fast one),
-//! [`BruteForce`] (all pairs, the test oracle) and the rapier engine.
+//! [`BruteForce`] (all pairs, the test oracle) and [`rapier::RapierDetector`]
+//! (rapier2d's collision pipeline, with the paper's laws replacing its contacts).
 
 pub mod native;
 pub mod rapier;
@@ -70,14 +71,17 @@ impl Detector for BruteForce {
 pub fn for_scenario(
     backend: crate::scenario::Backend,
     spec: &crate::scenario::DetectionSpec,
-    _sys: &System,
+    sys: &System,
 ) -> Result<Box<dyn Detector>, String> {
-    use crate::scenario::Backend;
-    match backend {
-        Backend::Native => Ok(Box::new(native::VerletList::new(spec.skin))),
-        Backend::Rapier => Err(
-            "backend = \"rapier\" is not available in this build yet; use backend = \"native\""
-                .into(),
-        ),
-    }
+    use crate::scenario::{Backend, DetectionMode};
+    Ok(match backend {
+        Backend::Native => Box::new(native::VerletList::new(spec.skin)),
+        Backend::Rapier => {
+            let mode = match spec.mode {
+                DetectionMode::Amortised => rapier::RapierMode::Amortised { skin: spec.skin },
+                DetectionMode::EveryStep => rapier::RapierMode::EveryStep,
+            };
+            Box::new(rapier::RapierDetector::new(sys, mode))
+        }
+    })
 }

@@ -91,10 +91,10 @@ pub fn relax(
         let target = next_obs.min(next_chk).min(s.max_steps);
         sim.run(target - k)?;
         k = target;
-        if k % s.stride == 0 {
+        if k.is_multiple_of(s.stride) {
             observe(sim, k);
         }
-        if k % s.steps_per_check == 0 {
+        if k.is_multiple_of(s.steps_per_check) {
             if let Some(e) = crit.push(sim.energies().potential()) {
                 eta = e;
                 if crit.met(e) {
