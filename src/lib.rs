@@ -10,6 +10,7 @@
 //! - [`forces`]: the one loop applying the laws to contact candidates
 //! - [`detection`]: contact-detection backends (native, brute force, rapier)
 //! - [`simulation`]: the velocity-Verlet time step and health checks
+//! - [`lammps`]: export to LAMMPS, run `lmp` and compare trajectories
 //! - [`state_io`]: state files (CSV)
 //! - [`scenario`]: scenario files (TOML) into validated parameters
 
@@ -17,6 +18,7 @@ pub mod contact_laws;
 pub mod cruiser;
 pub mod detection;
 pub mod forces;
+pub mod lammps;
 pub mod params;
 pub mod particles;
 pub mod simulation;

@@ -1,0 +1,154 @@
+//! Cross-check against LAMMPS (`lmp`, Debian package `lammps`): the same initial
+//! state integrated by our engine and by LAMMPS with the same model.
+//!
+//! These tests need `lmp`. Without it they FAIL with `LammpsMissing` and the
+//! install hint: a missing reference must never look like agreement.
+//!
+//! The paper-size measurement behind validation/lammps/README.md is the ignored
+//! test `lammps_divergence_paper_size_scene`:
+//! `cargo test --release --test lammps_crosscheck -- --ignored --nocapture`.
+
+use cruiser::cruiser::{Cruiser, Notch};
+use cruiser::lammps::{self, Comparison, DumpSchedule};
+use cruiser::params::ModelParams;
+use cruiser::particles::Particles;
+use cruiser::system::System;
+use cruiser::units::{disc_mass, D_LARGE, D_SMALL};
+use cruiser::walls::SimBox;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Bidisperse discs on a jittered square lattice of pitch `a`, `nx x nx` sites,
+/// in a box of side `nx a`: with `a = 1.2` every small-large and large-large
+/// neighbour pair overlaps, the outer large discs touch the walls. Random types
+/// (half small, half large), velocities uniform in `[-v, v]`.
+fn lattice(nx: usize, a: f64, jitter: f64, v: f64, seed: u64) -> System {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let side = nx as f64 * a;
+    let mut p = Particles::default();
+    let mut id = 0;
+    for iy in 0..nx {
+        for ix in 0..nx {
+            let d = if rng.random::<bool>() {
+                D_SMALL
+            } else {
+                D_LARGE
+            };
+            let x = -0.5 * side + (ix as f64 + 0.5) * a + jitter * rng.random_range(-1.0..1.0);
+            let y = -0.5 * side + (iy as f64 + 0.5) * a + jitter * rng.random_range(-1.0..1.0);
+            let vel = [v * rng.random_range(-1.0..1.0), v * rng.random_range(-1.0..1.0)];
+            p.push(id, d, disc_mass(d), [x, y], vel);
+            id += 1;
+        }
+    }
+    System {
+        sim_box: SimBox::new(side),
+        particles: p,
+        cruiser: None,
+        time: 0.0,
+    }
+}
+
+/// A cruiser of radius `r` at the origin heading +x, pressed into the lattice
+/// (discs closer than `r + 0.3` removed, so the next ring overlaps the body), with
+/// an empty sector in front of the notch (`u > 0`, `|w| < 3`, `|x| < r + 4`) so no
+/// disc comes near the notch in a short run.
+fn with_cruiser(mut sys: System, r: f64) -> System {
+    let c = Cruiser::new([0.0, 0.0], r, [1.0, 0.0], Notch::default());
+    let (xs, ys) = (sys.particles.x.clone(), sys.particles.y.clone());
+    sys.particles.retain(|i| {
+        let (x, y) = (xs[i], ys[i]);
+        let dist = x.hypot(y);
+        let (u, w) = c.frame([x, y]);
+        let in_hole = u > 0.0 && w.abs() < 3.0 && dist < r + 4.0;
+        dist >= r + 0.3 && !in_hole
+    });
+    sys.cruiser = Some(c);
+    sys
+}
+
+fn compare_or_fail(sys: &System, model: &ModelParams, steps: u64, s: DumpSchedule) -> Comparison {
+    lammps::compare(sys, model, steps, s).unwrap_or_else(|e| panic!("LAMMPS cross-check: {e}"))
+}
+
+fn print_rows(c: &Comparison) {
+    println!("  step    max|dx|     max|dv|    KE ours / lammps          PE ours / lammps");
+    for r in &c.rows {
+        println!(
+            "{:6} {:10.3e} {:10.3e}  {:.15e} {:.15e}  {:.15e} {:.15e}",
+            r.step,
+            r.max_dx,
+            r.max_dv,
+            r.ours.kinetic,
+            r.lammps.kinetic,
+            r.ours.potential(),
+            r.lammps.potential()
+        );
+    }
+}
+
+/// (b) At step 0 (same positions, same velocities) every particle's total force
+/// from LAMMPS equals our `forces::Breakdown` total to round-off.
+#[test]
+fn initial_forces_match_breakdown_to_roundoff() {
+    let model = ModelParams::default();
+    for (name, sys) in [
+        ("lattice", lattice(18, 1.2, 0.05, 0.05, 1)),
+        ("cruiser", with_cruiser(lattice(26, 1.2, 0.05, 0.05, 2), 4.0)),
+    ] {
+        let run = lammps::run(&sys, &model, 0, DumpSchedule::Every(1))
+            .unwrap_or_else(|e| panic!("LAMMPS cross-check: {e}"));
+        assert_eq!(run.export.notch_dropped, sys.cruiser.is_some());
+        assert!(!lammps::notch_would_matter(&sys));
+        let a = lammps::force_agreement(&run, &sys, &model, &run.frames[0]);
+        let b = lammps::our_breakdown(&sys, &model);
+        let contacts = b.pair.iter().filter(|f| f[0] != 0.0 || f[1] != 0.0).count();
+        println!("{name}: {a:?}, {contacts} discs with pair forces");
+        assert!(contacts > sys.particles.len() / 2, "scene has too few contacts");
+        if sys.cruiser.is_some() {
+            assert!(b.energies.cruiser > 0.0, "no disc touches the cruiser body");
+            assert!(a.cruiser_abs <= 1e-12 * a.max_force, "{a:?}");
+        }
+        assert!(b.energies.wall > 0.0, "no disc touches a wall");
+        assert!(a.rel_to_max <= 1e-12, "{name}: {a:?}");
+        assert!(a.max_rel <= 1e-10, "{name}: {a:?}");
+    }
+}
+
+/// (a) Dense bidisperse discs under gravity, 2000 steps: the trajectories agree
+/// to round-off grown by the dynamics' chaos.
+#[test]
+fn trajectory_matches_lammps_to_roundoff_growth() {
+    let model = ModelParams::default();
+    let sys = lattice(18, 1.2, 0.05, 0.05, 1);
+    let c = compare_or_fail(&sys, &model, 2000, DumpSchedule::Log);
+    print_rows(&c);
+    println!("initial forces {:?}", c.initial_forces);
+    println!("growth rate {:?} / time unit", c.growth_rate(1e-14, 1e-4));
+    assert!(c.max_dx_until(100) < 1e-12, "{}", c.max_dx_until(100));
+    assert!(c.max_dx_until(2000) < 1e-9, "{}", c.max_dx_until(2000));
+    let last = c.rows.last().unwrap();
+    let rel = (last.ours.total() - last.lammps.total()).abs() / last.ours.total().abs();
+    assert!(rel < 1e-9, "energy differs by {rel:e}");
+}
+
+/// (c) The cruiser (a plain disc for LAMMPS; ours keeps the notch, which no disc
+/// reaches) pressed into the packing: body contacts and its motion agree too.
+#[test]
+fn cruiser_body_trajectory_matches_lammps() {
+    let model = ModelParams::default();
+    let sys = with_cruiser(lattice(26, 1.2, 0.05, 0.05, 2), 4.0);
+    let c = compare_or_fail(&sys, &model, 2000, DumpSchedule::Log);
+    print_rows(&c);
+    assert!(c.notch_dropped);
+    assert!(
+        c.rows.iter().all(|r| !r.notch_active && r.ours.notch == 0.0),
+        "a disc reached the notch: the comparison is void"
+    );
+    assert!(c.rows.iter().all(|r| r.ours.cruiser > 0.0));
+    let cdx = c.rows.iter().map(|r| r.cruiser_dx).fold(0.0, f64::max);
+    println!("cruiser max |dx| {cdx:e}, particles {:e}", c.max_dx_until(2000));
+    assert!(c.max_dx_until(100) < 1e-12, "{}", c.max_dx_until(100));
+    assert!(c.max_dx_until(2000) < 1e-9, "{}", c.max_dx_until(2000));
+    assert!(cdx < 1e-9, "{cdx}");
+}
