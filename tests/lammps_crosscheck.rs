@@ -152,3 +152,78 @@ fn cruiser_body_trajectory_matches_lammps() {
     assert!(c.max_dx_until(2000) < 1e-9, "{}", c.max_dx_until(2000));
     assert!(cdx < 1e-9, "{cdx}");
 }
+
+/// The exported input carries the model's coefficients; no gravity fix at `g = 0`.
+/// (Needs no `lmp`.)
+#[test]
+fn export_writes_model_coefficients() {
+    let sys = with_cruiser(lattice(26, 1.2, 0.05, 0.05, 2), 4.0);
+    let model = ModelParams::default();
+    let e = lammps::export(&sys, &model, 10, DumpSchedule::Every(5)).unwrap();
+    assert!(e.notch_dropped);
+    assert_eq!(e.types.len(), 3);
+    // small-large: k = 1/1.2^2, b = 0.5; large-cruiser: k = 1/(0.7 + 4)^2, undamped.
+    let k_sl = 1.0 / (1.2f64 * 1.2);
+    assert!(e.input.contains(&format!("pair_coeff 1 2 hooke {k_sl:e} 5e-1 ")));
+    let k_lc = 1.0 / (4.7f64 * 4.7);
+    assert!(e.input.contains(&format!("pair_coeff 2 3 hooke {k_lc:e} 0e0 ")));
+    // Walls: k = 2 eps_W / d^2 = 4 / 1.4^2 for the large discs.
+    let k_w = 4.0 / (1.4f64 * 1.4);
+    assert!(e.input.contains(&format!("wall/gran granular hooke {k_w:e} 0.0")));
+    assert!(e.input.contains("fix gravity all gravity 1e-3 vector 0 -1 0"));
+    assert!(e.input.contains("set type 3 mass 6.4e1"));
+    let no_g = ModelParams {
+        gravity: 0.0,
+        ..Default::default()
+    };
+    let e = lammps::export(&sys, &no_g, 10, DumpSchedule::Every(5)).unwrap();
+    assert!(!e.input.contains("gravity"));
+    assert_eq!(e.ids.len(), sys.particles.len());
+}
+
+/// The measurement of validation/lammps/README.md: the paper-size packing (4096
+/// discs, `L = 75.6`, jittered lattice of pitch `L / 64`) under gravity, 10^5
+/// steps, our engine against LAMMPS; then the same with the paper's cruiser
+/// (`R = 0.1 L`, at `(-0.2 L, 0)` heading +x), 10^4 steps. Writes CSVs next to
+/// the README.
+#[test]
+#[ignore = "paper-size measurement (minutes); run with --ignored --nocapture"]
+fn lammps_divergence_paper_size_scene() {
+    let out = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("validation/lammps");
+    std::fs::create_dir_all(&out).unwrap();
+    let model = ModelParams::default();
+    let side = 75.6;
+    let sys = lattice(64, side / 64.0, 0.05, 0.05, 7);
+    let c = compare_or_fail(&sys, &model, 100_000, DumpSchedule::Log);
+    print_rows(&c);
+    println!("initial forces {:?}", c.initial_forces);
+    for (lo, hi) in [(1e-14, 1e-4), (1e-12, 1e-6)] {
+        println!(
+            "growth rate over max|dx| in [{lo:e}, {hi:e}]: {:?} / time unit",
+            c.growth_rate(lo, hi)
+        );
+    }
+    std::fs::write(out.join("no_cruiser.csv"), c.to_csv()).unwrap();
+
+    let mut sys = lattice(64, side / 64.0, 0.05, 0.05, 7);
+    let r = 0.1 * side;
+    let c0 = [-0.2 * side, 0.0];
+    let cr = Cruiser::new(c0, r, [1.0, 0.0], Notch::default());
+    let (xs, ys) = (sys.particles.x.clone(), sys.particles.y.clone());
+    sys.particles.retain(|i| {
+        let dist = (xs[i] - c0[0]).hypot(ys[i] - c0[1]);
+        let (u, w) = cr.frame([xs[i], ys[i]]);
+        dist >= r + 0.3 && !(u > 0.0 && w.abs() < 3.0 && dist < r + 4.0)
+    });
+    sys.cruiser = Some(cr);
+    let c = compare_or_fail(&sys, &model, 10_000, DumpSchedule::Log);
+    print_rows(&c);
+    println!("cruiser scene initial forces {:?}", c.initial_forces);
+    for r in &c.rows {
+        println!(
+            "{:6} cruiser |dx| {:10.3e}  notch active {}",
+            r.step, r.cruiser_dx, r.notch_active
+        );
+    }
+    std::fs::write(out.join("cruiser.csv"), c.to_csv()).unwrap();
+}
