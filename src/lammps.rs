@@ -239,7 +239,10 @@ pub fn export(
     let _ = writeln!(data, "LAMMPS data file written by cruiser::lammps\n");
     let _ = writeln!(data, "{natoms} atoms\n{ntypes} atom types\n");
     let (lo, hi) = (num(-half - margin), num(half + margin));
-    let _ = writeln!(data, "{lo} {hi} xlo xhi\n{lo} {hi} ylo yhi\n-0.5 0.5 zlo zhi\n");
+    let _ = writeln!(
+        data,
+        "{lo} {hi} xlo xhi\n{lo} {hi} ylo yhi\n-0.5 0.5 zlo zhi\n"
+    );
     let _ = writeln!(data, "Atoms # sphere\n");
     for (k, &i) in order.iter().enumerate() {
         let t = keys[&(p.d[i].to_bits(), p.m[i].to_bits())];
@@ -342,7 +345,11 @@ pub fn export(
         }
     }
     if model.gravity != 0.0 {
-        let _ = writeln!(s, "fix gravity all gravity {} vector 0 -1 0", num(model.gravity));
+        let _ = writeln!(
+            s,
+            "fix gravity all gravity {} vector 0 -1 0",
+            num(model.gravity)
+        );
     }
     let _ = writeln!(s, "fix nve all nve/sphere disc\nfix e2d all enforce2d");
     let _ = writeln!(s, "timestep {}", num(model.dt));
@@ -744,7 +751,21 @@ pub fn compare(
     steps: u64,
     schedule: DumpSchedule,
 ) -> Result<Comparison, LammpsError> {
-    let lr = run(sys, model, steps, schedule)?;
+    compare_with(sys, model, model, steps, schedule)
+}
+
+/// As [`compare`], but LAMMPS runs `lammps_model` while we run `model`: measures
+/// how large a trajectory difference a given model discrepancy makes (the
+/// sensitivity that justifies a tolerance). Energies of both are evaluated with
+/// `model`.
+pub fn compare_with(
+    sys: &System,
+    model: &ModelParams,
+    lammps_model: &ModelParams,
+    steps: u64,
+    schedule: DumpSchedule,
+) -> Result<Comparison, LammpsError> {
+    let lr = run(sys, lammps_model, steps, schedule)?;
     let initial_forces = force_agreement(&lr, sys, model, &lr.frames[0]);
     let mut sim = Simulation::new(sys.clone(), model.clone(), Box::new(VerletList::new(0.3)));
     let order = sys.particles.order_by_id();

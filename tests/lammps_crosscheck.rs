@@ -36,7 +36,10 @@ fn lattice(nx: usize, a: f64, jitter: f64, v: f64, seed: u64) -> System {
             };
             let x = -0.5 * side + (ix as f64 + 0.5) * a + jitter * rng.random_range(-1.0..1.0);
             let y = -0.5 * side + (iy as f64 + 0.5) * a + jitter * rng.random_range(-1.0..1.0);
-            let vel = [v * rng.random_range(-1.0..1.0), v * rng.random_range(-1.0..1.0)];
+            let vel = [
+                v * rng.random_range(-1.0..1.0),
+                v * rng.random_range(-1.0..1.0),
+            ];
             p.push(id, d, disc_mass(d), [x, y], vel);
             id += 1;
         }
@@ -94,7 +97,10 @@ fn initial_forces_match_breakdown_to_roundoff() {
     let model = ModelParams::default();
     for (name, sys) in [
         ("lattice", lattice(18, 1.2, 0.05, 0.05, 1)),
-        ("cruiser", with_cruiser(lattice(26, 1.2, 0.05, 0.05, 2), 4.0)),
+        (
+            "cruiser",
+            with_cruiser(lattice(26, 1.2, 0.05, 0.05, 2), 4.0),
+        ),
     ] {
         let run = lammps::run(&sys, &model, 0, DumpSchedule::Every(1))
             .unwrap_or_else(|e| panic!("LAMMPS cross-check: {e}"));
@@ -104,7 +110,10 @@ fn initial_forces_match_breakdown_to_roundoff() {
         let b = lammps::our_breakdown(&sys, &model);
         let contacts = b.pair.iter().filter(|f| f[0] != 0.0 || f[1] != 0.0).count();
         println!("{name}: {a:?}, {contacts} discs with pair forces");
-        assert!(contacts > sys.particles.len() / 2, "scene has too few contacts");
+        assert!(
+            contacts > sys.particles.len() / 2,
+            "scene has too few contacts"
+        );
         if sys.cruiser.is_some() {
             assert!(b.energies.cruiser > 0.0, "no disc touches the cruiser body");
             assert!(a.cruiser_abs <= 1e-12 * a.max_force, "{a:?}");
@@ -132,6 +141,25 @@ fn trajectory_matches_lammps_to_roundoff_growth() {
     assert!(rel < 1e-9, "energy differs by {rel:e}");
 }
 
+/// The tolerance of the trajectory tests has teeth: LAMMPS run with the damping
+/// `b` off by one part in 10^6 leaves a trajectory difference far above 1e-9
+/// after the same 2000 steps.
+#[test]
+fn crosscheck_detects_a_one_ppm_damping_error() {
+    let model = ModelParams::default();
+    let off = ModelParams {
+        damping: model.damping * (1.0 + 1e-6),
+        ..Default::default()
+    };
+    let sys = lattice(18, 1.2, 0.05, 0.05, 1);
+    let c = lammps::compare_with(&sys, &model, &off, 2000, DumpSchedule::Every(500))
+        .unwrap_or_else(|e| panic!("LAMMPS cross-check: {e}"));
+    for r in &c.rows {
+        println!("{:6} {:10.3e}", r.step, r.max_dx);
+    }
+    assert!(c.max_dx_until(2000) > 1e-7, "{}", c.max_dx_until(2000));
+}
+
 /// (c) The cruiser (a plain disc for LAMMPS; ours keeps the notch, which no disc
 /// reaches) pressed into the packing: body contacts and its motion agree too.
 #[test]
@@ -142,12 +170,17 @@ fn cruiser_body_trajectory_matches_lammps() {
     print_rows(&c);
     assert!(c.notch_dropped);
     assert!(
-        c.rows.iter().all(|r| !r.notch_active && r.ours.notch == 0.0),
+        c.rows
+            .iter()
+            .all(|r| !r.notch_active && r.ours.notch == 0.0),
         "a disc reached the notch: the comparison is void"
     );
     assert!(c.rows.iter().all(|r| r.ours.cruiser > 0.0));
     let cdx = c.rows.iter().map(|r| r.cruiser_dx).fold(0.0, f64::max);
-    println!("cruiser max |dx| {cdx:e}, particles {:e}", c.max_dx_until(2000));
+    println!(
+        "cruiser max |dx| {cdx:e}, particles {:e}",
+        c.max_dx_until(2000)
+    );
     assert!(c.max_dx_until(100) < 1e-12, "{}", c.max_dx_until(100));
     assert!(c.max_dx_until(2000) < 1e-9, "{}", c.max_dx_until(2000));
     assert!(cdx < 1e-9, "{cdx}");
@@ -164,13 +197,21 @@ fn export_writes_model_coefficients() {
     assert_eq!(e.types.len(), 3);
     // small-large: k = 1/1.2^2, b = 0.5; large-cruiser: k = 1/(0.7 + 4)^2, undamped.
     let k_sl = 1.0 / (1.2f64 * 1.2);
-    assert!(e.input.contains(&format!("pair_coeff 1 2 hooke {k_sl:e} 5e-1 ")));
+    assert!(e
+        .input
+        .contains(&format!("pair_coeff 1 2 hooke {k_sl:e} 5e-1 ")));
     let k_lc = 1.0 / (4.7f64 * 4.7);
-    assert!(e.input.contains(&format!("pair_coeff 2 3 hooke {k_lc:e} 0e0 ")));
+    assert!(e
+        .input
+        .contains(&format!("pair_coeff 2 3 hooke {k_lc:e} 0e0 ")));
     // Walls: k = 2 eps_W / d^2 = 4 / 1.4^2 for the large discs.
     let k_w = 4.0 / (1.4f64 * 1.4);
-    assert!(e.input.contains(&format!("wall/gran granular hooke {k_w:e} 0.0")));
-    assert!(e.input.contains("fix gravity all gravity 1e-3 vector 0 -1 0"));
+    assert!(e
+        .input
+        .contains(&format!("wall/gran granular hooke {k_w:e} 0.0")));
+    assert!(e
+        .input
+        .contains("fix gravity all gravity 1e-3 vector 0 -1 0"));
     assert!(e.input.contains("set type 3 mass 6.4e1"));
     let no_g = ModelParams {
         gravity: 0.0,
