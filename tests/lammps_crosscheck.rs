@@ -109,7 +109,10 @@ fn initial_forces_match_breakdown_to_roundoff() {
         let a = lammps::force_agreement(&run, &sys, &model, &run.frames[0]);
         let b = lammps::our_breakdown(&sys, &model);
         let contacts = b.pair.iter().filter(|f| f[0] != 0.0 || f[1] != 0.0).count();
-        println!("{name}: {a:?}, {contacts} discs with pair forces");
+        println!(
+            "{name}: {} discs, {a:?}, {contacts} discs with pair forces",
+            sys.particles.len()
+        );
         assert!(
             contacts > sys.particles.len() / 2,
             "scene has too few contacts"
