@@ -10,13 +10,18 @@
 //! - [`forces`]: the one loop applying the laws to contact candidates
 //! - [`detection`]: contact-detection backends (native, brute force, rapier)
 //! - [`simulation`]: the velocity-Verlet time step and health checks
+//! - [`lammps`]: export to LAMMPS, run `lmp` and compare trajectories
 //! - [`state_io`]: state files (CSV)
 //! - [`scenario`]: scenario files (TOML) into validated parameters
+//! - [`protocol`]: preparation, ejections, relaxation, the ensemble runner
+//! - [`lammps`]: export to LAMMPS and the independent cross-check
+//! - [`output`], [`plots`]: atomic file output and SVG figures
 
 pub mod contact_laws;
 pub mod cruiser;
 pub mod detection;
 pub mod forces;
+pub mod lammps;
 pub mod output;
 pub mod params;
 pub mod particles;
