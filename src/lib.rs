@@ -15,6 +15,7 @@
 //! - [`scenario`]: scenario files (TOML) into validated parameters
 //! - [`protocol`]: preparation, ejections, relaxation, the ensemble runner
 //! - [`lammps`]: export to LAMMPS and the independent cross-check
+//! - [`phases`]: phase I/II/III detection of one ejection
 //! - [`output`], [`plots`]: atomic file output and SVG figures
 
 pub mod contact_laws;
@@ -25,6 +26,7 @@ pub mod lammps;
 pub mod output;
 pub mod params;
 pub mod particles;
+pub mod phases;
 pub mod plots;
 pub mod protocol;
 pub mod scenario;

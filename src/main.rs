@@ -274,7 +274,7 @@ fn finish(sc: &Scenario, out: &Path) -> Result<String> {
                         "{}: config {}, delta {d}, ejection {} (n = {})",
                         sc.name, r.configuration, r.ejection, r.ejected
                     ),
-                    None,
+                    Some([r.phase_i_end, r.phase_ii_end]),
                     &pd.join(format!("series_delta{d}.svg")),
                 )
                 .map_err(|e| anyhow::anyhow!("plot: {e}"))?;

@@ -268,6 +268,8 @@ pub struct OutputSpec {
     pub dir: String,
     /// Time-series stride in steps.
     pub series_stride: u64,
+    /// **(choice)** How the end of phase I is found; see [`crate::phases`].
+    pub phase_rule: crate::phases::PhaseRule,
 }
 
 impl Default for OutputSpec {
@@ -275,6 +277,7 @@ impl Default for OutputSpec {
         Self {
             dir: String::new(),
             series_stride: 100,
+            phase_rule: crate::phases::PhaseRule::Force,
         }
     }
 }

@@ -10,6 +10,7 @@
 use super::{ejection, relax, simulation, ProtocolError};
 use crate::contact_laws;
 use crate::output::atomic_write;
+use crate::phases::{self, Sample};
 use crate::scenario::Scenario;
 use crate::simulation::Simulation;
 use crate::state_io;
@@ -42,17 +43,26 @@ pub struct EjectionSummary {
     pub eta: f64,
     /// Peak velocity along `e` during the relaxation.
     pub peak_velocity: f64,
+    /// Time of the peak velocity (since the shift).
+    pub peak_time: f64,
+    /// End of phase I by the scene's `output.phase_rule` (see [`crate::phases`]).
+    pub phase_i_end: f64,
+    /// End of phase I by the contact rule: no ejected particle touches the cruiser.
+    pub phase_i_end_contact: f64,
+    /// End of phase II: the velocity along `e` first drops to zero or below.
+    pub phase_ii_end: f64,
+    /// Displacement gained in phases I, II, III.
+    pub gained: [f64; 3],
 }
 
 /// Column names of the summary CSV (documented in the README).
-pub const SUMMARY_HEADER: &str =
-    "configuration,delta,ejection,ejected,displacement,step_displacement,relax_time,relax_steps,converged,eta,peak_velocity";
+pub const SUMMARY_HEADER: &str = "configuration,delta,ejection,ejected,displacement,step_displacement,relax_time,relax_steps,converged,eta,peak_velocity,peak_time,phase_i_end,phase_i_end_contact,phase_ii_end,gained_i,gained_ii,gained_iii";
 
 impl EjectionSummary {
     /// One CSV row (no newline).
     pub fn csv_row(&self) -> String {
         format!(
-            "{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             self.configuration,
             self.delta,
             self.ejection,
@@ -63,28 +73,41 @@ impl EjectionSummary {
             self.relax_steps,
             self.converged,
             self.eta,
-            self.peak_velocity
+            self.peak_velocity,
+            self.peak_time,
+            self.phase_i_end,
+            self.phase_i_end_contact,
+            self.phase_ii_end,
+            self.gained[0],
+            self.gained[1],
+            self.gained[2]
         )
     }
 
     /// Parse a row written by [`EjectionSummary::csv_row`].
     pub fn parse(row: &str) -> Option<Self> {
         let f: Vec<&str> = row.trim().split(',').collect();
-        if f.len() != 11 {
+        if f.len() != 18 {
             return None;
         }
+        let x = |k: usize| f[k].parse::<f64>().ok();
         Some(Self {
             configuration: f[0].parse().ok()?,
-            delta: f[1].parse().ok()?,
+            delta: x(1)?,
             ejection: f[2].parse().ok()?,
             ejected: f[3].parse().ok()?,
-            displacement: f[4].parse().ok()?,
-            step_displacement: f[5].parse().ok()?,
-            relax_time: f[6].parse().ok()?,
+            displacement: x(4)?,
+            step_displacement: x(5)?,
+            relax_time: x(6)?,
             relax_steps: f[7].parse().ok()?,
             converged: f[8].parse().ok()?,
-            eta: f[9].parse().ok()?,
-            peak_velocity: f[10].parse().ok()?,
+            eta: x(9)?,
+            peak_velocity: x(10)?,
+            peak_time: x(11)?,
+            phase_i_end: x(12)?,
+            phase_i_end_contact: x(13)?,
+            phase_ii_end: x(14)?,
+            gained: [x(15)?, x(16)?, x(17)?],
         })
     }
 }
@@ -116,7 +139,13 @@ pub fn touches_cruiser(sys: &System, i: usize) -> bool {
 }
 
 /// One time-series row.
-fn series_row(sim: &mut Simulation, t0: f64, x0: [f64; 2], ejected: &[usize], out: &mut String) {
+fn series_row(
+    sim: &mut Simulation,
+    t0: f64,
+    x0: [f64; 2],
+    ejected: &[usize],
+    out: &mut String,
+) -> Sample {
     let e = sim.energies();
     let sys = &sim.sys;
     let c = sys.cruiser.as_ref().expect("a run has a cruiser");
@@ -150,6 +179,13 @@ fn series_row(sim: &mut Simulation, t0: f64, x0: [f64; 2], ejected: &[usize], ou
         touching,
         ej
     );
+    Sample {
+        t: sys.time - t0,
+        velocity: along(c.vel),
+        displacement: along(disp),
+        ejected_touching: ej,
+        force: along(c.force),
+    }
 }
 
 /// Directory name of a run.
@@ -221,12 +257,9 @@ pub fn run(
         let mut series = String::with_capacity(1 << 16);
         series.push_str(SERIES_HEADER);
         series.push('\n');
-        let mut peak = f64::NEG_INFINITY;
+        let mut samples = Vec::new();
         let rep = relax::relax(&mut sim, &settings, &mut |s, k| {
-            series_row(s, t0, x0, &ejected_idx, &mut series);
-            if let Some(c) = &s.sys.cruiser {
-                peak = peak.max(c.vel[0] * heading[0] + c.vel[1] * heading[1]);
-            }
+            samples.push(series_row(s, t0, x0, &ejected_idx, &mut series));
             progress(n, k);
         });
         let rep = match rep {
@@ -246,6 +279,8 @@ pub fn run(
         };
         sys = sim.sys;
         let disp = along(sys.cruiser.as_ref().map(|c| c.pos).unwrap_or(x0));
+        let ph = phases::detect(&samples, sc.output.phase_rule)
+            .expect("the relaxation observes at least step 0");
         let summary = EjectionSummary {
             configuration,
             delta,
@@ -257,7 +292,12 @@ pub fn run(
             relax_steps: rep.steps,
             converged: rep.converged,
             eta: rep.eta,
-            peak_velocity: peak,
+            peak_velocity: ph.peak_velocity,
+            peak_time: ph.peak_time,
+            phase_i_end: ph.end_i,
+            phase_i_end_contact: ph.end_i_contact,
+            phase_ii_end: ph.end_ii,
+            gained: ph.gained,
         };
         let sf = dir.join(format!("series_{n:03}.csv"));
         atomic_write(&sf, series.as_bytes()).map_err(|e| io_err(&sf, e))?;
