@@ -22,6 +22,7 @@ pub mod contact_laws;
 pub mod cruiser;
 pub mod detection;
 pub mod forces;
+pub mod friction;
 pub mod lammps;
 pub mod output;
 pub mod params;
