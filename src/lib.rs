@@ -18,6 +18,7 @@
 //! - [`phases`]: phase I/II/III detection of one ejection
 //! - [`output`], [`plots`]: atomic file output and SVG figures
 
+pub mod contact_history;
 pub mod contact_laws;
 pub mod cruiser;
 pub mod detection;
