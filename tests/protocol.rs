@@ -1,0 +1,479 @@
+//! Protocol-layer tests (MODEL.md, Protocol): preparation (removed count, no
+//! overlap after FIRE, force balance after settling), the relaxation time limit,
+//! resumable and thread-/shard-independent campaigns, the forward step of one
+//! ejection, refusal of a mixed output directory, and the `scenario` CLI.
+//!
+//! Scenes are small (600 discs, see `common_protocol::scene`); prepared
+//! configurations are computed once per process and copied into each test's
+//! output directory as the campaign's own `prepared/` cache.
+
+mod common_protocol;
+
+use common_protocol::*;
+use cruiser::detection::{BruteForce, Detector};
+use cruiser::forces::{accumulate, Breakdown, Candidates, LawContext};
+use cruiser::protocol::campaign::{self, RunId, Shard};
+use cruiser::protocol::{config_rng, fire, placement, run as runmod, simulation};
+use cruiser::scenario::Scenario;
+use cruiser::state_io;
+use cruiser::system::System;
+use std::f64::consts::PI;
+use std::process::Command;
+
+// ---------------------------------------------------------------- preparation
+
+/// Expected number of centres within `R` of the cruiser: each species is uniform
+/// on the square `|x|, |y| < L/2 - d/2` (placement keeps a radius off the walls),
+/// so `E[removed] = sum_k N_k pi R^2 / (L - d_k)^2` when the disc is inside that
+/// square; the variance is that of a sum of binomials.
+fn expected_removed(sc: &Scenario) -> (f64, f64) {
+    let l = sc.packing.box_side();
+    let r = sc.cruiser.radius_fraction * l;
+    let mut mean = 0.0;
+    let mut var = 0.0;
+    for (n, d) in [
+        (sc.packing.n_small, sc.packing.d_small),
+        (sc.packing.n_large, sc.packing.d_large),
+    ] {
+        let p = PI * r * r / ((l - d) * (l - d));
+        mean += n as f64 * p;
+        var += n as f64 * p * (1.0 - p);
+    }
+    (mean, var)
+}
+
+#[test]
+fn removed_count_matches_the_covered_area() {
+    for sc in [scene(), Scenario::default()] {
+        let l = sc.packing.box_side();
+        let r = sc.cruiser.radius_fraction * l;
+        let n = (sc.packing.n_small + sc.packing.n_large) as f64;
+        let naive = n * PI * r * r / (l * l);
+        let (mean, var) = expected_removed(&sc);
+        let k = 40;
+        let mut total = 0usize;
+        for c in 0..k {
+            let mut rng = config_rng(sc.seed, c);
+            let mut sys = placement::random_packing(&sc.packing, &mut rng);
+            let before = sys.particles.len();
+            let cr = sc.cruiser.build(l);
+            let removed = placement::insert_cruiser(&mut sys, cr.clone());
+            assert_eq!(before - sys.particles.len(), removed);
+            // Every survivor is at least R from the centre.
+            for i in 0..sys.particles.len() {
+                let dr = (sys.particles.x[i] - cr.pos[0]).hypot(sys.particles.y[i] - cr.pos[1]);
+                assert!(dr >= cr.radius, "particle {i} left inside the cruiser");
+            }
+            // A single configuration is within 5 sigma.
+            assert!(
+                (removed as f64 - mean).abs() < 5.0 * var.sqrt() + 1.0,
+                "config {c}: removed {removed}, expected {mean:.1}"
+            );
+            total += removed;
+        }
+        let got = total as f64 / k as f64;
+        let sigma_mean = (var / k as f64).sqrt();
+        eprintln!(
+            "{}: mean removed {got:.2} over {k} configurations; expected {mean:.2} +- {sigma_mean:.2} (N pi R^2/L^2 = {naive:.2})",
+            sc.name
+        );
+        assert!((got - mean).abs() < 4.0 * sigma_mean, "{got} vs {mean}");
+        // And near the spec's N pi R^2 / L^2 (differs only by the wall margin).
+        assert!((got / naive - 1.0).abs() < 0.12, "{got} vs {naive}");
+    }
+    // The prepared configurations report the same counts as a fresh insertion.
+    let sc = scene();
+    for c in 0..CACHED_CONFIGS {
+        let rep = prep_report(prepared_cache(), c);
+        let mut rng = config_rng(sc.seed, c);
+        let mut sys = placement::random_packing(&sc.packing, &mut rng);
+        let cr = sc.cruiser.build(sys.sim_box.side);
+        let removed = placement::insert_cruiser(&mut sys, cr);
+        assert_eq!(rep["removed"], removed.to_string(), "config {c}");
+        assert_eq!(rep["particles"], sys.particles.len().to_string());
+    }
+}
+
+/// Point-to-segment distance in the plane.
+fn seg_dist(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let ab = [b[0] - a[0], b[1] - a[1]];
+    let ap = [p[0] - a[0], p[1] - a[1]];
+    let t = ((ap[0] * ab[0] + ap[1] * ab[1]) / (ab[0] * ab[0] + ab[1] * ab[1])).clamp(0.0, 1.0);
+    (ap[0] - t * ab[0]).hypot(ap[1] - t * ab[1])
+}
+
+/// Largest relative overlaps (pairs, box walls, cruiser) by brute force and plain
+/// geometry, MODEL.md's channel rule written out in the cruiser frame.
+fn brute_overlaps(sys: &System) -> (f64, f64, f64) {
+    let p = &sys.particles;
+    let n = p.len();
+    let half = 0.5 * sys.sim_box.side;
+    let (mut pair, mut wall, mut cru) = (0.0f64, 0.0f64, 0.0f64);
+    for i in 0..n {
+        for j in i + 1..n {
+            let dij = 0.5 * (p.d[i] + p.d[j]);
+            let r = (p.x[i] - p.x[j]).hypot(p.y[i] - p.y[j]);
+            pair = pair.max((dij - r) / dij);
+        }
+        for h in [half + p.x[i], half - p.x[i], half + p.y[i], half - p.y[i]] {
+            wall = wall.max((p.d[i] - 2.0 * h) / p.d[i]);
+        }
+        if let Some(c) = &sys.cruiser {
+            let (e, r) = (c.heading, c.radius);
+            let (dx, dy) = (p.x[i] - c.pos[0], p.y[i] - c.pos[1]);
+            let u = dx * e[0] + dy * e[1];
+            let w = -dx * e[1] + dy * e[0];
+            let (hw, dp) = (0.5 * c.notch.width, c.notch.depth);
+            if w.abs() < hw && u > r - dp {
+                let u1 = (r * r - hw * hw).sqrt();
+                let h = seg_dist([u, w], [r - dp, -hw], [r - dp, hw])
+                    .min(seg_dist([u, w], [r - dp, hw], [u1, hw]))
+                    .min(seg_dist([u, w], [r - dp, -hw], [u1, -hw]));
+                cru = cru.max((p.d[i] - 2.0 * h) / p.d[i]);
+            } else {
+                let dic = 0.5 * p.d[i] + r;
+                cru = cru.max((dic - dx.hypot(dy)) / dic);
+            }
+        }
+    }
+    (pair, wall, cru)
+}
+
+#[test]
+fn no_overlap_left_after_fire() {
+    // Steps 1-3 of `prepare`, replayed with the public pieces; the replay is
+    // checked against the cache's report (same FIRE step count), then the FIRE
+    // state is checked by brute force over all pairs, walls and the cruiser.
+    let sc = scene();
+    let tol = sc.fire.overlap_tolerance;
+    for c in [0, 1] {
+        let mut rng = config_rng(sc.seed, c);
+        let mut sys = placement::random_packing(&sc.packing, &mut rng);
+        let (pair0, _, _) = brute_overlaps(&sys);
+        let mut cr = sc.cruiser.build(sys.sim_box.side);
+        cr.fixed = true;
+        let start = cr.pos;
+        placement::insert_cruiser(&mut sys, cr);
+        let mut fs = sc.clone();
+        fs.model.gravity = 0.0;
+        fs.model.damping = 0.0;
+        let mut sim = simulation(&fs, sys).unwrap();
+        let rep = fire::minimise(&mut sim, &sc.fire);
+        assert!(rep.converged, "config {c}: {rep:?}");
+        let cached = prep_report(prepared_cache(), c);
+        assert_eq!(cached["fire_steps"], rep.steps.to_string(), "replay differs from prepare");
+        let (pair, wall, cru) = brute_overlaps(&sim.sys);
+        eprintln!(
+            "config {c}: FIRE {} steps; largest relative overlap before {pair0:.3}, after: pair {pair:.2e}, wall {wall:.2e}, cruiser {cru:.2e} (tolerance {tol:.0e})",
+            rep.steps
+        );
+        assert!(pair0 > 0.5, "the random placement should overlap heavily");
+        assert!(pair <= tol && wall <= tol && cru <= tol, "{pair} {wall} {cru}");
+        assert!((rep.max_overlap - pair.max(wall).max(cru)).abs() <= 1e-12);
+        let cr = sim.sys.cruiser.as_ref().unwrap();
+        assert_eq!(cr.pos, start, "the cruiser is held during overlap removal");
+        assert!(sim.sys.particles.vx.iter().chain(&sim.sys.particles.vy).all(|&v| v == 0.0));
+    }
+}
+
+#[test]
+fn settled_packing_is_in_force_balance() {
+    // Floor force on the particles (image law, computed directly) = total weight
+    // of particles and cruiser, within 1e-3 relative; the side walls cancel; the
+    // ceiling carries nothing. Cross-checked with forces::Breakdown (brute force).
+    let sc = scene();
+    let eps_w = sc.model.eps_wall();
+    let g = sc.model.gravity;
+    for c in 0..CACHED_CONFIGS {
+        let rep = prep_report(prepared_cache(), c);
+        assert_eq!(rep["relax_converged"], "true", "config {c} did not settle");
+        let sys = state_io::read(&prepared_cache().join(format!("prepared/config_{c:03}.csv")))
+            .unwrap();
+        let p = &sys.particles;
+        let half = 0.5 * sys.sim_box.side;
+        let (mut floor, mut ceiling, mut sides) = (0.0, 0.0, 0.0);
+        for i in 0..p.len() {
+            let k = eps_w / (p.d[i] * p.d[i]);
+            let push = |h: f64| k * (p.d[i] - 2.0 * h).max(0.0);
+            floor += push(p.y[i] + half);
+            ceiling += push(half - p.y[i]);
+            sides += push(p.x[i] + half) - push(half - p.x[i]);
+        }
+        let cr = sys.cruiser.as_ref().unwrap();
+        let weight = g * (p.m.iter().sum::<f64>() + cr.mass);
+        let err = (floor - weight).abs() / weight;
+        eprintln!(
+            "config {c}: floor force {floor:.6}, weight {weight:.6}, relative error {err:.2e}; side-wall net {sides:.2e}, ceiling {ceiling:.2e}; settled in {} steps",
+            rep["relax_steps"]
+        );
+        assert!(err < 1e-3, "config {c}: floor {floor} vs weight {weight}");
+        assert!(sides.abs() < 1e-3 * weight);
+        assert_eq!(ceiling, 0.0);
+
+        let mut det = BruteForce::default();
+        let mut cand = Candidates::default();
+        det.update(&sys, &mut cand);
+        let mut b = Breakdown::new(p.len());
+        accumulate(&sys, &cand, &LawContext::new(&sc.model), &mut b);
+        let wall_y: f64 = b.wall.iter().map(|f| f[1]).sum();
+        assert!((wall_y - floor).abs() <= 1e-9 * floor, "{wall_y} vs {floor}");
+    }
+}
+
+// ------------------------------------------------------------- relaxation limit
+
+#[test]
+fn relaxation_time_limit_is_reported() {
+    let mut sc = scene();
+    sc.protocol.max_time = 2.0 * sc.protocol.check_interval; // 10000 steps
+    sc.validate().unwrap();
+    let limit = (sc.protocol.max_time / sc.model.dt).round() as u64;
+
+    // Preparation: the settling stops at the limit and says so.
+    let t = tempfile::tempdir().unwrap();
+    campaign::prepared(&sc, 0, t.path(), &indicatif::ProgressBar::hidden()).unwrap();
+    let rep = prep_report(t.path(), 0);
+    assert_eq!(rep["relax_converged"], "false");
+    assert_eq!(rep["relax_steps"], limit.to_string());
+    let eta: f64 = rep["relax_eta"].parse().unwrap();
+    assert!(eta.is_finite() && eta >= sc.protocol.tolerance, "{eta}");
+
+    // An ejection: the summary row, summary.csv and SUMMARY text say so.
+    let t = dir_with_cache();
+    sc.protocol.deltas = vec![0.5];
+    sc.protocol.ejections = 1;
+    let rows = run(&sc, t.path(), 1, None).unwrap();
+    assert_eq!(rows.len(), 1);
+    let r = &rows[0];
+    assert!(!r.converged);
+    assert_eq!(r.relax_steps, limit);
+    assert!((r.relax_time - sc.protocol.max_time).abs() < 1e-6);
+    assert!(r.eta >= sc.protocol.tolerance);
+    let agg = aggregate_files(&sc, t.path());
+    let summary = text(t.path(), "summary.csv");
+    let row = summary.lines().nth(1).unwrap();
+    let header: Vec<&str> = summary.lines().next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "converged").unwrap();
+    assert_eq!(row.split(',').nth(col), Some("false"), "{row}");
+    let st = campaign::summary_text(&sc, &agg);
+    assert!(st.contains("1 relaxation(s) hit the time limit"), "{st}");
+}
+
+// --------------------------------------------------------------------- resume
+
+#[test]
+fn resumed_campaign_is_bit_identical() {
+    let sc = scene();
+    let a = reference();
+    let a_runs = files(a, "runs");
+    let a_summary = text(a, "summary.csv");
+    assert_eq!(a_summary.lines().count(), 1 + 2 * 3);
+
+    let b = dir_with_cache();
+    let b = b.path();
+    // A run killed after its first ejection...
+    let mut one = sc.clone();
+    one.protocol.ejections = 1;
+    run(&one, b, 2, None).unwrap();
+    // ...resumed, and killed again after ejection 2...
+    let mut two = sc.clone();
+    two.protocol.ejections = 2;
+    run(&two, b, 2, None).unwrap();
+    // ...this time between writes of ejection 3: its series and state are on disk
+    // (here stale garbage, which must not be trusted), its summary row is not.
+    for d in &sc.protocol.deltas {
+        let rd = runmod::run_dir(b, 0, *d);
+        assert!(rd.join("ejection_002.csv").exists() && rd.join("state_002.csv").exists());
+        assert!(!rd.join("state_001.csv").exists(), "only the latest state is kept");
+        std::fs::copy(rd.join("state_002.csv"), rd.join("state_003.csv")).unwrap();
+        std::fs::write(rd.join("series_003.csv"), "t,force_e\n0,").unwrap();
+    }
+    let rows = run(&sc, b, 2, None).unwrap();
+    assert_eq!(rows.len(), 6);
+    aggregate_files(&sc, b);
+    assert_eq!(text(b, "summary.csv"), a_summary);
+    assert_same_files(&a_runs, &files(b, "runs"), "resumed after kills");
+
+    // A completed run whose last summary row is deleted: rerun, identical again.
+    let rd = runmod::run_dir(b, 0, 3.5);
+    std::fs::remove_file(rd.join("ejection_003.csv")).unwrap();
+    let agg = campaign::aggregate(&sc, b);
+    assert_eq!(agg.incomplete.len(), 1);
+    run(&sc, b, 2, None).expect("rerun after losing the last summary row");
+    aggregate_files(&sc, b);
+    assert_eq!(text(b, "summary.csv"), a_summary);
+    assert_same_files(&a_runs, &files(b, "runs"), "rerun after deleting ejection_003");
+}
+
+#[test]
+fn thread_count_does_not_change_results() {
+    let sc = scene();
+    let a = reference(); // two threads
+    let t = dir_with_cache();
+    run(&sc, t.path(), 1, None).unwrap();
+    aggregate_files(&sc, t.path());
+    for f in ["summary.csv", "ensemble.csv"] {
+        assert_eq!(text(t.path(), f), text(a, f), "{f}");
+    }
+    assert_same_files(&files(a, "runs"), &files(t.path(), "runs"), "threads 1 vs 2");
+}
+
+#[test]
+fn shards_aggregate_to_the_unsharded_result_and_missing_runs_are_listed() {
+    let sc = scene();
+    let a = reference();
+    let t = dir_with_cache();
+    let s = t.path();
+    run(&sc, s, 1, Some("0/2".parse::<Shard>().unwrap())).unwrap();
+    let agg = campaign::aggregate(&sc, s);
+    // Runs in order (c0, 0.5), (c0, 3.5): shard 0/2 did the first only.
+    assert_eq!(
+        agg.incomplete,
+        vec![(
+            RunId {
+                configuration: 0,
+                delta: 3.5
+            },
+            0
+        )]
+    );
+    assert_eq!(agg.rows.len(), 3);
+    let st = campaign::summary_text(&sc, &agg);
+    assert!(st.contains("incomplete runs") && st.contains("config 0 delta 3.5: 0 of 3"), "{st}");
+
+    run(&sc, s, 1, Some("1/2".parse::<Shard>().unwrap())).unwrap();
+    let agg = aggregate_files(&sc, s);
+    assert!(agg.incomplete.is_empty());
+    for f in ["summary.csv", "ensemble.csv"] {
+        assert_eq!(text(s, f), text(a, f), "{f}");
+    }
+    assert_same_files(&files(a, "runs"), &files(s, "runs"), "shards vs unsharded");
+}
+
+// ------------------------------------------------------------ forward motion
+
+#[test]
+fn one_ejection_moves_the_cruiser_forward() {
+    // Every cached configuration, one ejection at delta = 0.5 and 2.0.
+    let mut sc = scene();
+    sc.protocol.configurations = CACHED_CONFIGS;
+    sc.protocol.deltas = vec![0.5, 2.0];
+    sc.protocol.ejections = 1;
+    let t = dir_with_cache();
+    let rows = run(&sc, t.path(), 2, None).unwrap();
+    assert_eq!(rows.len(), 2 * CACHED_CONFIGS as usize);
+    let mut min = f64::INFINITY;
+    for r in &rows {
+        eprintln!(
+            "config {} delta {}: n = {}, displacement {:.4} d_s, peak velocity {:.2e}, converged {}",
+            r.configuration, r.delta, r.ejected, r.displacement, r.peak_velocity, r.converged
+        );
+        assert!(r.converged);
+        assert!(r.ejected >= 1, "nothing in the pocket: {r:?}");
+        // The cruiser's own position, independently of the summary row.
+        let st = state_io::read(
+            &runmod::run_dir(t.path(), r.configuration, r.delta).join("state_001.csv"),
+        )
+        .unwrap();
+        let x0 = state_io::read(
+            &t.path()
+                .join(format!("prepared/config_{:03}.csv", r.configuration)),
+        )
+        .unwrap()
+        .cruiser
+        .unwrap()
+        .pos;
+        let c = st.cruiser.unwrap();
+        let disp = (c.pos[0] - x0[0]) * c.heading[0] + (c.pos[1] - x0[1]) * c.heading[1];
+        assert!((disp - r.displacement).abs() < 1e-12);
+        assert!(r.peak_velocity > 0.0);
+        min = min.min(disp);
+    }
+    eprintln!("smallest single-ejection displacement: {min:.4} d_s");
+    assert!(min > 0.02, "a single ejection must move the cruiser forward: {min}");
+}
+
+// --------------------------------------------------------- mixed directories
+
+#[test]
+fn a_different_scenario_in_an_existing_directory_is_refused() {
+    let sc = scene();
+    let t = tempfile::tempdir().unwrap();
+    std::fs::write(t.path().join("scenario.toml"), toml::to_string(&sc).unwrap()).unwrap();
+    let mut other = sc.clone();
+    other.model.gravity = 2e-3;
+    let err = run(&other, t.path(), 1, None).unwrap_err().to_string();
+    assert!(
+        err.contains("different scenario") && err.contains(&t.path().display().to_string()),
+        "{err}"
+    );
+    // Nothing was started, and the stored scenario is untouched.
+    assert!(!t.path().join("prepared").exists() && !t.path().join("runs").exists());
+    let kept = Scenario::load(&t.path().join("scenario.toml")).unwrap();
+    assert_eq!(kept.model.gravity, sc.model.gravity);
+    // A different seed is a different scenario too.
+    let mut seeded = sc.clone();
+    seeded.seed += 1;
+    assert!(run(&seeded, t.path(), 1, None).is_err());
+}
+
+// ----------------------------------------------------------------------- CLI
+
+fn cli() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_cruiser"));
+    c.current_dir(crate_root());
+    c
+}
+
+#[test]
+fn cli_scenario_writes_results_and_names_bad_keys() {
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("out");
+    let o = cli()
+        .args(["scenario", "small-horizontal.toml", "--quiet", "--configurations", "1"])
+        .args(["--deltas", "0.5", "--ejections", "1", "--output"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    assert!(stderr.contains("scenarios/small-horizontal.toml"), "{stderr}");
+    for f in ["summary.csv", "ensemble.csv", "SUMMARY.txt", "scenario.toml"] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let summary = text(&out, "summary.csv");
+    assert_eq!(summary.lines().count(), 2, "{summary}");
+    assert!(summary.lines().next().unwrap() == runmod::SUMMARY_HEADER);
+    let svgs: Vec<_> = std::fs::read_dir(out.join("plots"))
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.path().extension().is_some_and(|x| x == "svg"))
+        .collect();
+    assert!(svgs.len() >= 3, "plots: {}", svgs.len());
+    for e in &svgs {
+        let s = std::fs::read_to_string(e.path()).unwrap();
+        assert!(s.contains("<svg"), "{:?}", e.path());
+    }
+    assert!(text(&out, "SUMMARY.txt").contains("delta 0.5: after N = 1"));
+
+    // A bad key: non-zero exit, the key on stderr.
+    let bad = t.path().join("bad.toml");
+    std::fs::write(&bad, "version = 1\n[protocol]\nejectoins = 3\n").unwrap();
+    let o = cli().arg("scenario").arg(&bad).arg("--quiet").output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(stderr.contains("ejectoins") && stderr.contains("bad.toml"), "{stderr}");
+    // A value out of range: the full key.
+    std::fs::write(&bad, "version = 1\n[protocol]\ntolerance = 2.0\n").unwrap();
+    let o = cli().arg("scenario").arg(&bad).arg("--quiet").output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(stderr.contains("protocol.tolerance"), "{stderr}");
+    // A name that is neither a file nor in scenarios/.
+    let o = cli()
+        .args(["scenario", "no-such-scene.toml", "--quiet"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no-such-scene.toml"));
+}
