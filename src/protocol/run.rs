@@ -196,6 +196,16 @@ pub fn run(
         .ok_or_else(|| ProtocolError::Setup("the scene has no cruiser to eject with".into()))?
         .pos;
     let mut done = completed(&dir);
+    // Resume after the latest ejection whose state is still on disk (only the
+    // latest state is kept, so losing the last summary row leaves an earlier row
+    // without its state); with none, start over from the prepared state. Every
+    // ejection is deterministic from its starting state, so redone ejections
+    // rewrite identical files.
+    while done.last().is_some_and(|s| {
+        !dir.join(format!("state_{:03}.csv", s.ejection)).exists()
+    }) {
+        done.pop();
+    }
     let mut sys = match done.last() {
         None => prepared.clone(),
         Some(s) => {
