@@ -161,18 +161,31 @@ fn no_overlap_left_after_fire() {
         let rep = fire::minimise(&mut sim, &sc.fire);
         assert!(rep.converged, "config {c}: {rep:?}");
         let cached = prep_report(prepared_cache(), c);
-        assert_eq!(cached["fire_steps"], rep.steps.to_string(), "replay differs from prepare");
+        assert_eq!(
+            cached["fire_steps"],
+            rep.steps.to_string(),
+            "replay differs from prepare"
+        );
         let (pair, wall, cru) = brute_overlaps(&sim.sys);
         eprintln!(
             "config {c}: FIRE {} steps; largest relative overlap before {pair0:.3}, after: pair {pair:.2e}, wall {wall:.2e}, cruiser {cru:.2e} (tolerance {tol:.0e})",
             rep.steps
         );
         assert!(pair0 > 0.5, "the random placement should overlap heavily");
-        assert!(pair <= tol && wall <= tol && cru <= tol, "{pair} {wall} {cru}");
+        assert!(
+            pair <= tol && wall <= tol && cru <= tol,
+            "{pair} {wall} {cru}"
+        );
         assert!((rep.max_overlap - pair.max(wall).max(cru)).abs() <= 1e-12);
         let cr = sim.sys.cruiser.as_ref().unwrap();
         assert_eq!(cr.pos, start, "the cruiser is held during overlap removal");
-        assert!(sim.sys.particles.vx.iter().chain(&sim.sys.particles.vy).all(|&v| v == 0.0));
+        assert!(sim
+            .sys
+            .particles
+            .vx
+            .iter()
+            .chain(&sim.sys.particles.vy)
+            .all(|&v| v == 0.0));
     }
 }
 
@@ -242,7 +255,10 @@ fn settled_packing_floor_carries_the_weight_on_average() {
         let mut b = Breakdown::new(sys.particles.len());
         accumulate(&sys, &cand, &LawContext::new(&sc.model), &mut b);
         let wall_y: f64 = b.wall.iter().map(|f| f[1]).sum();
-        assert!((wall_y - floor0).abs() <= 1e-9 * floor0, "{wall_y} vs {floor0}");
+        assert!(
+            (wall_y - floor0).abs() <= 1e-9 * floor0,
+            "{wall_y} vs {floor0}"
+        );
 
         let mut sim = simulation(&sc, sys).unwrap();
         let steps = 200_000u64;
@@ -260,7 +276,10 @@ fn settled_packing_floor_carries_the_weight_on_average() {
             "config {c}: at the stop floor {floor0:.6} (error {:.2e}); averaged over 2000 tau floor {floor:.6}, weight {w:.6}, relative error {err:.2e}, side walls {sides:.2e}",
             (floor0 - w).abs() / w
         );
-        assert!(err < 1e-3, "config {c}: mean floor force {floor} vs weight {w}");
+        assert!(
+            err < 1e-3,
+            "config {c}: mean floor force {floor} vs weight {w}"
+        );
         assert!(sides.abs() < 1e-3 * w, "{sides}");
         assert_eq!(ceiling, 0.0);
     }
@@ -330,7 +349,10 @@ fn resumed_campaign_is_bit_identical() {
     for d in &sc.protocol.deltas {
         let rd = runmod::run_dir(b, 0, *d);
         assert!(rd.join("ejection_002.csv").exists() && rd.join("state_002.csv").exists());
-        assert!(!rd.join("state_001.csv").exists(), "only the latest state is kept");
+        assert!(
+            !rd.join("state_001.csv").exists(),
+            "only the latest state is kept"
+        );
         std::fs::copy(rd.join("state_002.csv"), rd.join("state_003.csv")).unwrap();
         std::fs::write(rd.join("series_003.csv"), "t,force_e\n0,").unwrap();
     }
@@ -348,7 +370,11 @@ fn resumed_campaign_is_bit_identical() {
     run(&sc, b, 2, None).expect("rerun after losing the last summary row");
     aggregate_files(&sc, b);
     assert_eq!(text(b, "summary.csv"), a_summary);
-    assert_same_files(&a_runs, &files(b, "runs"), "rerun after deleting ejection_003");
+    assert_same_files(
+        &a_runs,
+        &files(b, "runs"),
+        "rerun after deleting ejection_003",
+    );
 }
 
 #[test]
@@ -361,7 +387,11 @@ fn thread_count_does_not_change_results() {
     for f in ["summary.csv", "ensemble.csv"] {
         assert_eq!(text(t.path(), f), text(a, f), "{f}");
     }
-    assert_same_files(&files(a, "runs"), &files(t.path(), "runs"), "threads 1 vs 2");
+    assert_same_files(
+        &files(a, "runs"),
+        &files(t.path(), "runs"),
+        "threads 1 vs 2",
+    );
 }
 
 #[test]
@@ -385,7 +415,10 @@ fn shards_aggregate_to_the_unsharded_result_and_missing_runs_are_listed() {
     );
     assert_eq!(agg.rows.len(), 3);
     let st = campaign::summary_text(&sc, &agg);
-    assert!(st.contains("incomplete runs") && st.contains("config 0 delta 3.5: 0 of 3"), "{st}");
+    assert!(
+        st.contains("incomplete runs") && st.contains("config 0 delta 3.5: 0 of 3"),
+        "{st}"
+    );
 
     run(&sc, s, 1, Some("1/2".parse::<Shard>().unwrap())).unwrap();
     let agg = aggregate_files(&sc, s);
@@ -436,7 +469,10 @@ fn one_ejection_moves_the_cruiser_forward() {
         min = min.min(disp);
     }
     eprintln!("smallest single-ejection displacement: {min:.4} d_s");
-    assert!(min > 0.05, "a single ejection must move the cruiser forward: {min}");
+    assert!(
+        min > 0.05,
+        "a single ejection must move the cruiser forward: {min}"
+    );
 }
 
 // --------------------------------------------------------- mixed directories
@@ -445,7 +481,11 @@ fn one_ejection_moves_the_cruiser_forward() {
 fn a_different_scenario_in_an_existing_directory_is_refused() {
     let sc = scene();
     let t = tempfile::tempdir().unwrap();
-    std::fs::write(t.path().join("scenario.toml"), toml::to_string(&sc).unwrap()).unwrap();
+    std::fs::write(
+        t.path().join("scenario.toml"),
+        toml::to_string(&sc).unwrap(),
+    )
+    .unwrap();
     let mut other = sc.clone();
     other.model.gravity = 2e-3;
     let err = run(&other, t.path(), 1, None).unwrap_err().to_string();
@@ -476,15 +516,29 @@ fn cli_scenario_writes_results_and_names_bad_keys() {
     let t = tempfile::tempdir().unwrap();
     let out = t.path().join("out");
     let o = cli()
-        .args(["scenario", "small-horizontal.toml", "--quiet", "--configurations", "1"])
+        .args([
+            "scenario",
+            "small-horizontal.toml",
+            "--quiet",
+            "--configurations",
+            "1",
+        ])
         .args(["--deltas", "0.5", "--ejections", "1", "--output"])
         .arg(&out)
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{stderr}");
-    assert!(stderr.contains("scenarios/small-horizontal.toml"), "{stderr}");
-    for f in ["summary.csv", "ensemble.csv", "SUMMARY.txt", "scenario.toml"] {
+    assert!(
+        stderr.contains("scenarios/small-horizontal.toml"),
+        "{stderr}"
+    );
+    for f in [
+        "summary.csv",
+        "ensemble.csv",
+        "SUMMARY.txt",
+        "scenario.toml",
+    ] {
         assert!(out.join(f).is_file(), "{f} missing");
     }
     let summary = text(&out, "summary.csv");
@@ -505,13 +559,26 @@ fn cli_scenario_writes_results_and_names_bad_keys() {
     // A bad key: non-zero exit, the key on stderr.
     let bad = t.path().join("bad.toml");
     std::fs::write(&bad, "version = 1\n[protocol]\nejectoins = 3\n").unwrap();
-    let o = cli().arg("scenario").arg(&bad).arg("--quiet").output().unwrap();
+    let o = cli()
+        .arg("scenario")
+        .arg(&bad)
+        .arg("--quiet")
+        .output()
+        .unwrap();
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());
-    assert!(stderr.contains("ejectoins") && stderr.contains("bad.toml"), "{stderr}");
+    assert!(
+        stderr.contains("ejectoins") && stderr.contains("bad.toml"),
+        "{stderr}"
+    );
     // A value out of range: the full key.
     std::fs::write(&bad, "version = 1\n[protocol]\ntolerance = 2.0\n").unwrap();
-    let o = cli().arg("scenario").arg(&bad).arg("--quiet").output().unwrap();
+    let o = cli()
+        .arg("scenario")
+        .arg(&bad)
+        .arg("--quiet")
+        .output()
+        .unwrap();
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());
     assert!(stderr.contains("protocol.tolerance"), "{stderr}");

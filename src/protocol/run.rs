@@ -201,9 +201,10 @@ pub fn run(
     // without its state); with none, start over from the prepared state. Every
     // ejection is deterministic from its starting state, so redone ejections
     // rewrite identical files.
-    while done.last().is_some_and(|s| {
-        !dir.join(format!("state_{:03}.csv", s.ejection)).exists()
-    }) {
+    while done
+        .last()
+        .is_some_and(|s| !dir.join(format!("state_{:03}.csv", s.ejection)).exists())
+    {
         done.pop();
     }
     let mut sys = match done.last() {

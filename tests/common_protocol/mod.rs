@@ -81,7 +81,10 @@ pub fn prepared_cache() -> &'static Path {
 /// A fresh temporary output directory holding a copy of the prepared cache.
 pub fn dir_with_cache() -> tempfile::TempDir {
     let t = tempfile::tempdir().expect("tempdir");
-    copy_tree(&prepared_cache().join("prepared"), &t.path().join("prepared"));
+    copy_tree(
+        &prepared_cache().join("prepared"),
+        &t.path().join("prepared"),
+    );
     t
 }
 
