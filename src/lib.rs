@@ -16,17 +16,22 @@
 //! - [`protocol`]: preparation, ejections, relaxation, the ensemble runner
 //! - [`lammps`]: export to LAMMPS and the independent cross-check
 //! - [`output`], [`plots`]: atomic file output and SVG figures
+//! - [`dump`], [`render`], [`import`]: LAMMPS-dump trajectories, pictures of a
+//!   configuration (SVG/PNG), import of LAMMPS data files and dumps
 
 pub mod contact_laws;
 pub mod cruiser;
 pub mod detection;
+pub mod dump;
 pub mod forces;
+pub mod import;
 pub mod lammps;
 pub mod output;
 pub mod params;
 pub mod particles;
 pub mod plots;
 pub mod protocol;
+pub mod render;
 pub mod scenario;
 pub mod simulation;
 pub mod state_io;

@@ -83,6 +83,36 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Draw a state as a picture like the paper's Fig. 1 (SVG or PNG by extension):
+    /// small discs dark grey, large light grey, the notched cruiser, pocket
+    /// particles red, the box and a gravity arrow.
+    Render {
+        /// State file (CSV).
+        state: PathBuf,
+        /// Output picture, `.svg` or `.png`.
+        out: PathBuf,
+        /// Width in pixels (default 800 for SVG, 1200 for PNG).
+        #[arg(long)]
+        width: Option<u32>,
+    },
+    /// Import a packing from a LAMMPS data file (atom_style sphere) or a LAMMPS text
+    /// dump (radius or diameter column), checked against a scenario, as a state file.
+    Import {
+        /// LAMMPS data file or text dump (told apart by content; a dump's last frame is used).
+        file: PathBuf,
+        /// The scene the packing must fit (box side L, particle sizes, cruiser).
+        #[arg(long)]
+        scenario: String,
+        /// State file to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Accept particle diameters other than the scene's d_small and d_large.
+        #[arg(long)]
+        any_sizes: bool,
+        /// Relative tolerance on the box side against the scene's L.
+        #[arg(long, default_value_t = 1e-6)]
+        box_tolerance: f64,
+    },
 }
 
 fn parse_backend(s: &str) -> Result<Backend, String> {
@@ -217,6 +247,55 @@ fn real_main() -> Result<()> {
                 t.elapsed().as_secs_f64(),
                 steps as f64 * sim.sys.particles.len() as f64 / t.elapsed().as_secs_f64(),
                 sim.backend_name(),
+                out.display()
+            );
+        }
+        Command::Render { state, out, width } => {
+            let sys = state_io::read(&state)?;
+            let png = out
+                .extension()
+                .is_some_and(|x| x.eq_ignore_ascii_case("png"));
+            let opt = cruiser::render::RenderOptions {
+                width: width.unwrap_or(if png { 1200 } else { 800 }),
+                ..Default::default()
+            };
+            cruiser::render::render_to_file(&sys, &out, &opt)?;
+            eprintln!(
+                "{}: {} particles{} drawn to {}",
+                state.display(),
+                sys.particles.len(),
+                if sys.cruiser.is_some() {
+                    " and the cruiser"
+                } else {
+                    ""
+                },
+                out.display()
+            );
+        }
+        Command::Import {
+            file,
+            scenario,
+            out,
+            any_sizes,
+            box_tolerance,
+        } => {
+            let sc = load_scenario(Some(&scenario))?;
+            let opt = cruiser::import::ImportOptions {
+                any_sizes,
+                box_tolerance,
+            };
+            let sys = cruiser::import::import_file(&file, &sc, &opt)?;
+            state_io::write(&sys, &out)?;
+            eprintln!(
+                "{}: {} particles, {}; box side {}; state written to {}",
+                file.display(),
+                sys.particles.len(),
+                if sys.cruiser.is_some() {
+                    "with the cruiser"
+                } else {
+                    "NO cruiser (no atom has the scene's cruiser diameter 2R)"
+                },
+                sys.sim_box.side,
                 out.display()
             );
         }

@@ -268,6 +268,11 @@ pub struct OutputSpec {
     pub dir: String,
     /// Time-series stride in steps.
     pub series_stride: u64,
+    /// Trajectory (LAMMPS text dump, `runs/.../trajectory_NNN.dump` per ejection)
+    /// stride in steps; 0 (the default) writes none. See `src/dump.rs`.
+    pub trajectory_stride: u64,
+    /// Add the `fx fy` columns to the trajectory.
+    pub trajectory_forces: bool,
 }
 
 impl Default for OutputSpec {
@@ -275,6 +280,8 @@ impl Default for OutputSpec {
         Self {
             dir: String::new(),
             series_stride: 100,
+            trajectory_stride: 0,
+            trajectory_forces: false,
         }
     }
 }

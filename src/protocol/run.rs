@@ -203,7 +203,14 @@ pub fn run(
             state_io::read(&f).map_err(|e| ProtocolError::Io(e.to_string()))?
         }
     };
-    let settings = super::relax_settings(sc);
+    let mut settings = super::relax_settings(sc);
+    // Trajectory output (issue 9): observe often enough for both strides.
+    settings.stride = crate::dump::EjectionTrajectory::observer_stride(
+        sc.output.series_stride,
+        sc.output.trajectory_stride,
+    );
+    let series_stride = sc.output.series_stride;
+    picture(&dir.join("before.svg"), prepared)?;
     let heading = sys
         .cruiser
         .as_ref()
@@ -222,7 +229,15 @@ pub fn run(
         series.push_str(SERIES_HEADER);
         series.push('\n');
         let mut peak = f64::NEG_INFINITY;
+        let mut traj = crate::dump::EjectionTrajectory::start(sc, &dir, n)
+            .map_err(|e| ProtocolError::Io(e.to_string()))?;
         let rep = relax::relax(&mut sim, &settings, &mut |s, k| {
+            if let Some(t) = &mut traj {
+                t.observe(k, &s.sys, &ejected_idx);
+            }
+            if !k.is_multiple_of(series_stride) {
+                return;
+            }
             series_row(s, t0, x0, &ejected_idx, &mut series);
             if let Some(c) = &s.sys.cruiser {
                 peak = peak.max(c.vel[0] * heading[0] + c.vel[1] * heading[1]);
@@ -259,6 +274,9 @@ pub fn run(
             eta: rep.eta,
             peak_velocity: peak,
         };
+        if let Some(t) = traj {
+            t.finish().map_err(|e| ProtocolError::Io(e.to_string()))?;
+        }
         let sf = dir.join(format!("series_{n:03}.csv"));
         atomic_write(&sf, series.as_bytes()).map_err(|e| io_err(&sf, e))?;
         let st = dir.join(format!("state_{n:03}.csv"));
@@ -275,5 +293,12 @@ pub fn run(
         }
         done.push(summary);
     }
+    picture(&dir.join("after.svg"), &sys)?;
     Ok(done)
+}
+
+/// A picture of a state (`before.svg` / `after.svg` of a run).
+fn picture(path: &Path, sys: &System) -> Result<(), ProtocolError> {
+    crate::render::render_to_file(sys, path, &crate::render::RenderOptions::default())
+        .map_err(|e| ProtocolError::Io(e.to_string()))
 }

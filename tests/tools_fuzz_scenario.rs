@@ -1,0 +1,328 @@
+//! The scenario parser never panics: property tests over structured TOML-ish
+//! inputs (real tables and keys with random values of random types, misplaced
+//! keys, duplicates, broken syntax) and over random bytes. A scenario that loads
+//! must also survive the round trip the campaign relies on (`scenario.toml` is
+//! written with `toml::to_string` and read back on resume).
+//!
+//! The default suite runs 2,000 cases per property; the ignored
+//! `*_100k` tests run 100,000 (`cargo test --release --test tools_fuzz_scenario
+//! -- --ignored`).
+
+use cruiser::scenario::Scenario;
+use proptest::prelude::*;
+use std::path::Path;
+
+const TABLES: &[(&str, &[&str])] = &[
+    ("", &["version", "name", "description", "seed", "backend"]),
+    (
+        "model",
+        &[
+            "eps",
+            "wall_stiffness_ratio",
+            "damping",
+            "notch_damping_ratio",
+            "gravity",
+            "dt",
+            "wall_energy",
+        ],
+    ),
+    (
+        "packing",
+        &["n_small", "n_large", "d_small", "d_large", "packing_fraction"],
+    ),
+    (
+        "cruiser",
+        &[
+            "enabled",
+            "radius_fraction",
+            "start",
+            "heading",
+            "notch_width",
+            "notch_depth",
+            "mass_factor",
+        ],
+    ),
+    ("detection", &["skin", "mode"]),
+    (
+        "fire",
+        &[
+            "n_delay",
+            "f_inc",
+            "f_dec",
+            "alpha0",
+            "f_alpha",
+            "dt_max_factor",
+            "overlap_tolerance",
+            "max_steps",
+        ],
+    ),
+    (
+        "protocol",
+        &[
+            "deltas",
+            "ejections",
+            "configurations",
+            "check_interval",
+            "tolerance",
+            "max_time",
+        ],
+    ),
+    ("run", &["check_every", "max_overlap"]),
+    (
+        "output",
+        &["dir", "series_stride", "trajectory_stride", "trajectory_forces"],
+    ),
+];
+
+fn float_lit() -> impl Strategy<Value = String> {
+    prop_oneof![
+        any::<f64>().prop_map(|v| {
+            if v.is_nan() {
+                "nan".to_string()
+            } else if v.is_infinite() {
+                if v > 0.0 { "inf" } else { "-inf" }.to_string()
+            } else {
+                format!("{v:?}")
+            }
+        }),
+        (-1e3f64..1e3).prop_map(|v| format!("{v:?}")),
+        (0.0f64..2.0).prop_map(|v| format!("{v:?}")),
+        prop_oneof![
+            Just("0.0"),
+            Just("-0.0"),
+            Just("1e-300"),
+            Just("1e308"),
+            Just("nan"),
+            Just("+inf"),
+            Just("-inf"),
+            Just("5e-324"),
+            Just("1.0e10"),
+        ]
+        .prop_map(String::from),
+    ]
+}
+
+fn int_lit() -> impl Strategy<Value = String> {
+    prop_oneof![
+        any::<i64>().prop_map(|v| v.to_string()),
+        (-5i64..50).prop_map(|v| v.to_string()),
+        prop_oneof![
+            Just("0"),
+            Just("1"),
+            Just("-1"),
+            Just("9223372036854775807"),
+            Just("-9223372036854775808"),
+            Just("18446744073709551615"),
+            Just("0x7fffffff"),
+            Just("1_000_000"),
+        ]
+        .prop_map(String::from),
+    ]
+}
+
+fn string_lit() -> impl Strategy<Value = String> {
+    prop_oneof![
+        "[a-z_]{0,12}".prop_map(|s| format!("\"{s}\"")),
+        Just("\"rapier\"".to_string()),
+        Just("\"native\"".to_string()),
+        Just("\"consistent\"".to_string()),
+        Just("\"image_pair\"".to_string()),
+        Just("\"every_step\"".to_string()),
+        Just("\"amortised\"".to_string()),
+        any::<String>().prop_map(|s| format!("{s:?}")),
+        Just("'''multi\nline'''".to_string()),
+    ]
+}
+
+fn scalar() -> impl Strategy<Value = String> {
+    prop_oneof![
+        3 => float_lit(),
+        3 => int_lit(),
+        1 => any::<bool>().prop_map(|b| b.to_string()),
+        2 => string_lit(),
+        1 => Just("1979-05-27T07:32:00Z".to_string()),
+    ]
+}
+
+fn value() -> impl Strategy<Value = String> {
+    let leaf = scalar();
+    leaf.prop_recursive(2, 12, 4, |inner| {
+        prop_oneof![
+            prop::collection::vec(inner.clone(), 0..4).prop_map(|v| format!("[{}]", v.join(", "))),
+            prop::collection::vec(("[a-z_]{1,8}", inner), 0..3).prop_map(|v| {
+                let kv: Vec<String> = v.into_iter().map(|(k, x)| format!("{k} = {x}")).collect();
+                format!("{{ {} }}", kv.join(", "))
+            }),
+        ]
+    })
+}
+
+/// One key line: a real key of a real table (sometimes a wrong one or a typo).
+fn entry() -> impl Strategy<Value = (usize, String)> {
+    (
+        0..TABLES.len(),
+        any::<prop::sample::Index>(),
+        0u8..20,
+        value(),
+    )
+        .prop_map(|(t, k, twist, v)| {
+            let keys = TABLES[t].1;
+            let key = keys[k.index(keys.len())].to_string();
+            let key = match twist {
+                0 => format!("{key}x"),     // typo: unknown key
+                1 => key.to_uppercase(),    // wrong case
+                2 => format!("\"{key}\""),  // quoted key (valid TOML)
+                3 => format!("{key}.sub"),  // dotted key
+                _ => key,
+            };
+            (t, format!("{key} = {v}"))
+        })
+}
+
+/// A TOML-ish scenario: usually `version = 1`, entries grouped under their
+/// tables, sometimes a stray line of junk or a broken header.
+fn scenario_text() -> impl Strategy<Value = String> {
+    (
+        prop_oneof![
+            6 => Just("version = 1\n".to_string()),
+            1 => int_lit().prop_map(|v| format!("version = {v}\n")),
+            1 => Just(String::new()),
+        ],
+        prop::collection::vec(entry(), 0..14),
+        prop::collection::vec(
+            prop_oneof![
+                Just("[model".to_string()),
+                Just("[[protocol]]".to_string()),
+                Just("[unknown]".to_string()),
+                Just("= 3".to_string()),
+                Just("\"unterminated".to_string()),
+                Just("[packing]\n[packing]".to_string()),
+                Just("deltas = [1, \"a\"]".to_string()),
+                "[ -~]{0,20}",
+            ],
+            0..2,
+        ),
+        any::<bool>(),
+    )
+        .prop_map(|(head, entries, junk, shuffle)| {
+            let mut s = head;
+            let mut by_table: Vec<Vec<String>> = vec![Vec::new(); TABLES.len()];
+            for (t, line) in entries {
+                by_table[t].push(line);
+            }
+            for l in &by_table[0] {
+                s.push_str(l);
+                s.push('\n');
+            }
+            for (t, lines) in by_table.iter().enumerate().skip(1) {
+                if lines.is_empty() {
+                    continue;
+                }
+                s.push_str(&format!("[{}]\n", TABLES[t].0));
+                for l in lines {
+                    s.push_str(l);
+                    s.push('\n');
+                }
+            }
+            for j in junk {
+                if shuffle {
+                    s.insert_str(0, &format!("{j}\n"));
+                } else {
+                    s.push_str(&j);
+                    s.push('\n');
+                }
+            }
+            s
+        })
+}
+
+fn check(text: &str) {
+    let p = Path::new("fuzz.toml");
+    match Scenario::parse(text, p) {
+        Ok(s) => {
+            // What the campaign writes as scenario.toml must load again, equal.
+            let out = toml::to_string(&s).expect("a valid scenario serialises");
+            let back = Scenario::parse(&out, p)
+                .unwrap_or_else(|e| panic!("re-reading the written scenario failed: {e}\n{out}"));
+            assert_eq!(back, s, "round trip changed the scenario\n{out}");
+        }
+        Err(e) => {
+            let m = e.to_string();
+            assert!(m.starts_with("fuzz.toml"), "error does not name the file: {m}");
+        }
+    }
+}
+
+fn structured(cases: u32) {
+    let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig {
+        cases,
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    });
+    runner
+        .run(&scenario_text(), |t| {
+            check(&t);
+            Ok(())
+        })
+        .unwrap();
+}
+
+fn bytes(cases: u32) {
+    let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig {
+        cases,
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    });
+    let strat = (
+        prop::collection::vec(any::<u8>(), 0..400),
+        prop_oneof![Just(""), Just("version = 1\n"), Just("version = 1\n[model]\n")],
+    );
+    runner
+        .run(&strat, |(b, prefix)| {
+            let t = format!("{prefix}{}", String::from_utf8_lossy(&b));
+            check(&t);
+            Ok(())
+        })
+        .unwrap();
+}
+
+#[test]
+fn structured_inputs_never_panic_2k() {
+    structured(2_000);
+}
+
+#[test]
+fn random_bytes_never_panic_2k() {
+    bytes(2_000);
+}
+
+#[test]
+#[ignore = "100,000 cases each: run once with --ignored"]
+fn structured_inputs_never_panic_100k() {
+    structured(100_000);
+}
+
+#[test]
+#[ignore = "100,000 cases each: run once with --ignored"]
+fn random_bytes_never_panic_100k() {
+    bytes(100_000);
+}
+
+#[test]
+fn generator_hits_valid_scenarios_too() {
+    // The structured generator is only useful if some inputs get past the parser
+    // into validation and some validate: count both over a fixed seed.
+    use proptest::strategy::ValueTree;
+    let mut runner = proptest::test_runner::TestRunner::deterministic();
+    let strat = scenario_text();
+    let (mut ok, mut range) = (0, 0);
+    for _ in 0..2_000 {
+        let t = strat.new_tree(&mut runner).unwrap().current();
+        match Scenario::parse(&t, Path::new("g.toml")) {
+            Ok(_) => ok += 1,
+            Err(cruiser::scenario::ScenarioError::Range { .. }) => range += 1,
+            Err(_) => {}
+        }
+    }
+    assert!(ok >= 20 && range >= 20, "ok {ok}, range errors {range}");
+}
