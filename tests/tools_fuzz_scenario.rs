@@ -12,65 +12,67 @@ use cruiser::scenario::Scenario;
 use proptest::prelude::*;
 use std::path::Path;
 
-const TABLES: &[(&str, &[&str])] = &[
-    ("", &["version", "name", "description", "seed", "backend"]),
+/// Tables and their keys with the kind of value each takes: f float, i integer,
+/// b bool, s string, e enum name, 2 pair of floats, v list of floats.
+const TABLES: &[(&str, &[(&str, char)])] = &[
+    ("", &[("version", 'i'), ("name", 's'), ("description", 's'), ("seed", 'i'), ("backend", 'e')]),
     (
         "model",
         &[
-            "eps",
-            "wall_stiffness_ratio",
-            "damping",
-            "notch_damping_ratio",
-            "gravity",
-            "dt",
-            "wall_energy",
+            ("eps", 'f'),
+            ("wall_stiffness_ratio", 'f'),
+            ("damping", 'f'),
+            ("notch_damping_ratio", 'f'),
+            ("gravity", 'f'),
+            ("dt", 'f'),
+            ("wall_energy", 'e'),
         ],
     ),
     (
         "packing",
-        &["n_small", "n_large", "d_small", "d_large", "packing_fraction"],
+        &[("n_small", 'i'), ("n_large", 'i'), ("d_small", 'f'), ("d_large", 'f'), ("packing_fraction", 'f')],
     ),
     (
         "cruiser",
         &[
-            "enabled",
-            "radius_fraction",
-            "start",
-            "heading",
-            "notch_width",
-            "notch_depth",
-            "mass_factor",
+            ("enabled", 'b'),
+            ("radius_fraction", 'f'),
+            ("start", '2'),
+            ("heading", '2'),
+            ("notch_width", 'f'),
+            ("notch_depth", 'f'),
+            ("mass_factor", 'f'),
         ],
     ),
-    ("detection", &["skin", "mode"]),
+    ("detection", &[("skin", 'f'), ("mode", 'e')]),
     (
         "fire",
         &[
-            "n_delay",
-            "f_inc",
-            "f_dec",
-            "alpha0",
-            "f_alpha",
-            "dt_max_factor",
-            "overlap_tolerance",
-            "max_steps",
+            ("n_delay", 'i'),
+            ("f_inc", 'f'),
+            ("f_dec", 'f'),
+            ("alpha0", 'f'),
+            ("f_alpha", 'f'),
+            ("dt_max_factor", 'f'),
+            ("overlap_tolerance", 'f'),
+            ("max_steps", 'i'),
         ],
     ),
     (
         "protocol",
         &[
-            "deltas",
-            "ejections",
-            "configurations",
-            "check_interval",
-            "tolerance",
-            "max_time",
+            ("deltas", 'v'),
+            ("ejections", 'i'),
+            ("configurations", 'i'),
+            ("check_interval", 'f'),
+            ("tolerance", 'f'),
+            ("max_time", 'f'),
         ],
     ),
-    ("run", &["check_every", "max_overlap"]),
+    ("run", &[("check_every", 'i'), ("max_overlap", 'f')]),
     (
         "output",
-        &["dir", "series_stride", "trajectory_stride", "trajectory_forces"],
+        &[("dir", 's'), ("series_stride", 'i'), ("trajectory_stride", 'i'), ("trajectory_forces", 'b')],
     ),
 ];
 
@@ -157,17 +159,35 @@ fn value() -> impl Strategy<Value = String> {
     })
 }
 
-/// One key line: a real key of a real table (sometimes a wrong one or a typo).
+/// A value of the key's own kind (often in or near its valid range).
+fn typed(kind: char) -> BoxedStrategy<String> {
+    match kind {
+        'f' => float_lit().boxed(),
+        'i' => int_lit().boxed(),
+        'b' => any::<bool>().prop_map(|b| b.to_string()).boxed(),
+        's' => string_lit().boxed(),
+        'e' => string_lit().boxed(),
+        '2' => (float_lit(), float_lit())
+            .prop_map(|(a, b)| format!("[{a}, {b}]"))
+            .boxed(),
+        _ => prop::collection::vec(float_lit(), 0..5)
+            .prop_map(|v| format!("[{}]", v.join(", ")))
+            .boxed(),
+    }
+}
+
+/// One key line: a real key of a real table (sometimes a typo), with a value of
+/// its kind three times in four and of any kind otherwise.
 fn entry() -> impl Strategy<Value = (usize, String)> {
-    (
-        0..TABLES.len(),
-        any::<prop::sample::Index>(),
-        0u8..20,
-        value(),
-    )
-        .prop_map(|(t, k, twist, v)| {
+    (0..TABLES.len(), any::<prop::sample::Index>(), 0u8..20)
+        .prop_flat_map(|(t, k, twist)| {
             let keys = TABLES[t].1;
-            let key = keys[k.index(keys.len())].to_string();
+            let (key, kind) = keys[k.index(keys.len())];
+            let v = prop_oneof![3 => typed(kind), 1 => value().boxed()];
+            (Just(t), Just(key), Just(twist), v)
+        })
+        .prop_map(|(t, key, twist, v)| {
+            let key = key.to_string();
             let key = match twist {
                 0 => format!("{key}x"),     // typo: unknown key
                 1 => key.to_uppercase(),    // wrong case
@@ -188,8 +208,9 @@ fn scenario_text() -> impl Strategy<Value = String> {
             1 => int_lit().prop_map(|v| format!("version = {v}\n")),
             1 => Just(String::new()),
         ],
-        prop::collection::vec(entry(), 0..14),
-        prop::collection::vec(
+        prop::collection::vec(entry(), 0..10),
+        prop::option::weighted(
+            0.2,
             prop_oneof![
                 Just("[model".to_string()),
                 Just("[[protocol]]".to_string()),
@@ -200,7 +221,6 @@ fn scenario_text() -> impl Strategy<Value = String> {
                 Just("deltas = [1, \"a\"]".to_string()),
                 "[ -~]{0,20}",
             ],
-            0..2,
         ),
         any::<bool>(),
     )

@@ -119,7 +119,7 @@ fn sigkill_at_random_moments_resumes_identically() {
     assert!(want.contains_key("summary.csv"));
     assert_eq!(
         want.keys().filter(|k| k.contains("ejection_")).count(),
-        3,
+        4,
         "{:?}",
         want.keys()
     );
