@@ -458,10 +458,7 @@ pub fn read_frames(text: &str, file: &str) -> Result<Vec<DumpFrame>, DumpError> 
                         .collect::<Result<_, _>>()
                         .map_err(|_| bad(ln, format!("bad box bounds `{l}`")))?;
                     if v.len() < 2 || !v[0].is_finite() || !v[1].is_finite() || v[1] <= v[0] {
-                        return Err(bad(
-                            ln,
-                            format!("bad box bounds `{l}` for dimension {d}"),
-                        ));
+                        return Err(bad(ln, format!("bad box bounds `{l}` for dimension {d}")));
                     }
                     bounds.push([v[0], v[1]]);
                 }
@@ -557,10 +554,7 @@ mod tests {
         assert_eq!(fr.len(), 2);
         assert_eq!(fr[1].step, 10);
         let f = &fr[0];
-        assert_eq!(
-            f.columns.join(" "),
-            "id type x y z radius vx vy fx fy flag"
-        );
+        assert_eq!(f.columns.join(" "), "id type x y z radius vx vy fx fy flag");
         assert_eq!(f.bounds[0], [-10.0, 10.0]);
         assert_eq!(f.boundary, ["ff", "ff", "pp"]);
         // id order: 1 (large), 2 (small), 5 (other), then the cruiser as id 6.

@@ -178,7 +178,9 @@ pub fn read_data(text: &str, file: &str) -> Result<Packing, ImportError> {
         if l.is_empty() {
             continue;
         }
-        let head = SECTIONS.iter().find(|s| l == **s || l.starts_with(&format!("{s} ")));
+        let head = SECTIONS
+            .iter()
+            .find(|s| l == **s || l.starts_with(&format!("{s} ")));
         if let Some(s) = head {
             section = s.to_string();
             if *s == "Atoms" {
@@ -265,7 +267,12 @@ pub fn read_data(text: &str, file: &str) -> Result<Packing, ImportError> {
     for (ln, id, v) in vels {
         match atoms.get_mut(&id) {
             Some(a) => a.vel = v,
-            None => return Err(fmt(ln, format!("velocity for atom {id}, which has no Atoms line"))),
+            None => {
+                return Err(fmt(
+                    ln,
+                    format!("velocity for atom {id}, which has no Atoms line"),
+                ))
+            }
         }
     }
     let xb = xb.ok_or_else(|| fmt(0, "no `xlo xhi` line".into()))?;
@@ -274,12 +281,18 @@ pub fn read_data(text: &str, file: &str) -> Result<Packing, ImportError> {
         if n != atoms.len() {
             return Err(fmt(
                 0,
-                format!("header says {n} atoms, the Atoms section has {}", atoms.len()),
+                format!(
+                    "header says {n} atoms, the Atoms section has {}",
+                    atoms.len()
+                ),
             ));
         }
     }
     if atoms.is_empty() {
-        return Err(fmt(0, "no atoms (an `Atoms # sphere` section is needed)".into()));
+        return Err(fmt(
+            0,
+            "no atoms (an `Atoms # sphere` section is needed)".into(),
+        ));
     }
     let mut atoms: Vec<Atom> = atoms.into_values().collect();
     atoms.sort_by_key(|a| a.line);
@@ -344,12 +357,22 @@ pub fn read_dump(text: &str, file: &str) -> Result<Packing, ImportError> {
         if !seen.insert(id) {
             return Err(fmt(ln, format!("atom id {id} appears twice in the frame")));
         }
-        let d = if dname == "radius" { 2.0 * r[cd] } else { r[cd] };
+        let d = if dname == "radius" {
+            2.0 * r[cd]
+        } else {
+            r[cd]
+        };
         if d <= 0.0 {
-            return Err(fmt(ln, format!("atom {id}: {dname} {} must be positive", r[cd])));
+            return Err(fmt(
+                ln,
+                format!("atom {id}: {dname} {} must be positive", r[cd]),
+            ));
         }
         let pos = if scaled {
-            [xl[0] + r[cx] * (xl[1] - xl[0]), yl[0] + r[cy] * (yl[1] - yl[0])]
+            [
+                xl[0] + r[cx] * (xl[1] - xl[0]),
+                yl[0] + r[cy] * (yl[1] - yl[0]),
+            ]
         } else {
             [r[cx], r[cy]]
         };
@@ -516,7 +539,10 @@ mod tests {
         let e = to_system(&pk, &sc, &ImportOptions::default(), "a.data")
             .unwrap_err()
             .to_string();
-        assert!(e.contains("box side along x is 10") && e.contains("L is"), "{e}");
+        assert!(
+            e.contains("box side along x is 10") && e.contains("L is"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -528,7 +554,10 @@ mod tests {
         let e = to_system(&pk, &sc, &ImportOptions::default(), "a.data")
             .unwrap_err()
             .to_string();
-        assert!(e.contains("atom 2") && e.contains("1.2") && e.contains("--any-sizes"), "{e}");
+        assert!(
+            e.contains("atom 2") && e.contains("1.2") && e.contains("--any-sizes"),
+            "{e}"
+        );
         let opt = ImportOptions {
             any_sizes: true,
             ..Default::default()
@@ -540,9 +569,12 @@ mod tests {
 
     #[test]
     fn other_atom_styles_are_refused() {
-        let e = read_data("t\n1 atoms\n0 1 xlo xhi\n0 1 ylo yhi\nAtoms # atomic\n1 1 0 0 0\n", "a")
-            .unwrap_err()
-            .to_string();
+        let e = read_data(
+            "t\n1 atoms\n0 1 xlo xhi\n0 1 ylo yhi\nAtoms # atomic\n1 1 0 0 0\n",
+            "a",
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("atomic"), "{e}");
     }
 }

@@ -128,7 +128,12 @@ pub fn cruiser_outline(c: &crate::cruiser::Cruiser, arc_points: usize) -> Vec<[f
     let u0 = r - c.notch.depth;
     let e = c.heading;
     let t = c.tangent();
-    let world = |u: f64, w: f64| [c.pos[0] + u * e[0] + w * t[0], c.pos[1] + u * e[1] + w * t[1]];
+    let world = |u: f64, w: f64| {
+        [
+            c.pos[0] + u * e[0] + w * t[0],
+            c.pos[1] + u * e[1] + w * t[1],
+        ]
+    };
     let th0 = hw.atan2(c.side_wall_end());
     let n = arc_points.max(8);
     let mut pts = Vec::with_capacity(n + 3);
@@ -157,10 +162,9 @@ pub fn picture(sys: &System, opt: &RenderOptions) -> Picture {
     let px = |p: [f64; 2]| [margin + (p[0] + half) * s, margin + (half - p[1]) * s];
     let mut prims = Vec::with_capacity(sys.particles.len() + 8);
     let p = &sys.particles;
-    let (dmin, dmax) = p
-        .d
-        .iter()
-        .fold((f64::INFINITY, 0.0f64), |(a, b), &d| (a.min(d), b.max(d)));
+    let (dmin, dmax) =
+        p.d.iter()
+            .fold((f64::INFINITY, 0.0f64), |(a, b), &d| (a.min(d), b.max(d)));
     let split = 0.5 * (dmin + dmax);
     for i in p.order_by_id() {
         let pos = [p.x[i], p.y[i]];
@@ -203,7 +207,11 @@ pub fn picture(sys: &System, opt: &RenderOptions) -> Picture {
             width: (0.05 * strip).max(1.5),
         });
         prims.push(Prim::Polygon {
-            pts: vec![[x - 0.5 * head, y1 - head], [x + 0.5 * head, y1 - head], [x, y1]],
+            pts: vec![
+                [x - 0.5 * head, y1 - head],
+                [x + 0.5 * head, y1 - head],
+                [x, y1],
+            ],
             fill: Some(INK),
             stroke: None,
         });
@@ -375,7 +383,11 @@ pub fn draw<DB: DrawingBackend>(
                     .map_err(e)?;
                 }
             }
-            Prim::Line { pts, color: c, width } => {
+            Prim::Line {
+                pts,
+                color: c,
+                width,
+            } => {
                 root.draw(&PathElement::new(
                     pts.iter().map(|&q| ipt(q)).collect::<Vec<_>>(),
                     color(*c).stroke_width(width.round().max(1.0) as u32),
@@ -410,8 +422,7 @@ pub fn render_to_file(sys: &System, path: &Path, opt: &RenderOptions) -> Result<
             if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
                 std::fs::create_dir_all(dir).map_err(|e| werr(e.to_string()))?;
             }
-            let root =
-                BitMapBackend::new(path, (pic.width, pic.height)).into_drawing_area();
+            let root = BitMapBackend::new(path, (pic.width, pic.height)).into_drawing_area();
             draw(&pic, &root).map_err(werr)
         }
         _ => Err(RenderError::Format(path.display().to_string())),
@@ -437,7 +448,9 @@ mod tests {
         let n = o.len();
         assert!((o[n - 1][1] - 5.0).abs() < 1e-12 && (o[n - 2][1] - 5.0).abs() < 1e-12);
         // No outline point inside the notch rectangle's open interior.
-        assert!(o.iter().all(|q| !(q[1] > 5.0 && (q[0] - 1.0).abs() < 0.999)));
+        assert!(o
+            .iter()
+            .all(|q| !(q[1] > 5.0 && (q[0] - 1.0).abs() < 0.999)));
     }
 
     #[test]

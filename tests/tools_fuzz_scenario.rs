@@ -15,7 +15,16 @@ use std::path::Path;
 /// Tables and their keys with the kind of value each takes: f float, i integer,
 /// b bool, s string, e enum name, 2 pair of floats, v list of floats.
 const TABLES: &[(&str, &[(&str, char)])] = &[
-    ("", &[("version", 'i'), ("name", 's'), ("description", 's'), ("seed", 'i'), ("backend", 'e')]),
+    (
+        "",
+        &[
+            ("version", 'i'),
+            ("name", 's'),
+            ("description", 's'),
+            ("seed", 'i'),
+            ("backend", 'e'),
+        ],
+    ),
     (
         "model",
         &[
@@ -30,7 +39,13 @@ const TABLES: &[(&str, &[(&str, char)])] = &[
     ),
     (
         "packing",
-        &[("n_small", 'i'), ("n_large", 'i'), ("d_small", 'f'), ("d_large", 'f'), ("packing_fraction", 'f')],
+        &[
+            ("n_small", 'i'),
+            ("n_large", 'i'),
+            ("d_small", 'f'),
+            ("d_large", 'f'),
+            ("packing_fraction", 'f'),
+        ],
     ),
     (
         "cruiser",
@@ -72,7 +87,12 @@ const TABLES: &[(&str, &[(&str, char)])] = &[
     ("run", &[("check_every", 'i'), ("max_overlap", 'f')]),
     (
         "output",
-        &[("dir", 's'), ("series_stride", 'i'), ("trajectory_stride", 'i'), ("trajectory_forces", 'b')],
+        &[
+            ("dir", 's'),
+            ("series_stride", 'i'),
+            ("trajectory_stride", 'i'),
+            ("trajectory_forces", 'b'),
+        ],
     ),
 ];
 
@@ -189,10 +209,10 @@ fn entry() -> impl Strategy<Value = (usize, String)> {
         .prop_map(|(t, key, twist, v)| {
             let key = key.to_string();
             let key = match twist {
-                0 => format!("{key}x"),     // typo: unknown key
-                1 => key.to_uppercase(),    // wrong case
-                2 => format!("\"{key}\""),  // quoted key (valid TOML)
-                3 => format!("{key}.sub"),  // dotted key
+                0 => format!("{key}x"),    // typo: unknown key
+                1 => key.to_uppercase(),   // wrong case
+                2 => format!("\"{key}\""), // quoted key (valid TOML)
+                3 => format!("{key}.sub"), // dotted key
                 _ => key,
             };
             (t, format!("{key} = {v}"))
@@ -244,7 +264,7 @@ fn scenario_text() -> impl Strategy<Value = String> {
                     s.push('\n');
                 }
             }
-            for j in junk {
+            if let Some(j) = junk {
                 if shuffle {
                     s.insert_str(0, &format!("{j}\n"));
                 } else {
@@ -268,7 +288,10 @@ fn check(text: &str) {
         }
         Err(e) => {
             let m = e.to_string();
-            assert!(m.starts_with("fuzz.toml"), "error does not name the file: {m}");
+            assert!(
+                m.starts_with("fuzz.toml"),
+                "error does not name the file: {m}"
+            );
         }
     }
 }
@@ -295,7 +318,11 @@ fn bytes(cases: u32) {
     });
     let strat = (
         prop::collection::vec(any::<u8>(), 0..400),
-        prop_oneof![Just(""), Just("version = 1\n"), Just("version = 1\n[model]\n")],
+        prop_oneof![
+            Just(""),
+            Just("version = 1\n"),
+            Just("version = 1\n[model]\n")
+        ],
     );
     runner
         .run(&strat, |(b, prefix)| {
@@ -335,14 +362,15 @@ fn generator_hits_valid_scenarios_too() {
     use proptest::strategy::ValueTree;
     let mut runner = proptest::test_runner::TestRunner::deterministic();
     let strat = scenario_text();
-    let (mut ok, mut range) = (0, 0);
+    let (mut ok, mut range, mut parse) = (0, 0, 0);
     for _ in 0..2_000 {
         let t = strat.new_tree(&mut runner).unwrap().current();
         match Scenario::parse(&t, Path::new("g.toml")) {
             Ok(_) => ok += 1,
             Err(cruiser::scenario::ScenarioError::Range { .. }) => range += 1,
-            Err(_) => {}
+            Err(_) => parse += 1,
         }
     }
+    eprintln!("of 2000 structured inputs: {ok} valid, {range} range errors, {parse} parse errors");
     assert!(ok >= 20 && range >= 20, "ok {ok}, range errors {range}");
 }

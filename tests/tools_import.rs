@@ -113,7 +113,10 @@ fn import_cmd(file: &Path, scenario: &str, out: &Path, extra: &[&str]) -> (bool,
         .args(extra)
         .output()
         .unwrap();
-    (o.status.success(), String::from_utf8_lossy(&o.stderr).into_owned())
+    (
+        o.status.success(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
 }
 
 #[test]
@@ -134,9 +137,17 @@ fn import_command_checks_box_and_sizes() {
     );
 
     // The paper's scene has L = 75.6: the box differs.
-    let (ok, err) = import_cmd(&data, "scenarios/upward.toml", &dir.path().join("x.csv"), &[]);
+    let (ok, err) = import_cmd(
+        &data,
+        "scenarios/upward.toml",
+        &dir.path().join("x.csv"),
+        &[],
+    );
     assert!(!ok);
-    assert!(err.contains("box side along x") && err.contains("75.6"), "{err}");
+    assert!(
+        err.contains("box side along x") && err.contains("75.6"),
+        "{err}"
+    );
 
     // One particle of another size.
     let mut odd = sys.clone();
@@ -163,5 +174,8 @@ fn import_command_checks_box_and_sizes() {
     let junk = dir.path().join("junk.data");
     std::fs::write(&junk, "hello\n1 atoms\nAtoms\n\n1 1 x 1 0 0 0\n").unwrap();
     let (ok, err) = import_cmd(&junk, TINY, &out, &[]);
-    assert!(!ok && err.contains("junk.data") && err.contains("line 5"), "{err}");
+    assert!(
+        !ok && err.contains("junk.data") && err.contains("line 5"),
+        "{err}"
+    );
 }

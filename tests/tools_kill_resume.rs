@@ -55,11 +55,18 @@ fn assert_no_corrupt_file(root: &Path) {
             continue;
         }
         let text = std::fs::read_to_string(&p).unwrap();
-        assert!(text.ends_with('\n'), "{}: no final newline (truncated?)", p.display());
+        assert!(
+            text.ends_with('\n'),
+            "{}: no final newline (truncated?)",
+            p.display()
+        );
         let mut rdr = csv::ReaderBuilder::new()
             .comment(Some(b'#'))
             .from_reader(text.as_bytes());
-        let n = rdr.headers().unwrap_or_else(|e| panic!("{}: {e}", p.display())).len();
+        let n = rdr
+            .headers()
+            .unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+            .len();
         for r in rdr.records() {
             let r = r.unwrap_or_else(|e| panic!("{}: {e}", p.display()));
             assert_eq!(r.len(), n, "{}", p.display());

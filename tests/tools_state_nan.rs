@@ -64,10 +64,7 @@ fn every_field_refuses_nan_and_inf() {
     let mut checked = 0;
     for bad in ["NaN", "nan", "inf", "-inf", "infinity", "-Infinity"] {
         // Particle rows: diameter .. vy; the cruiser also heading and notch.
-        for (kind, id, cols) in [
-            ("particle", 12u64, 2..8),
-            ("cruiser", 0u64, 2..12),
-        ] {
+        for (kind, id, cols) in [("particle", 12u64, 2..8), ("cruiser", 0u64, 2..12)] {
             for col in cols {
                 let t = inject(&text, kind, id, col, bad);
                 let e = state_io::from_csv(&t, "inj.csv")

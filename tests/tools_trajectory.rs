@@ -18,7 +18,12 @@ fn scene() -> Scenario {
 }
 
 /// Compare one dump frame with the state, bit for bit.
-fn assert_frame_is_state(f: &cruiser::dump::DumpFrame, sys: &System, ejected: &[u64], forces: bool) {
+fn assert_frame_is_state(
+    f: &cruiser::dump::DumpFrame,
+    sys: &System,
+    ejected: &[u64],
+    forces: bool,
+) {
     let half = sys.sim_box.half();
     assert_eq!(f.bounds[0], [-half, half]);
     assert_eq!(f.bounds[1], [-half, half]);
@@ -57,7 +62,11 @@ fn assert_frame_is_state(f: &cruiser::dump::DumpFrame, sys: &System, ejected: &[
             continue;
         }
         let i = by_id[&id];
-        let want_type = if p.d[i] == 1.0 { TYPE_SMALL } else { TYPE_LARGE };
+        let want_type = if p.d[i] == 1.0 {
+            TYPE_SMALL
+        } else {
+            TYPE_LARGE
+        };
         assert_eq!(r[ct] as u32, want_type);
         assert_eq!(r[cr], 0.5 * p.d[i]);
         assert_eq!(r[cx].to_bits(), p.x[i].to_bits(), "x of {id} at {}", f.step);
@@ -107,7 +116,9 @@ fn trajectory_frames_equal_the_state_and_change_nothing() {
             "{name} changed"
         );
         assert!(!d_off.join(format!("trajectory_{n:03}.dump")).exists());
-        assert!(!d_on.join(format!(".trajectory_{n:03}.dump.partial")).exists());
+        assert!(!d_on
+            .join(format!(".trajectory_{n:03}.dump.partial"))
+            .exists());
     }
     assert!(d_on.join("before.svg").exists() && d_on.join("after.svg").exists());
 
