@@ -94,6 +94,17 @@ pub fn fmt_f64(v: f64) -> String {
     }
 }
 
+/// Append `v` as [`fmt_f64`] does, without allocating.
+fn push_f64(l: &mut String, v: f64) {
+    use std::fmt::Write as _;
+    let a = v.abs();
+    let _ = if v == 0.0 || (1e-5..1e16).contains(&a) {
+        write!(l, " {v}")
+    } else {
+        write!(l, " {v:e}")
+    };
+}
+
 /// Streams frames of one trajectory to a writer.
 #[derive(Debug)]
 pub struct TrajectoryWriter<W: Write> {
@@ -214,17 +225,16 @@ impl<W: Write> TrajectoryWriter<W> {
             let ty = self.type_of(p.d[i]);
             let mut l = std::mem::take(&mut self.line);
             l.clear();
-            let _ = write!(
-                l,
-                "{id} {ty} {} {} 0 {} {} {}",
-                fmt_f64(p.x[i]),
-                fmt_f64(p.y[i]),
-                fmt_f64(0.5 * p.d[i]),
-                fmt_f64(p.vx[i]),
-                fmt_f64(p.vy[i])
-            );
+            let _ = write!(l, "{id} {ty}");
+            push_f64(&mut l, p.x[i]);
+            push_f64(&mut l, p.y[i]);
+            l.push_str(" 0");
+            push_f64(&mut l, 0.5 * p.d[i]);
+            push_f64(&mut l, p.vx[i]);
+            push_f64(&mut l, p.vy[i]);
             if self.opts.forces {
-                let _ = write!(l, " {} {}", fmt_f64(p.fx[i]), fmt_f64(p.fy[i]));
+                push_f64(&mut l, p.fx[i]);
+                push_f64(&mut l, p.fy[i]);
             }
             if self.opts.flags {
                 let _ = write!(l, " {}", flags.get(i).copied().unwrap_or(0));

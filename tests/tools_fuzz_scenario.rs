@@ -197,13 +197,13 @@ fn typed(kind: char) -> BoxedStrategy<String> {
 }
 
 /// One key line: a real key of a real table (sometimes a typo), with a value of
-/// its kind three times in four and of any kind otherwise.
+/// its kind six times in seven and of any kind otherwise.
 fn entry() -> impl Strategy<Value = (usize, String)> {
-    (0..TABLES.len(), any::<prop::sample::Index>(), 0u8..20)
+    (0..TABLES.len(), any::<prop::sample::Index>(), 0u8..50)
         .prop_flat_map(|(t, k, twist)| {
             let keys = TABLES[t].1;
             let (key, kind) = keys[k.index(keys.len())];
-            let v = prop_oneof![3 => typed(kind), 1 => value().boxed()];
+            let v = prop_oneof![6 => typed(kind), 1 => value().boxed()];
             (Just(t), Just(key), Just(twist), v)
         })
         .prop_map(|(t, key, twist, v)| {
