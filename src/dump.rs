@@ -431,7 +431,12 @@ pub fn read_frames(text: &str, file: &str) -> Result<Vec<DumpFrame>, DumpError> 
             k += 1;
             continue;
         }
-        let (ln, l) = next(&mut k, "ITEM: TIMESTEP")?;
+        let (mut ln, mut l) = next(&mut k, "ITEM: TIMESTEP")?;
+        // `dump_modify time yes` / `units yes` put these items before the timestep.
+        while l == "ITEM: TIME" || l == "ITEM: UNITS" {
+            next(&mut k, "a value")?;
+            (ln, l) = next(&mut k, "ITEM: TIMESTEP")?;
+        }
         if l != "ITEM: TIMESTEP" {
             return Err(bad(ln, format!("expected `ITEM: TIMESTEP`, found `{l}`")));
         }

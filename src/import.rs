@@ -406,6 +406,12 @@ pub fn to_system(
         scene: sc.name.clone(),
         message,
     };
+    if !(opt.box_tolerance.is_finite() && opt.box_tolerance >= 0.0) {
+        return Err(mismatch(format!(
+            "box tolerance {} must be a finite number >= 0",
+            opt.box_tolerance
+        )));
+    }
     let l = sc.packing.box_side();
     let r_c = sc.cruiser.radius_fraction * l;
     let is_cruiser = |d: f64| sc.cruiser.enabled && (d - 2.0 * r_c).abs() <= 1e-6 * 2.0 * r_c;
@@ -502,7 +508,7 @@ pub fn to_system(
 pub fn is_dump(text: &str) -> bool {
     text.lines()
         .find(|l| !l.trim().is_empty())
-        .is_some_and(|l| l.trim() == "ITEM: TIMESTEP")
+        .is_some_and(|l| l.trim().starts_with("ITEM:"))
 }
 
 /// Read `path` (dump or data file, by content) and build the state for `sc`.

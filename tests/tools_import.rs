@@ -89,9 +89,10 @@ fn lammps_dump_round_trip_is_identical() {
 fn dump_with_diameter_column_and_no_velocities() {
     let sc = scene();
     let l = sc.packing.box_side();
-    // A box from 0 to L (not centred) and a diameter column, as other tools write.
+    // A box from 0 to L (not centred), a diameter column and `ITEM: TIME`, as other
+    // tools and `dump_modify time yes` write.
     let text = format!(
-        "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS ff ff pp\n0 {l}\n0 {l}\n-0.5 0.5\nITEM: ATOMS id type diameter x y\n5 1 1 1.5 2.5\n9 2 1.4 3 4\n"
+        "ITEM: TIME\n0.0\nITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS ff ff pp\n0 {l}\n0 {l}\n-0.5 0.5\nITEM: ATOMS id type diameter x y\n5 1 1 1.5 2.5\n9 2 1.4 3 4\n"
     );
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("other.dump");

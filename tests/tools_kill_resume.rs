@@ -16,9 +16,24 @@ use std::time::{Duration, Instant};
 const BIN: &str = env!("CARGO_BIN_EXE_cruiser");
 const TINY: &str = "tests/tools_data/tiny.toml";
 
+/// The tiny scene with trajectories on (every 2000 steps, with forces), so the
+/// streamed `.dump` files are under test too.
+fn scene_file() -> &'static Path {
+    static P: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    P.get_or_init(|| {
+        let p = Path::new(env!("CARGO_TARGET_TMPDIR")).join("tools_tiny_traj.toml");
+        let text = std::fs::read_to_string(TINY).unwrap()
+            + "\n[output]\ntrajectory_stride = 2000\ntrajectory_forces = true\n";
+        std::fs::write(&p, text).unwrap();
+        p
+    })
+}
+
 fn cmd(out: &Path) -> Command {
     let mut c = Command::new(BIN);
-    c.args(["scenario", TINY, "--output"])
+    c.arg("scenario")
+        .arg(scene_file())
+        .arg("--output")
         .arg(out)
         .args(["--quiet", "--threads", "1"])
         .stdout(Stdio::null())
@@ -47,11 +62,11 @@ fn files(root: &Path) -> Vec<PathBuf> {
 }
 
 /// Every visible CSV parses as CSV with one record length; state files load;
-/// ejection files hold one summary row.
+/// ejection files hold one summary row; every trajectory parses as a LAMMPS dump.
 fn assert_no_corrupt_file(root: &Path) {
     for p in files(root) {
         let name = p.file_name().unwrap().to_string_lossy().into_owned();
-        if name.starts_with('.') || !name.ends_with(".csv") {
+        if name.starts_with('.') || !(name.ends_with(".csv") || name.ends_with(".dump")) {
             continue;
         }
         let text = std::fs::read_to_string(&p).unwrap();
@@ -60,6 +75,12 @@ fn assert_no_corrupt_file(root: &Path) {
             "{}: no final newline (truncated?)",
             p.display()
         );
+        if name.ends_with(".dump") {
+            let frames = cruiser::dump::read_frames(&text, &p.display().to_string())
+                .unwrap_or_else(|e| panic!("{e}"));
+            assert!(!frames.is_empty(), "{}", p.display());
+            continue;
+        }
         let mut rdr = csv::ReaderBuilder::new()
             .comment(Some(b'#'))
             .from_reader(text.as_bytes());
@@ -85,7 +106,8 @@ fn assert_no_corrupt_file(root: &Path) {
     }
 }
 
-/// The result files to compare: summary.csv, every ejection_*.csv and series_*.csv.
+/// The result files to compare: summary.csv, ensemble.csv, every ejection_*.csv,
+/// series_*.csv and trajectory_*.dump.
 fn results(root: &Path) -> BTreeMap<String, Vec<u8>> {
     files(root)
         .into_iter()
@@ -94,8 +116,9 @@ fn results(root: &Path) -> BTreeMap<String, Vec<u8>> {
             n == "summary.csv"
                 || n == "ensemble.csv"
                 || (!n.starts_with('.')
-                    && (n.starts_with("ejection_") || n.starts_with("series_"))
-                    && n.ends_with(".csv"))
+                    && (((n.starts_with("ejection_") || n.starts_with("series_"))
+                        && n.ends_with(".csv"))
+                        || n.ends_with(".dump")))
         })
         .map(|p| {
             (
@@ -104,6 +127,25 @@ fn results(root: &Path) -> BTreeMap<String, Vec<u8>> {
             )
         })
         .collect()
+}
+
+/// Run until it finishes or `delay` has passed, then SIGKILL it. Returns whether
+/// it was killed and how long it ran.
+fn run_for(out: &Path, delay: Duration) -> (bool, Duration) {
+    let t = Instant::now();
+    let mut child = cmd(out).stderr(Stdio::null()).spawn().unwrap();
+    loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            assert!(st.success(), "run failed on its own: {st}");
+            return (false, t.elapsed());
+        }
+        if t.elapsed() >= delay {
+            child.kill().ok(); // SIGKILL on Unix
+            child.wait().unwrap();
+            return (true, t.elapsed());
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
 }
 
 fn run_to_completion(out: &Path) {
@@ -132,6 +174,7 @@ fn sigkill_at_random_moments_resumes_identically() {
     );
     eprintln!("uninterrupted run: {:.2} s", full.as_secs_f64());
 
+    let mut t_est = full;
     let mut rng = ChaCha8Rng::seed_from_u64(20240611);
     let (mut kills, mut chains) = (0, 0);
     let budget = Instant::now();
@@ -143,18 +186,21 @@ fn sigkill_at_random_moments_resumes_identically() {
         );
         chains += 1;
         let out = tmp.path().join(format!("chain{chains}"));
-        // Up to four kills in a row on the same directory (resume of a resume).
-        for _ in 0..4 {
-            let delay = full.mul_f64(rng.random_range(0.02..1.0));
-            let mut child = cmd(&out).spawn().unwrap();
-            std::thread::sleep(delay);
-            let still_running = child.try_wait().unwrap().is_none();
-            child.kill().ok(); // SIGKILL on Unix
-            child.wait().unwrap();
-            if still_running {
-                kills += 1;
-            }
+        // Up to four kills in a row on the same directory (resume of a resume);
+        // the chain ends early when an attempt finishes before its kill. Delays
+        // are seeded fractions of the current estimate of a full run's duration,
+        // which follows the machine's load (a fresh attempt that finishes is one).
+        for attempt in 0..4 {
+            let delay = t_est.mul_f64(rng.random_range(0.02..0.95));
+            let (killed, took) = run_for(&out, delay);
             assert_no_corrupt_file(&out);
+            if !killed {
+                if attempt == 0 {
+                    t_est = took;
+                }
+                break;
+            }
+            kills += 1;
         }
         run_to_completion(&out);
         assert_no_corrupt_file(&out);
