@@ -284,7 +284,10 @@ fn check(text: &str) {
             let out = toml::to_string(&s).expect("a valid scenario serialises");
             let back = Scenario::parse(&out, p)
                 .unwrap_or_else(|e| panic!("re-reading the written scenario failed: {e}\n{out}"));
-            assert_eq!(back, s, "round trip changed the scenario\n{out}");
+            // Compared as text: a disabled cruiser's fields are not range-checked,
+            // so `radius_fraction = nan` loads, and NaN != NaN in a struct compare.
+            let again = toml::to_string(&back).expect("serialises again");
+            assert_eq!(again, out, "round trip changed the scenario");
         }
         Err(e) => {
             let m = e.to_string();
