@@ -39,3 +39,36 @@ fn render_writes_svg_and_png() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains(".svg or .png"));
 }
+
+#[test]
+fn png_onto_a_full_device_is_a_clear_error() {
+    // A symlink to /dev/full: the PNG encoder's write fails with ENOSPC, which
+    // must come back as an error naming the file (never a silent empty picture).
+    let full = Path::new("/dev/full");
+    if !full.exists() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let st = dir.path().join("state.csv");
+    let mut p = cruiser::particles::Particles::default();
+    p.push(1, 1.0, 1.0, [0.0, 0.0], [0.0; 2]);
+    let sys = cruiser::system::System {
+        sim_box: cruiser::walls::SimBox::new(10.0),
+        particles: p,
+        cruiser: None,
+        time: 0.0,
+    };
+    cruiser::state_io::write(&sys, &st).unwrap();
+    let link = dir.path().join("pic.png");
+    std::os::unix::fs::symlink(full, &link).unwrap();
+    let o = Command::new(BIN)
+        .arg("render")
+        .arg(&st)
+        .arg(&link)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{err}");
+    assert!(err.contains("pic.png") && err.contains("No space"), "{err}");
+    eprintln!("{err}");
+}
