@@ -17,13 +17,17 @@
 //! - [`lammps`]: export to LAMMPS and the independent cross-check
 //! - [`phases`]: phase I/II/III detection of one ejection
 //! - [`output`], [`plots`]: atomic file output and SVG figures
+//! - [`dump`], [`render`], [`import`]: LAMMPS-dump trajectories, pictures of a
+//!   configuration (SVG/PNG), import of LAMMPS data files and dumps
 
 pub mod contact_history;
 pub mod contact_laws;
 pub mod cruiser;
 pub mod detection;
+pub mod dump;
 pub mod forces;
 pub mod friction;
+pub mod import;
 pub mod lammps;
 pub mod output;
 pub mod params;
@@ -31,6 +35,7 @@ pub mod particles;
 pub mod phases;
 pub mod plots;
 pub mod protocol;
+pub mod render;
 pub mod scenario;
 pub mod simulation;
 pub mod state_io;

@@ -270,6 +270,11 @@ pub struct OutputSpec {
     pub series_stride: u64,
     /// **(choice)** How the end of phase I is found; see [`crate::phases`].
     pub phase_rule: crate::phases::PhaseRule,
+    /// Trajectory (LAMMPS text dump, `runs/.../trajectory_NNN.dump` per ejection)
+    /// stride in steps; 0 (the default) writes none. See `src/dump.rs`.
+    pub trajectory_stride: u64,
+    /// Add the `fx fy` columns to the trajectory.
+    pub trajectory_forces: bool,
 }
 
 impl Default for OutputSpec {
@@ -278,6 +283,8 @@ impl Default for OutputSpec {
             dir: String::new(),
             series_stride: 100,
             phase_rule: crate::phases::PhaseRule::Force,
+            trajectory_stride: 0,
+            trajectory_forces: false,
         }
     }
 }
@@ -423,8 +430,9 @@ impl Scenario {
             false,
         )?;
 
+        // Checked even when the cruiser is disabled: a file never holds a bad value.
         let c = &self.cruiser;
-        if c.enabled {
+        {
             check_range(
                 "cruiser.radius_fraction",
                 c.radius_fraction,

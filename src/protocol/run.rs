@@ -250,7 +250,14 @@ pub fn run(
             state_io::read(&f).map_err(|e| ProtocolError::Io(e.to_string()))?
         }
     };
-    let settings = super::relax_settings(sc);
+    let mut settings = super::relax_settings(sc);
+    // Trajectory output (issue 9): observe often enough for both strides.
+    settings.stride = crate::dump::EjectionTrajectory::observer_stride(
+        sc.output.series_stride,
+        sc.output.trajectory_stride,
+    );
+    let series_stride = sc.output.series_stride;
+    picture(&dir.join("before.svg"), prepared)?;
     let heading = sys
         .cruiser
         .as_ref()
@@ -269,7 +276,15 @@ pub fn run(
         series.push_str(SERIES_HEADER);
         series.push('\n');
         let mut samples = Vec::new();
+        let mut traj = crate::dump::EjectionTrajectory::start(sc, &dir, n)
+            .map_err(|e| ProtocolError::Io(e.to_string()))?;
         let rep = relax::relax(&mut sim, &settings, &mut |s, k| {
+            if let Some(t) = &mut traj {
+                t.observe(k, &s.sys, &ejected_idx);
+            }
+            if !k.is_multiple_of(series_stride) {
+                return;
+            }
             samples.push(series_row(s, t0, x0, &ejected_idx, &mut series));
             progress(n, k);
         });
@@ -310,6 +325,9 @@ pub fn run(
             phase_ii_end: ph.end_ii,
             gained: ph.gained,
         };
+        if let Some(t) = traj {
+            t.finish().map_err(|e| ProtocolError::Io(e.to_string()))?;
+        }
         let sf = dir.join(format!("series_{n:03}.csv"));
         atomic_write(&sf, series.as_bytes()).map_err(|e| io_err(&sf, e))?;
         let st = dir.join(format!("state_{n:03}.csv"));
@@ -326,5 +344,12 @@ pub fn run(
         }
         done.push(summary);
     }
+    picture(&dir.join("after.svg"), &sys)?;
     Ok(done)
+}
+
+/// A picture of a state (`before.svg` / `after.svg` of a run).
+fn picture(path: &Path, sys: &System) -> Result<(), ProtocolError> {
+    crate::render::render_to_file(sys, path, &crate::render::RenderOptions::default())
+        .map_err(|e| ProtocolError::Io(e.to_string()))
 }
