@@ -146,6 +146,18 @@ pub fn accumulate<S: ForceSink>(sys: &System, cand: &Candidates, ctx: &LawContex
         }
     }
 
+    walls_and_cruiser(sys, cand, ctx, sink);
+}
+
+/// The wall and cruiser terms of [`accumulate`] (the last two of its four stages).
+fn walls_and_cruiser<S: ForceSink>(
+    sys: &System,
+    cand: &Candidates,
+    ctx: &LawContext,
+    sink: &mut S,
+) {
+    let p = &sys.particles;
+    let (x, y, d) = (&p.x[..], &p.y[..], &p.d[..]);
     for &(i, w) in &cand.walls {
         let i = i as usize;
         let h = sys.sim_box.distance(w, x[i], y[i]);
@@ -163,6 +175,198 @@ pub fn accumulate<S: ForceSink>(sys: &System, cand: &Candidates, ctx: &LawContex
 
     if let Some(c) = &sys.cruiser {
         cruiser_contacts(c, sys, cand, ctx, sink);
+    }
+}
+
+/// Per-pair constants of the candidate pairs, for the integrator's fast kernel
+/// ([`forces_only`]): `d_ij = (d_i + d_j)/2` and `k_ij = eps / d_ij^2`, computed
+/// once per detection by exactly the arithmetic of [`contact_laws::pair`], so the
+/// kernel's forces are bit-identical to [`accumulate`]'s.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PairTable {
+    /// `d_ij` per candidate pair (same order as [`Candidates::pairs`]).
+    pub dij: Vec<f64>,
+    /// `eps / d_ij^2` per candidate pair.
+    pub k: Vec<f64>,
+    /// Particle count the table was built for (indices checked against it).
+    n: usize,
+    /// `eps` it was built with.
+    eps: f64,
+}
+
+impl PairTable {
+    /// Rebuild for `cand` and the diameters `d`. Panics if a pair index is out of
+    /// range (the kernel relies on this check).
+    pub fn build(&mut self, cand: &Candidates, d: &[f64], eps: f64) {
+        let n = d.len();
+        self.dij.clear();
+        self.k.clear();
+        self.dij.reserve(cand.pairs.len());
+        self.k.reserve(cand.pairs.len());
+        for &[i, j] in &cand.pairs {
+            let (i, j) = (i as usize, j as usize);
+            assert!(i < n && j < n, "pair index out of range");
+            let dij = 0.5 * (d[i] + d[j]);
+            self.dij.push(dij);
+            self.k.push(eps / (dij * dij));
+        }
+        self.n = n;
+        self.eps = eps;
+    }
+
+    /// Whether the table is valid for `cand`, `n` particles and `eps`.
+    pub fn fits(&self, cand: &Candidates, n: usize, eps: f64) -> bool {
+        self.n == n && self.dij.len() == cand.pairs.len() && self.eps == eps
+    }
+}
+
+/// The integrator's force pass without energies: the same terms, the same order and
+/// bit-identical sums as [`accumulate`] with a `SumSink<false>`, written for speed
+/// (gravity fused with the zeroing, a branch-free, chunked pair kernel on the
+/// precomputed [`PairTable`], compiled for AVX2 when the CPU has it). Overwrites
+/// `fx`, `fy` and returns the force on the cruiser.
+///
+/// Bit-identity: a pair that does not touch adds `+0.0`, which leaves every sum
+/// unchanged (a force sum starting from `+0.0` is never `-0.0` in round-to-nearest).
+pub fn forces_only(
+    sys: &System,
+    cand: &Candidates,
+    table: &PairTable,
+    ctx: &LawContext,
+    fx: &mut [f64],
+    fy: &mut [f64],
+) -> [f64; 2] {
+    let p = &sys.particles;
+    let n = p.len();
+    assert!(table.fits(cand, n, ctx.eps), "pair table out of date");
+    assert!(fx.len() == n && fy.len() == n);
+    assert!(p.vx.len() == n && p.vy.len() == n && p.y.len() == n && p.m.len() == n);
+    let g = ctx.g;
+    let mut fc = [0.0; 2];
+    fx.fill(0.0);
+    if g != 0.0 {
+        // `0.0 + (-m g)`: exactly the zeroed array plus the gravity term.
+        for (f, &m) in fy.iter_mut().zip(&p.m) {
+            *f = 0.0 + -m * g;
+        }
+        if let Some(c) = &sys.cruiser {
+            fc[1] += -c.mass * g;
+        }
+    } else {
+        fy.fill(0.0);
+    }
+    pair_forces(cand, table, p, ctx.b, fx, fy);
+    let mut sink = SumSink::<false>::new(fx, fy);
+    sink.fc = fc;
+    walls_and_cruiser(sys, cand, ctx, &mut sink);
+    sink.fc
+}
+
+fn pair_forces(
+    cand: &Candidates,
+    t: &PairTable,
+    p: &crate::particles::Particles,
+    b: f64,
+    fx: &mut [f64],
+    fy: &mut [f64],
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            unsafe { pair_forces_avx2(cand, t, p, b, fx, fy) };
+            return;
+        }
+    }
+    pair_kernel(cand, t, p, b, fx, fy);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn pair_forces_avx2(
+    cand: &Candidates,
+    t: &PairTable,
+    p: &crate::particles::Particles,
+    b: f64,
+    fx: &mut [f64],
+    fy: &mut [f64],
+) {
+    // AVX2 only widens the vectors: no FMA contraction (Rust never contracts), so
+    // the results are bit-identical to the portable build.
+    pair_kernel(cand, t, p, b, fx, fy);
+}
+
+/// Lanes per chunk of the pair kernel.
+const LANES: usize = 8;
+
+/// Pair forces, `LANES` pairs at a time: gather, compute branch-free (vectorised),
+/// then scatter in pair order (the order of [`accumulate`], so sums are identical).
+#[inline(always)]
+fn pair_kernel(
+    cand: &Candidates,
+    t: &PairTable,
+    p: &crate::particles::Particles,
+    b: f64,
+    fx: &mut [f64],
+    fy: &mut [f64],
+) {
+    let (x, y, vx, vy) = (&p.x[..], &p.y[..], &p.vx[..], &p.vy[..]);
+    let n = x.len();
+    // Every index was checked against `t.n` when the table was built; `forces_only`
+    // checked that `t.n` is the current length of every array used here.
+    debug_assert!(t.n == n && fx.len() == n && fy.len() == n);
+    let pairs = &cand.pairs[..];
+    let (dij, kij) = (&t.dij[..pairs.len()], &t.k[..pairs.len()]);
+    let mut c = 0;
+    while c < pairs.len() {
+        let w = LANES.min(pairs.len() - c);
+        let mut dx = [0.0; LANES];
+        let mut dy = [0.0; LANES];
+        let mut dvx = [0.0; LANES];
+        let mut dvy = [0.0; LANES];
+        let mut dd = [1.0; LANES];
+        let mut kk = [0.0; LANES];
+        for l in 0..w {
+            let [i, j] = pairs[c + l];
+            let (i, j) = (i as usize, j as usize);
+            // SAFETY: i, j < n (see above).
+            unsafe {
+                dx[l] = x.get_unchecked(i) - x.get_unchecked(j);
+                dy[l] = y.get_unchecked(i) - y.get_unchecked(j);
+                dvx[l] = vx.get_unchecked(i) - vx.get_unchecked(j);
+                dvy[l] = vy.get_unchecked(i) - vy.get_unchecked(j);
+            }
+            dd[l] = dij[c + l];
+            kk[l] = kij[c + l];
+        }
+        let mut f0 = [0.0; LANES];
+        let mut f1 = [0.0; LANES];
+        for l in 0..LANES {
+            // The arithmetic of `contact_laws::pair`, with selects for its branches.
+            let d = dd[l];
+            let r2 = dx[l] * dx[l] + dy[l] * dy[l];
+            let r = r2.sqrt();
+            let pos = r > 0.0;
+            let n0 = if pos { dx[l] / r } else { 1.0 };
+            let n1 = if pos { dy[l] / r } else { 0.0 };
+            let delta = d - r;
+            let fmag = kk[l] * delta - b * (dvx[l] * n0 + dvy[l] * n1);
+            let touch = r2 < d * d && delta > 0.0;
+            f0[l] = if touch { fmag * n0 } else { 0.0 };
+            f1[l] = if touch { fmag * n1 } else { 0.0 };
+        }
+        for l in 0..w {
+            let [i, j] = pairs[c + l];
+            let (i, j) = (i as usize, j as usize);
+            // SAFETY: i, j < n (see above).
+            unsafe {
+                *fx.get_unchecked_mut(i) += f0[l];
+                *fy.get_unchecked_mut(i) += f1[l];
+                *fx.get_unchecked_mut(j) -= f0[l];
+                *fy.get_unchecked_mut(j) -= f1[l];
+            }
+        }
+        c += w;
     }
 }
 
@@ -400,5 +604,69 @@ impl ForceSink for Breakdown {
     fn cruiser_gravity(&mut self, o: &LawOut) {
         add(&mut self.cruiser_force, o.f, 1.0);
         self.energies.gravity += o.v;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cruiser::{Cruiser, Notch};
+    use crate::detection::{native::VerletList, Detector};
+    use crate::particles::Particles;
+    use crate::walls::SimBox;
+    use rand::{Rng, SeedableRng};
+
+    /// Dense random discs (deep overlaps, some coincident centres) around a cruiser.
+    fn random_system(seed: u64) -> System {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut p = Particles::default();
+        for k in 0..1500u64 {
+            let d = if k % 2 == 0 { 1.0 } else { 1.4 };
+            let pos = [rng.random_range(-19.9..19.9), rng.random_range(-19.9..19.9)];
+            let vel = [rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1)];
+            p.push(k, d, d * d, pos, vel);
+        }
+        // Coincident centres exercise the r = 0 choice.
+        p.x[1] = p.x[0];
+        p.y[1] = p.y[0];
+        let c = Cruiser::new([0.0, -5.0], 7.56, [0.0, 1.0], Notch::default());
+        System {
+            sim_box: SimBox::new(40.0),
+            particles: p,
+            cruiser: Some(c),
+            time: 0.0,
+        }
+    }
+
+    #[test]
+    fn fast_kernel_is_bit_identical_to_accumulate() {
+        for seed in 0..4 {
+            let sys = random_system(seed);
+            let n = sys.particles.len();
+            let mut cand = Candidates::default();
+            VerletList::new(0.3).update(&sys, &mut cand);
+            for g in [1e-3, 0.0] {
+                let model = ModelParams {
+                    gravity: g,
+                    ..ModelParams::default()
+                };
+                let ctx = LawContext::new(&model);
+                let (mut ax, mut ay) = (vec![0.0; n], vec![0.0; n]);
+                let mut sink = SumSink::<false>::new(&mut ax, &mut ay);
+                accumulate(&sys, &cand, &ctx, &mut sink);
+                let fc = sink.fc;
+                let mut t = PairTable::default();
+                t.build(&cand, &sys.particles.d, ctx.eps);
+                // Garbage in the output arrays must not matter.
+                let (mut bx, mut by) = (vec![7.0; n], vec![-3.0; n]);
+                let fc2 = forces_only(&sys, &cand, &t, &ctx, &mut bx, &mut by);
+                for i in 0..n {
+                    assert_eq!(ax[i].to_bits(), bx[i].to_bits(), "fx {i} seed {seed}");
+                    assert_eq!(ay[i].to_bits(), by[i].to_bits(), "fy {i} seed {seed}");
+                }
+                assert_eq!(fc[0].to_bits(), fc2[0].to_bits());
+                assert_eq!(fc[1].to_bits(), fc2[1].to_bits());
+            }
+        }
     }
 }

@@ -12,7 +12,9 @@
 //! - [`simulation`]: the velocity-Verlet time step and health checks
 //! - [`state_io`]: state files (CSV)
 //! - [`scenario`]: scenario files (TOML) into validated parameters
+//! - [`bench`]: the `bench` command (throughput, LAMMPS reference, scaling)
 
+pub mod bench;
 pub mod contact_laws;
 pub mod cruiser;
 pub mod detection;

@@ -83,6 +83,37 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Time the step on the paper's relaxed packing with every backend (and LAMMPS),
+    /// or the scaling study. Prints ratios measured in the same run.
+    Bench {
+        /// One JSON object per line.
+        #[arg(long)]
+        json: bool,
+        /// Also time LAMMPS on the same state (needs `lmp` on PATH).
+        #[arg(long)]
+        lammps: bool,
+        /// Timed steps of native, rapier amortised and LAMMPS.
+        #[arg(long, default_value_t = 2000)]
+        steps: u64,
+        /// Timed steps of rapier every-step (0 skips it).
+        #[arg(long, default_value_t = 100)]
+        every_step_steps: u64,
+        /// Bench a jittered-lattice packing of N discs instead of the paper state.
+        #[arg(long)]
+        particles: Option<usize>,
+        /// Scaling study: N = 1e3, 1e4, 1e5, 1e6 discs, cost per particle-step and memory.
+        #[arg(long)]
+        scaling: bool,
+        /// Largest N of the scaling study.
+        #[arg(long, default_value_t = 1_000_000)]
+        scaling_max: usize,
+        /// Native backend only.
+        #[arg(long)]
+        native_only: bool,
+        /// Prepared bench state (prepared and saved there if missing).
+        #[arg(long, default_value = cruiser::bench::BENCH_STATE)]
+        state: PathBuf,
+    },
 }
 
 fn parse_backend(s: &str) -> Result<Backend, String> {
@@ -219,6 +250,30 @@ fn real_main() -> Result<()> {
                 sim.backend_name(),
                 out.display()
             );
+        }
+        Command::Bench {
+            json,
+            lammps,
+            steps,
+            every_step_steps,
+            particles,
+            scaling,
+            scaling_max,
+            native_only,
+            state,
+        } => {
+            cruiser::bench::run(&cruiser::bench::BenchOptions {
+                json,
+                lammps,
+                steps,
+                every_step_steps,
+                particles,
+                scaling,
+                scaling_max,
+                state,
+                native_only,
+                ..Default::default()
+            })?;
         }
     }
     Ok(())

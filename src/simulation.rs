@@ -13,7 +13,7 @@
 //! and a health check stops the run on NaN, runaway overlap or a cruiser at a wall.
 
 use crate::detection::Detector;
-use crate::forces::{accumulate, Candidates, Energies, LawContext, SumSink};
+use crate::forces::{accumulate, forces_only, Candidates, Energies, LawContext, PairTable, SumSink};
 use crate::params::ModelParams;
 use crate::system::System;
 
@@ -73,6 +73,24 @@ pub struct StepStats {
     pub cruiser_contacts: usize,
 }
 
+/// Storage order by cell: row-major cells of width ~1.7 (the native cell list's
+/// size for the paper's discs), ascending storage index within a cell.
+pub fn cell_order(sys: &System) -> Vec<usize> {
+    let p = &sys.particles;
+    let side = sys.sim_box.side;
+    let half = sys.sim_box.half();
+    let range = p.max_diameter().max(1e-9) + 0.3;
+    let nc = ((side / range).floor() as usize).clamp(1, 1 << 15);
+    let w = side / nc as f64;
+    let cell = |v: f64| (((v + half) / w).floor().max(0.0) as usize).min(nc - 1);
+    let key: Vec<usize> = (0..p.len())
+        .map(|i| cell(p.y[i]) * nc + cell(p.x[i]))
+        .collect();
+    let mut order: Vec<usize> = (0..p.len()).collect();
+    order.sort_by_key(|&i| key[i]);
+    order
+}
+
 /// A system, its model, a detection backend and the integrator state.
 pub struct Simulation {
     /// The state being integrated.
@@ -82,6 +100,8 @@ pub struct Simulation {
     ctx: LawContext,
     detector: Box<dyn Detector>,
     cand: Candidates,
+    table: PairTable,
+    table_valid: bool,
     /// Steps taken since construction.
     pub steps: u64,
     /// Health-check and energy interval in steps.
@@ -91,6 +111,11 @@ pub struct Simulation {
     pub max_overlap: f64,
     /// Figures from the last checked step.
     pub stats: StepStats,
+    /// Re-sort the particle storage by cell at every contact rebuild (see
+    /// [`Simulation::sort_by_cell`]). Off by default: the protocol keeps storage
+    /// indices across steps (`protocol::run` records the ejected particles by
+    /// index), which a reorder would silently invalidate.
+    pub sort_on_rebuild: bool,
     scratch_fx: Vec<f64>,
     scratch_fy: Vec<f64>,
 }
@@ -111,16 +136,59 @@ impl Simulation {
             model,
             detector,
             cand: Candidates::default(),
+            table: PairTable::default(),
+            table_valid: false,
             steps: 0,
             check_every: Self::DEFAULT_CHECK_EVERY,
             max_overlap: Self::DEFAULT_MAX_OVERLAP,
             stats: StepStats::default(),
+            sort_on_rebuild: false,
             scratch_fx: Vec::new(),
             scratch_fy: Vec::new(),
         };
         s.detector.update(&s.sys, &mut s.cand);
         s.compute_forces::<true>();
         s
+    }
+
+    /// Let the detector refresh the candidates; a rebuild invalidates the pair table.
+    #[inline]
+    fn detect(&mut self) {
+        if self.detector.update(&self.sys, &mut self.cand) {
+            self.table_valid = false;
+            if self.sort_on_rebuild {
+                self.reorder();
+            }
+        }
+    }
+
+    /// Reorder the particle storage by cell (row-major cells of width
+    /// `max d + skin`-ish, ascending old index within a cell) for cache locality,
+    /// then re-detect. Ids travel with their particles; every storage index held
+    /// outside the simulation is invalid afterwards (map through the returned
+    /// order, or use ids). Forces and velocities are permuted, not recomputed, so the
+    /// state is exactly the same state; only the order of later force sums changes
+    /// (results then agree to rounding, not bit for bit, with an unsorted run).
+    /// Returns `order`: new slot `k` holds the particle that was at `order[k]`.
+    pub fn sort_by_cell(&mut self) -> Vec<usize> {
+        let order = cell_order(&self.sys);
+        self.sys.particles.permute(&order);
+        self.detector.invalidate();
+        self.table_valid = false;
+        if self.detector.update(&self.sys, &mut self.cand) {
+            self.table_valid = false;
+        }
+        order
+    }
+
+    fn reorder(&mut self) {
+        let order = cell_order(&self.sys);
+        if order.iter().enumerate().all(|(k, &i)| k == i) {
+            return;
+        }
+        self.sys.particles.permute(&order);
+        self.detector.invalidate();
+        self.detector.update(&self.sys, &mut self.cand);
     }
 
     /// The detection backend's name.
@@ -141,14 +209,14 @@ impl Simulation {
     /// Positions were changed by hand: re-detect and recompute forces now.
     pub fn positions_changed(&mut self) {
         self.detector.invalidate();
-        self.detector.update(&self.sys, &mut self.cand);
+        self.detect();
         self.compute_forces::<true>();
     }
 
     /// Bodies were moved by a small step (e.g. a minimiser): let the detector
     /// decide whether to re-detect, then recompute forces.
     pub fn refresh_forces(&mut self) {
-        self.detector.update(&self.sys, &mut self.cand);
+        self.detect();
         self.compute_forces::<true>();
     }
 
@@ -156,6 +224,7 @@ impl Simulation {
     pub fn set_model(&mut self, model: ModelParams) {
         self.ctx = LawContext::new(&model);
         self.model = model;
+        self.table_valid = false;
         self.compute_forces::<true>();
     }
 
@@ -163,9 +232,8 @@ impl Simulation {
     #[inline]
     pub fn step(&mut self) {
         let dt = self.model.dt;
-        self.half_kick(dt);
-        self.drift(dt);
-        self.detector.update(&self.sys, &mut self.cand);
+        self.kick_drift(dt);
+        self.detect();
         self.steps += 1;
         if self.steps.is_multiple_of(self.check_every) {
             self.compute_forces::<true>();
@@ -204,14 +272,27 @@ impl Simulation {
         }
     }
 
-    fn drift(&mut self, dt: f64) {
+    /// Half kick then drift, in one pass over the particles (the same arithmetic as
+    /// [`Simulation::half_kick`] followed by a drift).
+    fn kick_drift(&mut self, dt: f64) {
+        let h = 0.5 * dt;
         let p = &mut self.sys.particles;
-        for i in 0..p.x.len() {
-            p.x[i] += dt * p.vx[i];
-            p.y[i] += dt * p.vy[i];
+        let n = p.x.len();
+        let (x, y, vx, vy) = (&mut p.x[..n], &mut p.y[..n], &mut p.vx[..n], &mut p.vy[..n]);
+        let (fx, fy, inv_m) = (&p.fx[..n], &p.fy[..n], &p.inv_m[..n]);
+        for i in 0..n {
+            let s = h * inv_m[i];
+            let (u, w) = (vx[i] + s * fx[i], vy[i] + s * fy[i]);
+            vx[i] = u;
+            vy[i] = w;
+            x[i] += dt * u;
+            y[i] += dt * w;
         }
         if let Some(c) = &mut self.sys.cruiser {
             if !c.fixed {
+                let s = h / c.mass;
+                c.vel[0] += s * c.force[0];
+                c.vel[1] += s * c.force[1];
                 c.pos[0] += dt * c.vel[0];
                 c.pos[1] += dt * c.vel[1];
             }
@@ -219,6 +300,24 @@ impl Simulation {
     }
 
     fn compute_forces<const E: bool>(&mut self) {
+        if !E {
+            let n = self.sys.particles.len();
+            if !self.table_valid || !self.table.fits(&self.cand, n, self.ctx.eps) {
+                self.table
+                    .build(&self.cand, &self.sys.particles.d, self.ctx.eps);
+                self.table_valid = true;
+            }
+            let p = &mut self.sys.particles;
+            let mut fx = std::mem::take(&mut p.fx);
+            let mut fy = std::mem::take(&mut p.fy);
+            let fc = forces_only(&self.sys, &self.cand, &self.table, &self.ctx, &mut fx, &mut fy);
+            self.sys.particles.fx = fx;
+            self.sys.particles.fy = fy;
+            if let Some(c) = &mut self.sys.cruiser {
+                c.force = fc;
+            }
+            return;
+        }
         let p = &mut self.sys.particles;
         let mut fx = std::mem::take(&mut p.fx);
         let mut fy = std::mem::take(&mut p.fy);
@@ -251,7 +350,7 @@ impl Simulation {
     /// Energy terms at the current positions (kinetic from the current velocities).
     /// Uses scratch force arrays: observing never changes the trajectory.
     pub fn energies(&mut self) -> Energies {
-        self.detector.update(&self.sys, &mut self.cand);
+        self.detect();
         let n = self.sys.particles.len();
         self.scratch_fx.clear();
         self.scratch_fx.resize(n, 0.0);

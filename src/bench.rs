@@ -1,0 +1,378 @@
+//! `cruiser bench`: step throughput of every backend on the paper's relaxed packing,
+//! an optional LAMMPS reference on the same state, and a scaling study.
+//!
+//! Every figure is wall-clock on a possibly shared machine, so the bench reports
+//! *ratios measured in the same run* next to the absolute numbers: compare ratios,
+//! not seconds, across machines or runs.
+//!
+//! - The state: the relaxed upward-scene packing (configuration 0 of
+//!   `scenarios/upward.toml`, native backend), cached in [`BENCH_STATE`] because
+//!   preparing it (FIRE + settling) takes minutes.
+//! - Backends: native; rapier amortised; rapier every step (fewer steps: it is
+//!   ~10x slower per step). Each backend integrates the same state for the same
+//!   model; the timed phase follows a short warm-up (first detection, caches).
+//! - `--lammps`: the same particles (cruiser as one more atom type without notch)
+//!   in LAMMPS `pair_style granular hooke`, timed by LAMMPS' own "Loop time".
+//! - `--scaling`: packings of 1e3..1e6 discs at phi = 0.833 (see [`scaling_system`]).
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use crate::detection::native::VerletList;
+use crate::detection::rapier::{RapierDetector, RapierMode};
+use crate::detection::Detector;
+use crate::params::ModelParams;
+use crate::particles::Particles;
+use crate::scenario::{Backend, Scenario};
+use crate::simulation::Simulation;
+use crate::system::System;
+use crate::walls::SimBox;
+
+/// Where the prepared bench state is cached (relative to the crate root).
+pub const BENCH_STATE: &str = "validation/bench_state.csv";
+
+/// One timed run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BenchLine {
+    /// Backend (`native`, `rapier`, `lammps`).
+    pub backend: String,
+    /// Detection mode (`verlet`, `amortised`, `every-step`, ...).
+    pub detection: String,
+    /// Number of particles (without the cruiser).
+    pub particles: usize,
+    /// Timed steps.
+    pub steps: u64,
+    /// Wall-clock seconds of the timed steps.
+    pub seconds: f64,
+    /// `particles * steps / seconds`.
+    pub particle_steps_per_s: f64,
+    /// CPU seconds of the timing thread (Linux schedstat; equals `seconds` where
+    /// unavailable). On a shared machine this, not the wall clock, is the cost.
+    pub cpu_seconds: f64,
+}
+
+impl BenchLine {
+    /// A line from a [`Timing`].
+    pub fn new(backend: &str, detection: &str, particles: usize, steps: u64, t: Timing) -> Self {
+        Self {
+            backend: backend.into(),
+            detection: detection.into(),
+            particles,
+            steps,
+            seconds: t.wall,
+            particle_steps_per_s: particles as f64 * steps as f64 / t.wall,
+            cpu_seconds: t.cpu,
+        }
+    }
+
+    /// `particles * steps / cpu_seconds`.
+    pub fn cpu_particle_steps_per_s(&self) -> f64 {
+        self.particles as f64 * self.steps as f64 / self.cpu_seconds
+    }
+
+    /// The line as one JSON object.
+    pub fn json(&self) -> String {
+        serde_json::json!({
+            "backend": self.backend,
+            "detection": self.detection,
+            "particles": self.particles,
+            "steps": self.steps,
+            "seconds": self.seconds,
+            "particle_steps_per_s": self.particle_steps_per_s,
+            "cpu_seconds": self.cpu_seconds,
+            "cpu_particle_steps_per_s": self.cpu_particle_steps_per_s(),
+        })
+        .to_string()
+    }
+
+    /// CPU microseconds per step.
+    pub fn us_per_step(&self) -> f64 {
+        1e6 * self.cpu_seconds / self.steps as f64
+    }
+
+    /// CPU nanoseconds per particle-step.
+    pub fn ns_per_particle_step(&self) -> f64 {
+        1e9 / self.cpu_particle_steps_per_s()
+    }
+}
+
+/// Wall-clock and CPU time of a timed section.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Timing {
+    /// Wall-clock seconds.
+    pub wall: f64,
+    /// CPU seconds of the calling thread.
+    pub cpu: f64,
+}
+
+/// CPU time of the calling thread in seconds: `/proc/thread-self/schedstat` (ns
+/// resolution) on Linux, `None` elsewhere.
+pub fn thread_cpu_seconds() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
+}
+
+/// Time `f` (wall and thread CPU).
+pub fn timed<T>(f: impl FnOnce() -> T) -> (Timing, T) {
+    let c0 = thread_cpu_seconds();
+    let t = Instant::now();
+    let out = f();
+    let wall = t.elapsed().as_secs_f64();
+    let cpu = match (c0, thread_cpu_seconds()) {
+        (Some(a), Some(b)) => b - a,
+        _ => wall,
+    };
+    (Timing { wall, cpu }, out)
+}
+
+/// The bench state: read `path` if it exists, else prepare configuration 0 of
+/// `scenarios/upward.toml` with the native backend and save it to `path`.
+pub fn bench_state(path: &Path, scenario: &Path) -> anyhow::Result<System> {
+    if path.exists() {
+        return Ok(crate::state_io::read(path)?);
+    }
+    let mut sc = Scenario::load(scenario)?;
+    sc.backend = Backend::Native;
+    eprintln!(
+        "bench: {} not found; preparing configuration 0 of {} (FIRE + settling, minutes)",
+        path.display(),
+        scenario.display()
+    );
+    let t = Instant::now();
+    let mut last = 0.0;
+    let (sys, rep) = crate::protocol::prepare(&sc, 0, &mut |stage, k, total| {
+        let e = t.elapsed().as_secs_f64();
+        if e - last > 10.0 {
+            last = e;
+            eprintln!("bench: {stage} {k}/{total} ({e:.0} s)");
+        }
+    })?;
+    eprintln!(
+        "bench: prepared in {:.0} s (FIRE {} steps, settling {} steps, converged {}); saving {}",
+        t.elapsed().as_secs_f64(),
+        rep.fire.steps,
+        rep.relax.steps,
+        rep.relax.converged,
+        path.display()
+    );
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    crate::state_io::write(&sys, path)?;
+    Ok(sys)
+}
+
+/// Time `steps` steps of `sys` with `det` after `warmup` untimed steps.
+pub fn time_steps(
+    sys: &System,
+    model: &ModelParams,
+    det: Box<dyn Detector>,
+    warmup: u64,
+    steps: u64,
+) -> anyhow::Result<(Timing, Simulation)> {
+    let mut sim = Simulation::new(sys.clone(), model.clone(), det);
+    sim.run(warmup)?;
+    let (t, r) = timed(|| sim.run(steps));
+    r?;
+    Ok((t, sim))
+}
+
+/// Options of [`run_backends`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct BackendOptions {
+    /// Timed steps of native and rapier amortised.
+    pub steps: u64,
+    /// Timed steps of rapier every-step.
+    pub every_step_steps: u64,
+    /// Verlet skin / rapier prediction distance.
+    pub skin: f64,
+    /// Native only (no rapier).
+    pub native_only: bool,
+}
+
+/// Native, rapier amortised and rapier every-step on `sys`, in that order.
+pub fn run_backends(
+    sys: &System,
+    model: &ModelParams,
+    o: &BackendOptions,
+) -> anyhow::Result<Vec<BenchLine>> {
+    let n = sys.particles.len();
+    let warm = 50;
+    let mut out = Vec::new();
+    let (t, sim) = time_steps(sys, model, Box::new(VerletList::new(o.skin)), warm, o.steps)?;
+    let c = sim.candidates();
+    eprintln!(
+        "bench: native: {} candidate pairs ({:.2} per particle), {} wall, {} cruiser candidates, {} detections in {} steps",
+        c.pairs.len(),
+        c.pairs.len() as f64 / n as f64,
+        c.walls.len(),
+        c.cruiser.len(),
+        sim.detections(),
+        sim.steps
+    );
+    out.push(BenchLine::new("native", "verlet", n, o.steps, t));
+    let mut sorted = sys.clone();
+    {
+        let mut s = Simulation::new(sorted, model.clone(), Box::new(VerletList::new(o.skin)));
+        s.sort_by_cell();
+        sorted = s.sys;
+    }
+    let (t, _) = time_steps(&sorted, model, Box::new(VerletList::new(o.skin)), warm, o.steps)?;
+    out.push(BenchLine::new("native", "verlet-sorted", n, o.steps, t));
+    if o.native_only {
+        return Ok(out);
+    }
+    let det = RapierDetector::new(sys, RapierMode::Amortised { skin: o.skin });
+    let (t, _) = time_steps(sys, model, Box::new(det), warm, o.steps)?;
+    out.push(BenchLine::new("rapier", "amortised", n, o.steps, t));
+    if o.every_step_steps > 0 {
+        let det = RapierDetector::new(sys, RapierMode::EveryStep);
+        let (t, _) = time_steps(sys, model, Box::new(det), 5, o.every_step_steps)?;
+        out.push(BenchLine::new("rapier", "every-step", n, o.every_step_steps, t));
+    }
+    Ok(out)
+}
+
+/// Whether an executable called `name` is on `PATH`.
+pub fn on_path(name: &str) -> Option<PathBuf> {
+    let path = std::env::var_os("PATH")?;
+    std::env::split_paths(&path)
+        .map(|d| d.join(name))
+        .find(|p| p.is_file())
+}
+
+/// A packing of `n` discs (half small, half large, alternating) at phi = 0.833 in
+/// a square box, no cruiser, placed on a jittered square lattice (spacing
+/// `L / ceil(sqrt(n))`, ~1.09 d_s at phi = 0.833: the large discs overlap their
+/// neighbours by up to ~0.3 d_s at first, so the timed phase is a packing that
+/// expands and settles, with a contact count close to the relaxed one).
+pub fn scaling_system(n: usize, seed: u64) -> System {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let (ds, dl) = (crate::units::D_SMALL, crate::units::D_LARGE);
+    let ns = n / 2;
+    let sum_d2 = ns as f64 * ds * ds + (n - ns) as f64 * dl * dl;
+    let side = SimBox::side_for_packing_fraction(sum_d2, 0.833);
+    let k = (n as f64).sqrt().ceil() as usize;
+    let a = side / k as f64;
+    let half = 0.5 * side;
+    let mut p = Particles::default();
+    let mut id = 0u64;
+    'outer: for row in 0..k {
+        for col in 0..k {
+            if id as usize == n {
+                break 'outer;
+            }
+            let d = if (row + col) % 2 == 0 { ds } else { dl };
+            let jx = rng.random_range(-0.05..0.05) * a;
+            let jy = rng.random_range(-0.05..0.05) * a;
+            let x = -half + (col as f64 + 0.5) * a + jx;
+            let y = -half + (row as f64 + 0.5) * a + jy;
+            p.push(id + 1, d, crate::units::disc_mass(d), [x, y], [0.0; 2]);
+            id += 1;
+        }
+    }
+    System {
+        sim_box: SimBox::new(side),
+        particles: p,
+        cruiser: None,
+        time: 0.0,
+    }
+}
+
+/// Options of the `bench` command.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BenchOptions {
+    /// One JSON object per line instead of a table.
+    pub json: bool,
+    /// Also time LAMMPS (if `lmp` is on PATH).
+    pub lammps: bool,
+    /// Timed steps (native, rapier amortised, LAMMPS).
+    pub steps: u64,
+    /// Timed steps of rapier every-step (0: skip it).
+    pub every_step_steps: u64,
+    /// Use a lattice packing of this many discs instead of the paper state.
+    pub particles: Option<usize>,
+    /// Run the scaling study instead.
+    pub scaling: bool,
+    /// Largest N of the scaling study.
+    pub scaling_max: usize,
+    /// Bench-state file.
+    pub state: PathBuf,
+    /// Verlet skin.
+    pub skin: f64,
+    /// Native only.
+    pub native_only: bool,
+}
+
+impl Default for BenchOptions {
+    fn default() -> Self {
+        Self {
+            json: false,
+            lammps: false,
+            steps: 2000,
+            every_step_steps: 100,
+            particles: None,
+            scaling: false,
+            scaling_max: 1_000_000,
+            state: PathBuf::from(BENCH_STATE),
+            skin: VerletList::DEFAULT_SKIN,
+            native_only: false,
+        }
+    }
+}
+
+fn print_line(l: &BenchLine, json: bool, extra: &[(&str, f64)]) {
+    if json {
+        let mut v: serde_json::Value = serde_json::from_str(&l.json()).unwrap();
+        for (k, x) in extra {
+            v[*k] = serde_json::json!(x);
+        }
+        println!("{v}");
+    } else {
+        let mut s = format!(
+            "{:<7} {:<13} N = {:>7} {:>6} steps  wall {:>7.3} s  cpu {:>7.3} s  {:>9.1} cpu-us/step  {:>10.3e} particle-steps/cpu-s",
+            l.backend,
+            l.detection,
+            l.particles,
+            l.steps,
+            l.seconds,
+            l.cpu_seconds,
+            l.us_per_step(),
+            l.cpu_particle_steps_per_s()
+        );
+        for (k, x) in extra {
+            s.push_str(&format!("  {k} {x:.3}"));
+        }
+        println!("{s}");
+    }
+}
+
+/// The `bench` command.
+pub fn run(o: &BenchOptions) -> anyhow::Result<()> {
+    let model = ModelParams::default();
+    let sys = match o.particles {
+        Some(n) => scaling_system(n, 1),
+        None => bench_state(&o.state, Path::new("scenarios/upward.toml"))?,
+    };
+    let lines = run_backends(
+        &sys,
+        &model,
+        &BackendOptions {
+            steps: o.steps,
+            every_step_steps: o.every_step_steps,
+            skin: o.skin,
+            native_only: o.native_only,
+        },
+    )?;
+    let native = lines[0].cpu_particle_steps_per_s();
+    for l in &lines {
+        print_line(
+            l,
+            o.json,
+            &[("ratio_to_native", l.cpu_particle_steps_per_s() / native)],
+        );
+    }
+    Ok(())
+}
