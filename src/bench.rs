@@ -49,6 +49,8 @@ pub struct BenchLine {
     /// CPU seconds of the timing thread (Linux schedstat; equals `seconds` where
     /// unavailable). On a shared machine this, not the wall clock, is the cost.
     pub cpu_seconds: f64,
+    /// Which state was timed (`relaxed`, `ejection`, `lattice`).
+    pub workload: String,
 }
 
 impl BenchLine {
@@ -62,6 +64,7 @@ impl BenchLine {
             seconds: t.wall,
             particle_steps_per_s: particles as f64 * steps as f64 / t.wall,
             cpu_seconds: t.cpu,
+            workload: String::new(),
         }
     }
 
@@ -73,6 +76,7 @@ impl BenchLine {
     /// The line as one JSON object.
     pub fn json(&self) -> String {
         serde_json::json!({
+            "workload": self.workload,
             "backend": self.backend,
             "detection": self.detection,
             "particles": self.particles,
@@ -192,13 +196,14 @@ pub struct BackendOptions {
 }
 
 /// Native, rapier amortised and rapier every-step on `sys`, in that order.
+/// `warm` untimed steps first.
 pub fn run_backends(
     sys: &System,
     model: &ModelParams,
     o: &BackendOptions,
+    warm: u64,
 ) -> anyhow::Result<Vec<BenchLine>> {
     let n = sys.particles.len();
-    let warm = 50;
     let mut out = Vec::new();
     let (t, sim) = time_steps(sys, model, Box::new(VerletList::new(o.skin)), warm, o.steps)?;
     let c = sim.candidates();
@@ -224,14 +229,54 @@ pub fn run_backends(
         return Ok(out);
     }
     let det = RapierDetector::new(sys, RapierMode::Amortised { skin: o.skin });
-    let (t, _) = time_steps(sys, model, Box::new(det), warm, o.steps)?;
+    let (t, sim) = time_steps(sys, model, Box::new(det), warm, o.steps)?;
+    eprintln!(
+        "bench: rapier amortised: {} detections in {} steps",
+        sim.detections(),
+        sim.steps
+    );
     out.push(BenchLine::new("rapier", "amortised", n, o.steps, t));
     if o.every_step_steps > 0 {
         let det = RapierDetector::new(sys, RapierMode::EveryStep);
-        let (t, _) = time_steps(sys, model, Box::new(det), 5, o.every_step_steps)?;
+        let (t, _) = time_steps(sys, model, Box::new(det), warm.min(5), o.every_step_steps)?;
         out.push(BenchLine::new("rapier", "every-step", n, o.every_step_steps, t));
     }
     Ok(out)
+}
+
+/// CPU microseconds per call of the integrator's force pass
+/// ([`crate::forces::forces_only`]) and of the reference loop
+/// ([`crate::forces::accumulate`] with a `SumSink<false>`) on the fixed state `sys`
+/// (candidates from a native Verlet list), best of 5 rounds of `reps` calls.
+pub fn kernel_us(sys: &System, model: &ModelParams, reps: u32) -> (f64, f64) {
+    use crate::forces::{accumulate, forces_only, Candidates, LawContext, PairTable, SumSink};
+    let n = sys.particles.len();
+    let mut cand = Candidates::default();
+    VerletList::new(VerletList::DEFAULT_SKIN).update(sys, &mut cand);
+    let ctx = LawContext::new(model);
+    let mut t = PairTable::default();
+    t.build(&cand, &sys.particles.d, ctx.eps);
+    let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
+    let mut best = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..5 {
+        let (a, _) = timed(|| {
+            for _ in 0..reps {
+                std::hint::black_box(forces_only(sys, &cand, &mut t, &ctx, &mut fx, &mut fy));
+            }
+        });
+        let (b, _) = timed(|| {
+            for _ in 0..reps {
+                fx.fill(0.0);
+                fy.fill(0.0);
+                let mut sink = SumSink::<false>::new(&mut fx, &mut fy);
+                accumulate(sys, &cand, &ctx, &mut sink);
+                std::hint::black_box(sink.fc);
+            }
+        });
+        best.0 = best.0.min(a.cpu);
+        best.1 = best.1.min(b.cpu);
+    }
+    (1e6 * best.0 / reps as f64, 1e6 * best.1 / reps as f64)
 }
 
 /// Whether an executable called `name` is on `PATH`.
@@ -304,6 +349,8 @@ pub struct BenchOptions {
     pub skin: f64,
     /// Native only.
     pub native_only: bool,
+    /// Repetitions of the force-pass micro-benchmark (0 skips it).
+    pub kernel_reps: u32,
 }
 
 impl Default for BenchOptions {
@@ -319,6 +366,7 @@ impl Default for BenchOptions {
             state: PathBuf::from(BENCH_STATE),
             skin: VerletList::DEFAULT_SKIN,
             native_only: false,
+            kernel_reps: 500,
         }
     }
 }
@@ -332,7 +380,8 @@ fn print_line(l: &BenchLine, json: bool, extra: &[(&str, f64)]) {
         println!("{v}");
     } else {
         let mut s = format!(
-            "{:<7} {:<13} N = {:>7} {:>6} steps  wall {:>7.3} s  cpu {:>7.3} s  {:>9.1} cpu-us/step  {:>10.3e} particle-steps/cpu-s",
+            "{:<8} {:<7} {:<13} N = {:>7} {:>6} steps  wall {:>7.3} s  cpu {:>7.3} s  {:>9.1} cpu-us/step  {:>10.3e} particle-steps/cpu-s",
+            l.workload,
             l.backend,
             l.detection,
             l.particles,
@@ -356,23 +405,44 @@ pub fn run(o: &BenchOptions) -> anyhow::Result<()> {
         Some(n) => scaling_system(n, 1),
         None => bench_state(&o.state, Path::new("scenarios/upward.toml"))?,
     };
-    let lines = run_backends(
-        &sys,
-        &model,
-        &BackendOptions {
-            steps: o.steps,
-            every_step_steps: o.every_step_steps,
-            skin: o.skin,
-            native_only: o.native_only,
-        },
-    )?;
-    let native = lines[0].cpu_particle_steps_per_s();
-    for l in &lines {
-        print_line(
-            l,
-            o.json,
-            &[("ratio_to_native", l.cpu_particle_steps_per_s() / native)],
+    if o.kernel_reps > 0 {
+        let (fast, reference) = kernel_us(&sys, &model, o.kernel_reps);
+        eprintln!(
+            "bench: force pass on the fixed state: {fast:.1} us (fast kernel) vs {reference:.1} us (reference loop), ratio {:.2}",
+            reference / fast
         );
+    }
+    let bo = BackendOptions {
+        steps: o.steps,
+        every_step_steps: o.every_step_steps,
+        skin: o.skin,
+        native_only: o.native_only,
+    };
+    // Two workloads: the relaxed packing (the long tail of every relaxation, few
+    // rebuilds) and the first steps after an ejection (delta = 0.5, the strongest
+    // kick: fast particles, frequent rebuilds).
+    let mut workloads = vec![("relaxed", sys.clone(), 50)];
+    if sys.cruiser.is_some() {
+        let mut kicked = sys.clone();
+        let ids = crate::protocol::ejection::shift_pocketed(&mut kicked, 0.5);
+        eprintln!("bench: ejection workload: {} particles shifted", ids.len());
+        workloads.push(("ejection", kicked, 0));
+    }
+    let mut all = Vec::new();
+    for (name, s, warm) in &workloads {
+        let mut lines = run_backends(s, &model, &bo, *warm)?;
+        for l in &mut lines {
+            l.workload = name.to_string();
+        }
+        let native = lines[0].cpu_particle_steps_per_s();
+        for l in &lines {
+            print_line(
+                l,
+                o.json,
+                &[("ratio_to_native", l.cpu_particle_steps_per_s() / native)],
+            );
+        }
+        all.extend(lines);
     }
     Ok(())
 }

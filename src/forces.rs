@@ -192,6 +192,17 @@ pub struct PairTable {
     n: usize,
     /// `eps` it was built with.
     eps: f64,
+    /// Two-thread split of the pair loop, if it pays (see [`PairTable::PARALLEL_MIN`]).
+    split: Option<Split>,
+}
+
+/// The owner-computes split of the pair loop: particles `< split` are summed by the
+/// first thread over pairs `..end0`, the others by the second over pairs `start1..`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Split {
+    split: usize,
+    end0: usize,
+    start1: usize,
 }
 
 impl PairTable {
@@ -212,7 +223,33 @@ impl PairTable {
         }
         self.n = n;
         self.eps = eps;
+        self.split = None;
+        if n >= Self::PARALLEL_MIN && rayon::current_num_threads() >= 2 {
+            let split = n / 2;
+            let p = &cand.pairs;
+            let end0 = p
+                .iter()
+                .rposition(|&[i, j]| (i.min(j) as usize) < split)
+                .map_or(0, |k| k + 1);
+            let start1 = p
+                .iter()
+                .position(|&[i, j]| (i.max(j) as usize) >= split)
+                .unwrap_or(p.len());
+            // Worth it only if the two ranges barely overlap (storage sorted by
+            // cell, as `Simulation::sort_by_cell` makes it).
+            if end0.saturating_sub(start1) < p.len() / 8 {
+                self.split = Some(Split {
+                    split,
+                    end0,
+                    start1,
+                });
+            }
+        }
     }
+
+    /// Particle count from which the pair loop runs on two threads (when the
+    /// rayon pool has two and the storage is sorted by cell).
+    pub const PARALLEL_MIN: usize = 50_000;
 
     /// Whether the table is valid for `cand`, `n` particles and `eps`.
     pub fn fits(&self, cand: &Candidates, n: usize, eps: f64) -> bool {
@@ -270,30 +307,80 @@ fn pair_forces(
     fx: &mut [f64],
     fy: &mut [f64],
 ) {
+    let pairs = &cand.pairs[..];
+    let k = Kernel {
+        pairs,
+        dij: &t.dij[..pairs.len()],
+        kij: &t.k[..pairs.len()],
+        x: &p.x,
+        y: &p.y,
+        vx: &p.vx,
+        vy: &p.vy,
+        b,
+    };
+    if let Some(s) = t.split {
+        // Owner computes: each half of the particles is summed by one thread, which
+        // walks (in list order) the part of the pair list that can touch it and
+        // adds only to its own particles. Every particle therefore receives its
+        // contributions in exactly the serial order: bit-identical to one thread.
+        let (fx0, fx1) = fx.split_at_mut(s.split);
+        let (fy0, fy1) = fy.split_at_mut(s.split);
+        let (k0, k1) = (k.range(0, s.end0), k.range(s.start1, pairs.len()));
+        rayon::join(
+            || dispatch::<true>(&k0, 0, fx0, fy0),
+            || dispatch::<true>(&k1, s.split, fx1, fy1),
+        );
+    } else {
+        dispatch::<false>(&k, 0, fx, fy);
+    }
+}
+
+/// Inputs of the pair kernel (a contiguous part of the candidate list).
+struct Kernel<'a> {
+    pairs: &'a [[u32; 2]],
+    dij: &'a [f64],
+    kij: &'a [f64],
+    x: &'a [f64],
+    y: &'a [f64],
+    vx: &'a [f64],
+    vy: &'a [f64],
+    b: f64,
+}
+
+impl<'a> Kernel<'a> {
+    fn range(&self, a: usize, b: usize) -> Kernel<'a> {
+        Kernel {
+            pairs: &self.pairs[a..b],
+            dij: &self.dij[a..b],
+            kij: &self.kij[a..b],
+            ..*self
+        }
+    }
+}
+
+fn dispatch<const OWNED: bool>(k: &Kernel, lo: usize, fx: &mut [f64], fy: &mut [f64]) {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2 (checked just above).
-            unsafe { pair_forces_avx2(cand, t, p, b, fx, fy) };
+            unsafe { pair_kernel_avx2::<OWNED>(k, lo, fx, fy) };
             return;
         }
     }
-    pair_kernel(cand, t, p, b, fx, fy);
+    pair_kernel::<OWNED>(k, lo, fx, fy);
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn pair_forces_avx2(
-    cand: &Candidates,
-    t: &PairTable,
-    p: &crate::particles::Particles,
-    b: f64,
+unsafe fn pair_kernel_avx2<const OWNED: bool>(
+    k: &Kernel,
+    lo: usize,
     fx: &mut [f64],
     fy: &mut [f64],
 ) {
     // AVX2 only widens the vectors: no FMA contraction (Rust never contracts), so
     // the results are bit-identical to the portable build.
-    pair_kernel(cand, t, p, b, fx, fy);
+    pair_kernel::<OWNED>(k, lo, fx, fy);
 }
 
 /// Lanes per chunk of the pair kernel.
@@ -301,22 +388,19 @@ const LANES: usize = 8;
 
 /// Pair forces, `LANES` pairs at a time: gather, compute branch-free (vectorised),
 /// then scatter in pair order (the order of [`accumulate`], so sums are identical).
+/// `fx`, `fy` hold particles `lo..lo + fx.len()`; with `OWNED` the contributions to
+/// other particles are skipped, without it `lo = 0` and the arrays hold every
+/// particle.
 #[inline(always)]
-fn pair_kernel(
-    cand: &Candidates,
-    t: &PairTable,
-    p: &crate::particles::Particles,
-    b: f64,
-    fx: &mut [f64],
-    fy: &mut [f64],
-) {
-    let (x, y, vx, vy) = (&p.x[..], &p.y[..], &p.vx[..], &p.vy[..]);
+fn pair_kernel<const OWNED: bool>(k: &Kernel, lo: usize, fx: &mut [f64], fy: &mut [f64]) {
+    let (x, y, vx, vy) = (k.x, k.y, k.vx, k.vy);
     let n = x.len();
-    // Every index was checked against `t.n` when the table was built; `forces_only`
-    // checked that `t.n` is the current length of every array used here.
-    debug_assert!(t.n == n && fx.len() == n && fy.len() == n);
-    let pairs = &cand.pairs[..];
-    let (dij, kij) = (&t.dij[..pairs.len()], &t.k[..pairs.len()]);
+    // Every index was checked against the particle count when the table was built
+    // and `forces_only` checked that every array has that length.
+    assert!(y.len() == n && vx.len() == n && vy.len() == n && fy.len() == fx.len());
+    assert!(OWNED || (lo == 0 && fx.len() == n));
+    let nf = fx.len();
+    let (pairs, dij, kij, b) = (k.pairs, k.dij, k.kij, k.b);
     let mut c = 0;
     while c < pairs.len() {
         let w = LANES.min(pairs.len() - c);
@@ -358,12 +442,24 @@ fn pair_kernel(
         for l in 0..w {
             let [i, j] = pairs[c + l];
             let (i, j) = (i as usize, j as usize);
-            // SAFETY: i, j < n (see above).
-            unsafe {
-                *fx.get_unchecked_mut(i) += f0[l];
-                *fy.get_unchecked_mut(i) += f1[l];
-                *fx.get_unchecked_mut(j) -= f0[l];
-                *fy.get_unchecked_mut(j) -= f1[l];
+            if OWNED {
+                let (i, j) = (i.wrapping_sub(lo), j.wrapping_sub(lo));
+                if i < nf {
+                    fx[i] += f0[l];
+                    fy[i] += f1[l];
+                }
+                if j < nf {
+                    fx[j] -= f0[l];
+                    fy[j] -= f1[l];
+                }
+            } else {
+                // SAFETY: i, j < n = fx.len() = fy.len() (see above).
+                unsafe {
+                    *fx.get_unchecked_mut(i) += f0[l];
+                    *fy.get_unchecked_mut(i) += f1[l];
+                    *fx.get_unchecked_mut(j) -= f0[l];
+                    *fy.get_unchecked_mut(j) -= f1[l];
+                }
             }
         }
         c += w;
@@ -667,6 +763,52 @@ mod tests {
                 assert_eq!(fc[0].to_bits(), fc2[0].to_bits());
                 assert_eq!(fc[1].to_bits(), fc2[1].to_bits());
             }
+        }
+    }
+
+    #[test]
+    fn two_thread_kernel_is_bit_identical() {
+        // A dense random packing big enough for the split, sorted by cell.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let side = 250.0;
+        let mut p = Particles::default();
+        for k in 0..60_000u64 {
+            let d = if k % 2 == 0 { 1.0 } else { 1.4 };
+            let h = 0.5 * side - 1.0;
+            let pos = [rng.random_range(-h..h), rng.random_range(-h..h)];
+            let vel = [rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1)];
+            p.push(k, d, d * d, pos, vel);
+        }
+        let mut sys = System {
+            sim_box: SimBox::new(side),
+            particles: p,
+            cruiser: None,
+            time: 0.0,
+        };
+        let order = crate::simulation::cell_order(&sys);
+        sys.particles.permute(&order);
+        let n = sys.particles.len();
+        let mut cand = Candidates::default();
+        VerletList::new(0.3).update(&sys, &mut cand);
+        let ctx = LawContext::new(&ModelParams::default());
+        let (mut ax, mut ay) = (vec![0.0; n], vec![0.0; n]);
+        let mut sink = SumSink::<false>::new(&mut ax, &mut ay);
+        accumulate(&sys, &cand, &ctx, &mut sink);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let (bx, by, split) = pool.install(|| {
+            let mut t = PairTable::default();
+            t.build(&cand, &sys.particles.d, ctx.eps);
+            let (mut bx, mut by) = (vec![0.0; n], vec![0.0; n]);
+            forces_only(&sys, &cand, &t, &ctx, &mut bx, &mut by);
+            (bx, by, t.split)
+        });
+        assert!(split.is_some(), "the split should apply to sorted storage");
+        for i in 0..n {
+            assert_eq!(ax[i].to_bits(), bx[i].to_bits(), "fx {i}");
+            assert_eq!(ay[i].to_bits(), by[i].to_bits(), "fy {i}");
         }
     }
 }

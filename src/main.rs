@@ -110,6 +110,12 @@ enum Command {
         /// Native backend only.
         #[arg(long)]
         native_only: bool,
+        /// Verlet skin / rapier prediction distance.
+        #[arg(long, default_value_t = cruiser::detection::native::VerletList::DEFAULT_SKIN)]
+        skin: f64,
+        /// Repetitions of the force-pass micro-benchmark (0 skips it).
+        #[arg(long, default_value_t = 500)]
+        kernel_reps: u32,
         /// Prepared bench state (prepared and saved there if missing).
         #[arg(long, default_value = cruiser::bench::BENCH_STATE)]
         state: PathBuf,
@@ -260,6 +266,8 @@ fn real_main() -> Result<()> {
             scaling,
             scaling_max,
             native_only,
+            skin,
+            kernel_reps,
             state,
         } => {
             cruiser::bench::run(&cruiser::bench::BenchOptions {
@@ -272,6 +280,8 @@ fn real_main() -> Result<()> {
                 scaling_max,
                 state,
                 native_only,
+                skin,
+                kernel_reps,
                 ..Default::default()
             })?;
         }
