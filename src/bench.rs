@@ -398,9 +398,125 @@ fn print_line(l: &BenchLine, json: bool, extra: &[(&str, f64)]) {
     }
 }
 
+/// Resident memory of this process in bytes (Linux `/proc/self/status`).
+pub fn rss_bytes() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmRSS:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
+}
+
+/// One row of the scaling study.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScalingRow {
+    /// Particles.
+    pub n: usize,
+    /// Timed steps.
+    pub steps: u64,
+    /// CPU nanoseconds per particle-step, one thread.
+    pub ns_per_particle_step: f64,
+    /// Wall seconds, one thread.
+    pub wall_1: f64,
+    /// Wall seconds, two threads (pair loop split), if measured.
+    pub wall_2: Option<f64>,
+    /// Resident-memory growth per particle (bytes), one thread.
+    pub bytes_per_particle: f64,
+    /// Candidate pairs per particle.
+    pub pairs_per_particle: f64,
+    /// Full detections during the timed steps.
+    pub detections: u64,
+}
+
+fn scaling_run(n: usize, threads: usize, model: &ModelParams) -> anyhow::Result<(Timing, u64, f64, f64, u64)> {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+    pool.install(|| {
+        let rss0 = rss_bytes().unwrap_or(0.0);
+        let sys = scaling_system(n, 1);
+        let mut sim = Simulation::new(sys, model.clone(), Box::new(VerletList::new(VerletList::DEFAULT_SKIN)));
+        sim.sort_by_cell();
+        // The lattice's first steps are a (small) expansion: warm up past them.
+        sim.run(5)?;
+        let d0 = sim.detections();
+        let steps = (4e7 / n as f64).clamp(20.0, 20_000.0) as u64;
+        let (t, r) = timed(|| sim.run(steps));
+        r?;
+        let rss = rss_bytes().unwrap_or(0.0) - rss0;
+        let ppp = sim.candidates().pairs.len() as f64 / n as f64;
+        Ok((t, steps, rss / n as f64, ppp, sim.detections() - d0))
+    })
+}
+
+/// The scaling study: N = 1e3, 1e4, ... up to `max` (see [`scaling_system`]).
+pub fn scaling(max: usize, model: &ModelParams) -> anyhow::Result<Vec<ScalingRow>> {
+    let mut rows = Vec::new();
+    let mut n = 1000;
+    while n <= max {
+        let (t, steps, bytes, ppp, det) = scaling_run(n, 1, model)?;
+        let wall_2 = if n >= crate::forces::PairTable::PARALLEL_MIN {
+            Some(scaling_run(n, 2, model)?.0.wall)
+        } else {
+            None
+        };
+        rows.push(ScalingRow {
+            n,
+            steps,
+            ns_per_particle_step: 1e9 * t.cpu / (n as f64 * steps as f64),
+            wall_1: t.wall,
+            wall_2,
+            bytes_per_particle: bytes,
+            pairs_per_particle: ppp,
+            detections: det,
+        });
+        n *= 10;
+    }
+    Ok(rows)
+}
+
 /// The `bench` command.
 pub fn run(o: &BenchOptions) -> anyhow::Result<()> {
     let model = ModelParams::default();
+    if o.scaling {
+        let rows = scaling(o.scaling_max, &model)?;
+        let base = rows
+            .iter()
+            .find(|r| r.n == 10_000)
+            .map_or(rows[0].ns_per_particle_step, |r| r.ns_per_particle_step);
+        for r in &rows {
+            let speedup = r.wall_2.map(|w2| r.wall_1 / w2);
+            if o.json {
+                println!(
+                    "{}",
+                    serde_json::json!({
+                        "backend": "native",
+                        "detection": "verlet-sorted",
+                        "particles": r.n,
+                        "steps": r.steps,
+                        "cpu_ns_per_particle_step": r.ns_per_particle_step,
+                        "ratio_to_1e4": r.ns_per_particle_step / base,
+                        "bytes_per_particle": r.bytes_per_particle,
+                        "pairs_per_particle": r.pairs_per_particle,
+                        "detections": r.detections,
+                        "wall_1_thread": r.wall_1,
+                        "wall_2_threads": r.wall_2,
+                        "speedup_2_threads": speedup,
+                    })
+                );
+            } else {
+                println!(
+                    "N = {:>8}  {:>6} steps  {:>6.1} cpu-ns/particle-step  x{:.2} of N=1e4  {:>6.0} B/particle  {:.2} pairs/particle  {} detections  2-thread speedup {}",
+                    r.n,
+                    r.steps,
+                    r.ns_per_particle_step,
+                    r.ns_per_particle_step / base,
+                    r.bytes_per_particle,
+                    r.pairs_per_particle,
+                    r.detections,
+                    speedup.map_or("-".into(), |s| format!("{s:.2}"))
+                );
+            }
+        }
+        return Ok(());
+    }
     let sys = match o.particles {
         Some(n) => scaling_system(n, 1),
         None => bench_state(&o.state, Path::new("scenarios/upward.toml"))?,
