@@ -398,6 +398,128 @@ fn print_line(l: &BenchLine, json: bool, extra: &[(&str, f64)]) {
     }
 }
 
+/// LAMMPS input for `sys`: a data file (atom_style sphere; types 1 small, 2
+/// large, 3 the cruiser as a plain disc without notch) and an input script with
+/// MODEL.md's laws as in `/work/shared/lammps/bidisperse-gravity.in`: `pair_style
+/// granular` hooke with `k_n = eps / d_ij^2` per type pair and velocity damping `b`
+/// between particles (none against the cruiser), box walls as undamped
+/// `wall/gran` hooke with `k = 4 eps / d_i^2`, gravity, `nve/sphere disc`, skin 0.3.
+pub fn lammps_input(sys: &System, model: &ModelParams, steps: u64) -> (String, String) {
+    use std::fmt::Write as _;
+    let p = &sys.particles;
+    let h = sys.sim_box.half();
+    let mut types: Vec<f64> = Vec::new();
+    for &d in &p.d {
+        if !types.contains(&d) {
+            types.push(d);
+        }
+    }
+    types.sort_by(f64::total_cmp);
+    let nt = types.len() + usize::from(sys.cruiser.is_some());
+    let mut data = String::new();
+    let _ = writeln!(data, "cruiser bench state (t = {})\n", sys.time);
+    let _ = writeln!(data, "{} atoms\n{} atom types\n", p.len() + usize::from(sys.cruiser.is_some()), nt);
+    let _ = writeln!(data, "{} {} xlo xhi\n{} {} ylo yhi\n-0.5 0.5 zlo zhi\n", -h, h, -h, h);
+    let _ = writeln!(data, "Atoms # sphere\n");
+    // Mass = d^2: density is set per type below (density/disc 4/pi).
+    let ty = |d: f64| types.iter().position(|&t| t == d).unwrap() + 1;
+    for i in 0..p.len() {
+        let _ = writeln!(data, "{} {} {} 1 {} {} 0", i + 1, ty(p.d[i]), p.d[i], p.x[i], p.y[i]);
+    }
+    if let Some(c) = &sys.cruiser {
+        let _ = writeln!(data, "{} {} {} 1 {} {} 0", p.len() + 1, nt, 2.0 * c.radius, c.pos[0], c.pos[1]);
+    }
+    let _ = writeln!(data, "\nVelocities\n");
+    for i in 0..p.len() {
+        let _ = writeln!(data, "{} {} {} 0 0 0 0", i + 1, p.vx[i], p.vy[i]);
+    }
+    if let Some(c) = &sys.cruiser {
+        let _ = writeln!(data, "{} {} {} 0 0 0 0", p.len() + 1, c.vel[0], c.vel[1]);
+    }
+    let mut diam: Vec<(f64, bool)> = types.iter().map(|&d| (d, false)).collect();
+    if let Some(c) = &sys.cruiser {
+        diam.push((2.0 * c.radius, true));
+    }
+    let mut inp = String::new();
+    let _ = writeln!(inp, "units lj\ndimension 2\natom_style sphere\nboundary f f p\ncomm_modify vel yes");
+    let _ = writeln!(inp, "read_data bench.data");
+    for (k, (d, cr)) in diam.iter().enumerate() {
+        // Mass d^2 (the cruiser: (2R)^2 = m_C as in the state).
+        let _ = writeln!(inp, "set type {} density/disc {}", k + 1, 4.0 / std::f64::consts::PI);
+        let _ = writeln!(inp, "group t{} type {}", k + 1, k + 1);
+        if !cr {
+            let kw = 4.0 * model.eps / (d * d) * model.eps_wall() / (2.0 * model.eps);
+            let _ = writeln!(inp, "fix w{}x t{} wall/gran granular hooke {kw} 0.0 tangential linear_nohistory 0.0 0.0 damping velocity xplane {} {}", k + 1, k + 1, -h, h);
+            let _ = writeln!(inp, "fix w{}y t{} wall/gran granular hooke {kw} 0.0 tangential linear_nohistory 0.0 0.0 damping velocity yplane {} {}", k + 1, k + 1, -h, h);
+        }
+    }
+    let _ = writeln!(inp, "pair_style granular");
+    for a in 0..diam.len() {
+        for b in a..diam.len() {
+            let dij = 0.5 * (diam[a].0 + diam[b].0);
+            let kn = model.eps / (dij * dij);
+            let damp = if diam[a].1 || diam[b].1 { 0.0 } else { model.damping };
+            let _ = writeln!(inp, "pair_coeff {} {} hooke {kn} {damp} tangential linear_nohistory 0.0 0.0 damping velocity", a + 1, b + 1);
+        }
+    }
+    let _ = writeln!(inp, "neighbor {} multi\nneigh_modify delay 0 every 1 check yes", VerletList::DEFAULT_SKIN);
+    let _ = writeln!(inp, "fix g all gravity {} vector 0 -1 0", model.gravity);
+    let _ = writeln!(inp, "fix nve all nve/sphere disc\nfix e2d all enforce2d");
+    let _ = writeln!(inp, "timestep {}\nthermo {}", model.dt, steps.max(1));
+    let _ = writeln!(inp, "run 50\nrun {steps}");
+    (data, inp)
+}
+
+/// Run LAMMPS (`lmp`) on `sys` for `steps` steps; `Ok(None)` if `lmp` is not on
+/// PATH. The timing is LAMMPS' own "Loop time" of the second run (wall) and its
+/// reported CPU use.
+pub fn run_lammps(sys: &System, model: &ModelParams, steps: u64) -> anyhow::Result<Option<BenchLine>> {
+    let Some(lmp) = on_path("lmp") else {
+        return Ok(None);
+    };
+    let dir = std::env::temp_dir().join(format!("cruiser-bench-lammps-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let (data, inp) = lammps_input(sys, model, steps);
+    std::fs::write(dir.join("bench.data"), data)?;
+    std::fs::write(dir.join("bench.in"), inp)?;
+    let out = std::process::Command::new(lmp)
+        .args(["-in", "bench.in", "-log", "none"])
+        .env("OMP_NUM_THREADS", "1")
+        .current_dir(&dir)
+        .output()?;
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    if !out.status.success() {
+        anyhow::bail!("lmp failed (input in {}):\n{}", dir.display(), text);
+    }
+    // The last "Loop time of T on 1 procs for S steps" and "C% CPU use".
+    let loop_line = text
+        .lines()
+        .rfind(|l| l.starts_with("Loop time of"))
+        .ok_or_else(|| anyhow::anyhow!("no Loop time in LAMMPS output"))?;
+    let wall: f64 = loop_line
+        .split_whitespace()
+        .nth(3)
+        .and_then(|v| v.parse().ok())
+        .ok_or_else(|| anyhow::anyhow!("cannot parse `{loop_line}`"))?;
+    let cpu_pct: f64 = text
+        .lines()
+        .rfind(|l| l.contains("% CPU use"))
+        .and_then(|l| l.split('%').next()?.trim().parse().ok())
+        .unwrap_or(100.0);
+    let _ = std::fs::remove_dir_all(&dir);
+    let n = sys.particles.len();
+    Ok(Some(BenchLine::new(
+        "lammps",
+        "granular-hooke",
+        n,
+        steps,
+        Timing {
+            wall,
+            cpu: wall * cpu_pct / 100.0,
+        },
+    )))
+}
+
 /// Resident memory of this process in bytes (Linux `/proc/self/status`).
 pub fn rss_bytes() -> Option<f64> {
     let s = std::fs::read_to_string("/proc/self/status").ok()?;
@@ -559,6 +681,27 @@ pub fn run(o: &BenchOptions) -> anyhow::Result<()> {
             );
         }
         all.extend(lines);
+        if o.lammps {
+            match run_lammps(s, &model, o.steps)? {
+                None => eprintln!("bench: lmp not found on PATH: LAMMPS skipped"),
+                Some(mut l) => {
+                    l.workload = name.to_string();
+                    let lr = l.cpu_particle_steps_per_s();
+                    print_line(&l, o.json, &[("ratio_to_native", lr / native)]);
+                    for b in all.iter().filter(|b| b.workload == *name) {
+                        let r = b.cpu_particle_steps_per_s() / lr;
+                        if o.json {
+                            println!(
+                                "{}",
+                                serde_json::json!({"workload": name, "backend": b.backend, "detection": b.detection, "ratio_to_lammps": r})
+                            );
+                        } else {
+                            println!("{name:<8} {:<7} {:<13} ratio to LAMMPS {r:.3}", b.backend, b.detection);
+                        }
+                    }
+                }
+            }
+        }
     }
     Ok(())
 }
