@@ -236,6 +236,17 @@ pub fn run_backends(
         sim.steps
     );
     out.push(BenchLine::new("rapier", "amortised", n, o.steps, t));
+    let tuned = RapierDetector::TUNED_SKIN;
+    if o.skin != tuned {
+        let det = RapierDetector::new(sys, RapierMode::Amortised { skin: tuned });
+        let (t, sim) = time_steps(sys, model, Box::new(det), warm, o.steps)?;
+        eprintln!(
+            "bench: rapier amortised (skin {tuned}): {} detections in {} steps",
+            sim.detections(),
+            sim.steps
+        );
+        out.push(BenchLine::new("rapier", "amortised-0.6", n, o.steps, t));
+    }
     if o.every_step_steps > 0 {
         let det = RapierDetector::new(sys, RapierMode::EveryStep);
         let (t, _) = time_steps(sys, model, Box::new(det), warm.min(5), o.every_step_steps)?;

@@ -33,9 +33,11 @@
 //!   prediction distance of [`RapierDetector::EVERY_STEP_MARGIN`] (a rounding guard:
 //!   rapier's `dist` and our overlap are computed by different arithmetic).
 //! - [`RapierMode::Amortised`] (default): detect with prediction distance `skin` and
-//!   reuse the candidates until `2 max|dx_i| > skin` or `|dx_C| + max|dx_i| > skin`
-//!   (the rule of [`super::native`]), or [`Detector::invalidate`] was called, or the
-//!   particle set changed.
+//!   reuse the candidates until the two largest particle displacements sum past the
+//!   skin, `|dx_1| + |dx_2| > skin`, or `|dx_C| + max|dx_i| > skin` (the rule of
+//!   [`super::native`] with `2 max|dx_i|` tightened to the two largest: an ejected
+//!   particle alone no longer halves the reuse interval), or
+//!   [`Detector::invalidate`] was called, or the particle set changed.
 //!
 //! Facts of rapier 0.36.1 this relies on (read in its source):
 //! - math types are glamx (`Vector = DVec2`, `Pose = DPose2`); build vectors with
@@ -503,6 +505,14 @@ impl RapierDetector {
     /// nothing, so any positive margin is exact).
     pub const EVERY_STEP_MARGIN: f64 = 1e-9;
 
+    /// Skin (prediction distance) at which [`RapierMode::Amortised`] is fastest on
+    /// the paper's packing after an ejection (`cruiser bench`): rapier's cost is per
+    /// detection and grows slowly with the prediction distance, so it wants about
+    /// twice the native optimum ([`super::native::VerletList::DEFAULT_SKIN`]). Any
+    /// skin gives bit-identical trajectories with this backend (sorted candidate
+    /// lists, supersets of the contacts).
+    pub const TUNED_SKIN: f64 = 0.6;
+
     /// A detector mirroring `sys`, cruiser rotation locked.
     pub fn new(sys: &System, mode: RapierMode) -> Self {
         Self::with_cruiser_rotation(sys, mode, false)
@@ -572,20 +582,36 @@ impl RapierDetector {
         if !self.valid || self.ref_x.len() != p.len() {
             return true;
         }
-        let mut max2: f64 = 0.0;
-        for i in 0..p.len() {
-            let dx = p.x[i] - self.ref_x[i];
-            let dy = p.y[i] - self.ref_y[i];
-            max2 = max2.max(dx * dx + dy * dy);
+        // The two largest squared displacements: a pair's distance changed by at
+        // most `|dx_i| + |dx_j| <= max1 + max2`, so the candidates stay a superset
+        // while `max1 + max2 <= skin` (a box wall needs `max1 <= skin`, implied).
+        // Tighter than `2 max1` when one body runs ahead (an ejected particle),
+        // and exact for this backend: its candidate lists are sorted, so when it
+        // re-detects changes no force bit.
+        let (mut m1, mut m2) = (0.0f64, 0.0f64);
+        let (x, y) = (&p.x[..], &p.y[..]);
+        let (rx, ry) = (&self.ref_x[..x.len()], &self.ref_y[..x.len()]);
+        for i in 0..x.len().min(y.len()).min(ry.len()) {
+            let dx = x[i] - rx[i];
+            let dy = y[i] - ry[i];
+            let d2 = dx * dx + dy * dy;
+            if d2 > m2 {
+                if d2 > m1 {
+                    m2 = m1;
+                    m1 = d2;
+                } else {
+                    m2 = d2;
+                }
+            }
         }
-        let maxd = max2.sqrt();
-        if 2.0 * maxd > skin {
+        let (max1, max2) = (m1.sqrt(), m2.sqrt());
+        if max1 + max2 > skin {
             return true;
         }
         if let Some(c) = &sys.cruiser {
             let dc =
                 ((c.pos[0] - self.ref_c[0]).powi(2) + (c.pos[1] - self.ref_c[1]).powi(2)).sqrt();
-            if dc + maxd > skin {
+            if dc + max1 > skin {
                 return true;
             }
         }
