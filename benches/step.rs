@@ -59,7 +59,11 @@ fn step(c: &mut Criterion) {
         Box::new(VerletList::new(VerletList::DEFAULT_SKIN)),
     );
     g.bench_function("native", |b| b.iter(|| sim.step()));
-    let mut sorted = Simulation::new(sys, model, Box::new(VerletList::new(VerletList::DEFAULT_SKIN)));
+    let mut sorted = Simulation::new(
+        sys,
+        model,
+        Box::new(VerletList::new(VerletList::DEFAULT_SKIN)),
+    );
     sorted.sort_by_cell();
     g.bench_function("native_sorted", |b| b.iter(|| sorted.step()));
     g.finish();

@@ -223,7 +223,13 @@ pub fn run_backends(
         s.sort_by_cell();
         sorted = s.sys;
     }
-    let (t, _) = time_steps(&sorted, model, Box::new(VerletList::new(o.skin)), warm, o.steps)?;
+    let (t, _) = time_steps(
+        &sorted,
+        model,
+        Box::new(VerletList::new(o.skin)),
+        warm,
+        o.steps,
+    )?;
     out.push(BenchLine::new("native", "verlet-sorted", n, o.steps, t));
     if o.native_only {
         return Ok(out);
@@ -250,7 +256,13 @@ pub fn run_backends(
     if o.every_step_steps > 0 {
         let det = RapierDetector::new(sys, RapierMode::EveryStep);
         let (t, _) = time_steps(sys, model, Box::new(det), warm.min(5), o.every_step_steps)?;
-        out.push(BenchLine::new("rapier", "every-step", n, o.every_step_steps, t));
+        out.push(BenchLine::new(
+            "rapier",
+            "every-step",
+            n,
+            o.every_step_steps,
+            t,
+        ));
     }
     Ok(out)
 }
@@ -272,7 +284,7 @@ pub fn kernel_us(sys: &System, model: &ModelParams, reps: u32) -> (f64, f64) {
     for _ in 0..5 {
         let (a, _) = timed(|| {
             for _ in 0..reps {
-                std::hint::black_box(forces_only(sys, &cand, &mut t, &ctx, &mut fx, &mut fy));
+                std::hint::black_box(forces_only(sys, &cand, &t, &ctx, &mut fx, &mut fy));
             }
         });
         let (b, _) = timed(|| {
@@ -429,16 +441,41 @@ pub fn lammps_input(sys: &System, model: &ModelParams, steps: u64) -> (String, S
     let nt = types.len() + usize::from(sys.cruiser.is_some());
     let mut data = String::new();
     let _ = writeln!(data, "cruiser bench state (t = {})\n", sys.time);
-    let _ = writeln!(data, "{} atoms\n{} atom types\n", p.len() + usize::from(sys.cruiser.is_some()), nt);
-    let _ = writeln!(data, "{} {} xlo xhi\n{} {} ylo yhi\n-0.5 0.5 zlo zhi\n", -h, h, -h, h);
+    let _ = writeln!(
+        data,
+        "{} atoms\n{} atom types\n",
+        p.len() + usize::from(sys.cruiser.is_some()),
+        nt
+    );
+    let _ = writeln!(
+        data,
+        "{} {} xlo xhi\n{} {} ylo yhi\n-0.5 0.5 zlo zhi\n",
+        -h, h, -h, h
+    );
     let _ = writeln!(data, "Atoms # sphere\n");
     // Mass = d^2: density is set per type below (density/disc 4/pi).
     let ty = |d: f64| types.iter().position(|&t| t == d).unwrap() + 1;
     for i in 0..p.len() {
-        let _ = writeln!(data, "{} {} {} 1 {} {} 0", i + 1, ty(p.d[i]), p.d[i], p.x[i], p.y[i]);
+        let _ = writeln!(
+            data,
+            "{} {} {} 1 {} {} 0",
+            i + 1,
+            ty(p.d[i]),
+            p.d[i],
+            p.x[i],
+            p.y[i]
+        );
     }
     if let Some(c) = &sys.cruiser {
-        let _ = writeln!(data, "{} {} {} 1 {} {} 0", p.len() + 1, nt, 2.0 * c.radius, c.pos[0], c.pos[1]);
+        let _ = writeln!(
+            data,
+            "{} {} {} 1 {} {} 0",
+            p.len() + 1,
+            nt,
+            2.0 * c.radius,
+            c.pos[0],
+            c.pos[1]
+        );
     }
     let _ = writeln!(data, "\nVelocities\n");
     for i in 0..p.len() {
@@ -452,11 +489,19 @@ pub fn lammps_input(sys: &System, model: &ModelParams, steps: u64) -> (String, S
         diam.push((2.0 * c.radius, true));
     }
     let mut inp = String::new();
-    let _ = writeln!(inp, "units lj\ndimension 2\natom_style sphere\nboundary f f p\ncomm_modify vel yes");
+    let _ = writeln!(
+        inp,
+        "units lj\ndimension 2\natom_style sphere\nboundary f f p\ncomm_modify vel yes"
+    );
     let _ = writeln!(inp, "read_data bench.data");
     for (k, (d, cr)) in diam.iter().enumerate() {
         // Mass d^2 (the cruiser: (2R)^2 = m_C as in the state).
-        let _ = writeln!(inp, "set type {} density/disc {}", k + 1, 4.0 / std::f64::consts::PI);
+        let _ = writeln!(
+            inp,
+            "set type {} density/disc {}",
+            k + 1,
+            4.0 / std::f64::consts::PI
+        );
         let _ = writeln!(inp, "group t{} type {}", k + 1, k + 1);
         if !cr {
             let kw = 4.0 * model.eps / (d * d) * model.eps_wall() / (2.0 * model.eps);
@@ -469,11 +514,19 @@ pub fn lammps_input(sys: &System, model: &ModelParams, steps: u64) -> (String, S
         for b in a..diam.len() {
             let dij = 0.5 * (diam[a].0 + diam[b].0);
             let kn = model.eps / (dij * dij);
-            let damp = if diam[a].1 || diam[b].1 { 0.0 } else { model.damping };
+            let damp = if diam[a].1 || diam[b].1 {
+                0.0
+            } else {
+                model.damping
+            };
             let _ = writeln!(inp, "pair_coeff {} {} hooke {kn} {damp} tangential linear_nohistory 0.0 0.0 damping velocity", a + 1, b + 1);
         }
     }
-    let _ = writeln!(inp, "neighbor {} multi\nneigh_modify delay 0 every 1 check yes", VerletList::DEFAULT_SKIN);
+    let _ = writeln!(
+        inp,
+        "neighbor {} multi\nneigh_modify delay 0 every 1 check yes",
+        VerletList::DEFAULT_SKIN
+    );
     let _ = writeln!(inp, "fix g all gravity {} vector 0 -1 0", model.gravity);
     let _ = writeln!(inp, "fix nve all nve/sphere disc\nfix e2d all enforce2d");
     let _ = writeln!(inp, "timestep {}\nthermo {}", model.dt, steps.max(1));
@@ -484,7 +537,11 @@ pub fn lammps_input(sys: &System, model: &ModelParams, steps: u64) -> (String, S
 /// Run LAMMPS (`lmp`) on `sys` for `steps` steps; `Ok(None)` if `lmp` is not on
 /// PATH. The timing is LAMMPS' own "Loop time" of the second run (wall) and its
 /// reported CPU use.
-pub fn run_lammps(sys: &System, model: &ModelParams, steps: u64) -> anyhow::Result<Option<BenchLine>> {
+pub fn run_lammps(
+    sys: &System,
+    model: &ModelParams,
+    steps: u64,
+) -> anyhow::Result<Option<BenchLine>> {
     let Some(lmp) = on_path("lmp") else {
         return Ok(None);
     };
@@ -560,12 +617,22 @@ pub struct ScalingRow {
     pub detections: u64,
 }
 
-fn scaling_run(n: usize, threads: usize, model: &ModelParams) -> anyhow::Result<(Timing, u64, f64, f64, u64)> {
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+fn scaling_run(
+    n: usize,
+    threads: usize,
+    model: &ModelParams,
+) -> anyhow::Result<(Timing, u64, f64, f64, u64)> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
     pool.install(|| {
         let rss0 = rss_bytes().unwrap_or(0.0);
         let sys = scaling_system(n, 1);
-        let mut sim = Simulation::new(sys, model.clone(), Box::new(VerletList::new(VerletList::DEFAULT_SKIN)));
+        let mut sim = Simulation::new(
+            sys,
+            model.clone(),
+            Box::new(VerletList::new(VerletList::DEFAULT_SKIN)),
+        );
         sim.sort_by_cell();
         // The lattice's first steps are a (small) expansion: warm up past them.
         sim.run(5)?;
@@ -707,7 +774,10 @@ pub fn run(o: &BenchOptions) -> anyhow::Result<()> {
                                 serde_json::json!({"workload": name, "backend": b.backend, "detection": b.detection, "ratio_to_lammps": r})
                             );
                         } else {
-                            println!("{name:<8} {:<7} {:<13} ratio to LAMMPS {r:.3}", b.backend, b.detection);
+                            println!(
+                                "{name:<8} {:<7} {:<13} ratio to LAMMPS {r:.3}",
+                                b.backend, b.detection
+                            );
                         }
                     }
                 }

@@ -282,7 +282,6 @@ fn real_main() -> Result<()> {
                 native_only,
                 skin,
                 kernel_reps,
-                ..Default::default()
             })?;
         }
     }

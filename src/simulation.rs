@@ -13,7 +13,9 @@
 //! and a health check stops the run on NaN, runaway overlap or a cruiser at a wall.
 
 use crate::detection::Detector;
-use crate::forces::{accumulate, forces_only, Candidates, Energies, LawContext, PairTable, SumSink};
+use crate::forces::{
+    accumulate, forces_only, Candidates, Energies, LawContext, PairTable, SumSink,
+};
 use crate::params::ModelParams;
 use crate::system::System;
 
@@ -310,7 +312,14 @@ impl Simulation {
             let p = &mut self.sys.particles;
             let mut fx = std::mem::take(&mut p.fx);
             let mut fy = std::mem::take(&mut p.fy);
-            let fc = forces_only(&self.sys, &self.cand, &self.table, &self.ctx, &mut fx, &mut fy);
+            let fc = forces_only(
+                &self.sys,
+                &self.cand,
+                &self.table,
+                &self.ctx,
+                &mut fx,
+                &mut fy,
+            );
             self.sys.particles.fx = fx;
             self.sys.particles.fy = fy;
             if let Some(c) = &mut self.sys.cruiser {
