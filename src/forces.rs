@@ -401,17 +401,42 @@ fn pair_kernel<const OWNED: bool>(k: &Kernel, lo: usize, fx: &mut [f64], fy: &mu
     assert!(OWNED || (lo == 0 && fx.len() == n));
     let nf = fx.len();
     let (pairs, dij, kij, b) = (k.pairs, k.dij, k.kij, k.b);
-    let mut c = 0;
-    while c < pairs.len() {
-        let w = LANES.min(pairs.len() - c);
+    // Full chunks with a constant trip count (the gather stays in registers: a
+    // variable count spills it to the stack, and narrow stores do not forward to
+    // the wide loads of the vector code), then the tail one pair at a time.
+    let full = pairs.len() / LANES * LANES;
+    let mut scatter = |i: usize, j: usize, f0: f64, f1: f64| {
+        if OWNED {
+            let (i, j) = (i.wrapping_sub(lo), j.wrapping_sub(lo));
+            if i < nf {
+                fx[i] += f0;
+                fy[i] += f1;
+            }
+            if j < nf {
+                fx[j] -= f0;
+                fy[j] -= f1;
+            }
+        } else {
+            // SAFETY: i, j < n = fx.len() = fy.len() (see above).
+            unsafe {
+                *fx.get_unchecked_mut(i) += f0;
+                *fy.get_unchecked_mut(i) += f1;
+                *fx.get_unchecked_mut(j) -= f0;
+                *fy.get_unchecked_mut(j) -= f1;
+            }
+        }
+    };
+    for ((pc, dc), kc) in pairs[..full]
+        .chunks_exact(LANES)
+        .zip(dij[..full].chunks_exact(LANES))
+        .zip(kij[..full].chunks_exact(LANES))
+    {
         let mut dx = [0.0; LANES];
         let mut dy = [0.0; LANES];
         let mut dvx = [0.0; LANES];
         let mut dvy = [0.0; LANES];
-        let mut dd = [1.0; LANES];
-        let mut kk = [0.0; LANES];
-        for l in 0..w {
-            let [i, j] = pairs[c + l];
+        for l in 0..LANES {
+            let [i, j] = pc[l];
             let (i, j) = (i as usize, j as usize);
             // SAFETY: i, j < n (see above).
             unsafe {
@@ -420,49 +445,48 @@ fn pair_kernel<const OWNED: bool>(k: &Kernel, lo: usize, fx: &mut [f64], fy: &mu
                 dvx[l] = vx.get_unchecked(i) - vx.get_unchecked(j);
                 dvy[l] = vy.get_unchecked(i) - vy.get_unchecked(j);
             }
-            dd[l] = dij[c + l];
-            kk[l] = kij[c + l];
         }
         let mut f0 = [0.0; LANES];
         let mut f1 = [0.0; LANES];
         for l in 0..LANES {
-            // The arithmetic of `contact_laws::pair`, with selects for its branches.
-            let d = dd[l];
-            let r2 = dx[l] * dx[l] + dy[l] * dy[l];
-            let r = r2.sqrt();
-            let pos = r > 0.0;
-            let n0 = if pos { dx[l] / r } else { 1.0 };
-            let n1 = if pos { dy[l] / r } else { 0.0 };
-            let delta = d - r;
-            let fmag = kk[l] * delta - b * (dvx[l] * n0 + dvy[l] * n1);
-            let touch = r2 < d * d && delta > 0.0;
-            f0[l] = if touch { fmag * n0 } else { 0.0 };
-            f1[l] = if touch { fmag * n1 } else { 0.0 };
+            (f0[l], f1[l]) = pair_force(dx[l], dy[l], dvx[l], dvy[l], dc[l], kc[l], b);
         }
-        for l in 0..w {
-            let [i, j] = pairs[c + l];
-            let (i, j) = (i as usize, j as usize);
-            if OWNED {
-                let (i, j) = (i.wrapping_sub(lo), j.wrapping_sub(lo));
-                if i < nf {
-                    fx[i] += f0[l];
-                    fy[i] += f1[l];
-                }
-                if j < nf {
-                    fx[j] -= f0[l];
-                    fy[j] -= f1[l];
-                }
-            } else {
-                // SAFETY: i, j < n = fx.len() = fy.len() (see above).
-                unsafe {
-                    *fx.get_unchecked_mut(i) += f0[l];
-                    *fy.get_unchecked_mut(i) += f1[l];
-                    *fx.get_unchecked_mut(j) -= f0[l];
-                    *fy.get_unchecked_mut(j) -= f1[l];
-                }
-            }
+        for l in 0..LANES {
+            let [i, j] = pc[l];
+            scatter(i as usize, j as usize, f0[l], f1[l]);
         }
-        c += w;
+    }
+    for (k, &[i, j]) in pairs.iter().enumerate().skip(full) {
+        let (i, j) = (i as usize, j as usize);
+        let (f0, f1) = pair_force(
+            x[i] - x[j],
+            y[i] - y[j],
+            vx[i] - vx[j],
+            vy[i] - vy[j],
+            dij[k],
+            kij[k],
+            b,
+        );
+        scatter(i, j, f0, f1);
+    }
+}
+
+/// The arithmetic of [`contact_laws::pair`] with selects for its branches: the
+/// force on `i` of a touching pair, `(+0.0, +0.0)` otherwise.
+#[inline(always)]
+fn pair_force(dx: f64, dy: f64, dvx: f64, dvy: f64, d: f64, k: f64, b: f64) -> (f64, f64) {
+    let r2 = dx * dx + dy * dy;
+    let r = r2.sqrt();
+    let pos = r > 0.0;
+    let n0 = if pos { dx / r } else { 1.0 };
+    let n1 = if pos { dy / r } else { 0.0 };
+    let delta = d - r;
+    let fmag = k * delta - b * (dvx * n0 + dvy * n1);
+    let touch = r2 < d * d && delta > 0.0;
+    if touch {
+        (fmag * n0, fmag * n1)
+    } else {
+        (0.0, 0.0)
     }
 }
 
