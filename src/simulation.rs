@@ -431,3 +431,47 @@ impl Simulation {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::detection::native::VerletList;
+
+    #[test]
+    fn sort_by_cell_keeps_the_state_and_the_dynamics() {
+        let sys = crate::bench::scaling_system(900, 3);
+        let model = ModelParams::default();
+        let mk = |s: System| Simulation::new(s, model.clone(), Box::new(VerletList::new(0.3)));
+        let mut a = mk(sys.clone());
+        let mut b = mk(sys.clone());
+        let order = b.sort_by_cell();
+        assert_ne!(
+            order,
+            (0..order.len()).collect::<Vec<_>>(),
+            "the lattice is not in cell order"
+        );
+        // Same particles, same values, only the storage order differs.
+        for (k, &i) in order.iter().enumerate() {
+            let (p, q) = (&a.sys.particles, &b.sys.particles);
+            assert_eq!(p.id[i], q.id[k]);
+            assert_eq!(p.x[i].to_bits(), q.x[k].to_bits());
+            assert_eq!(p.vy[i].to_bits(), q.vy[k].to_bits());
+            assert_eq!(p.fy[i].to_bits(), q.fy[k].to_bits());
+        }
+        b.sort_on_rebuild = true;
+        a.run(2000).unwrap();
+        b.run(2000).unwrap();
+        assert!(b.detections() > 2, "the run should rebuild (and re-sort)");
+        // Different summation order: agreement to rounding, matched by id.
+        let (p, q) = (&a.sys.particles, &b.sys.particles);
+        let (oa, ob) = (p.order_by_id(), q.order_by_id());
+        let mut worst: f64 = 0.0;
+        for (&i, &k) in oa.iter().zip(&ob) {
+            assert_eq!(p.id[i], q.id[k]);
+            worst = worst
+                .max((p.x[i] - q.x[k]).abs())
+                .max((p.y[i] - q.y[k]).abs());
+        }
+        assert!(worst < 1e-9, "sorted and unsorted runs differ by {worst}");
+    }
+}
