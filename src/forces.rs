@@ -367,7 +367,7 @@ fn dispatch<const OWNED: bool>(k: &Kernel, lo: usize, fx: &mut [f64], fy: &mut [
             return;
         }
     }
-    pair_kernel::<OWNED>(k, lo, fx, fy);
+    pair_kernel::<OWNED, Portable>(k, lo, fx, fy);
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -378,13 +378,101 @@ unsafe fn pair_kernel_avx2<const OWNED: bool>(
     fx: &mut [f64],
     fy: &mut [f64],
 ) {
-    // AVX2 only widens the vectors: no FMA contraction (Rust never contracts), so
-    // the results are bit-identical to the portable build.
-    pair_kernel::<OWNED>(k, lo, fx, fy);
+    // The AVX2 chunk is IEEE lane-wise arithmetic in the scalar order (no FMA), so
+    // its results are bit-identical to the portable chunk.
+    pair_kernel::<OWNED, Avx2>(k, lo, fx, fy);
+}
+
+/// Forces of one chunk of `LANES` pairs from their separations.
+trait Chunk {
+    /// `(f_x, f_y)` on `i` per lane, as [`pair_force`] computes them.
+    fn forces(
+        dx: [f64; LANES],
+        dy: [f64; LANES],
+        dvx: [f64; LANES],
+        dvy: [f64; LANES],
+        d: [f64; LANES],
+        k: [f64; LANES],
+        b: f64,
+    ) -> ([f64; LANES], [f64; LANES]);
+}
+
+/// Lane by lane with [`pair_force`].
+struct Portable;
+
+impl Chunk for Portable {
+    #[inline(always)]
+    fn forces(
+        dx: [f64; LANES],
+        dy: [f64; LANES],
+        dvx: [f64; LANES],
+        dvy: [f64; LANES],
+        d: [f64; LANES],
+        k: [f64; LANES],
+        b: f64,
+    ) -> ([f64; LANES], [f64; LANES]) {
+        let mut f0 = [0.0; LANES];
+        let mut f1 = [0.0; LANES];
+        for l in 0..LANES {
+            (f0[l], f1[l]) = pair_force(dx[l], dy[l], dvx[l], dvy[l], d[l], k[l], b);
+        }
+        (f0, f1)
+    }
+}
+
+/// Four lanes in AVX registers. Written with intrinsics because LLVM turns the
+/// selects of the portable code back into per-lane branches around the divisions.
+#[cfg(target_arch = "x86_64")]
+struct Avx2;
+
+#[cfg(target_arch = "x86_64")]
+impl Chunk for Avx2 {
+    #[inline(always)]
+    fn forces(
+        dx: [f64; LANES],
+        dy: [f64; LANES],
+        dvx: [f64; LANES],
+        dvy: [f64; LANES],
+        d: [f64; LANES],
+        k: [f64; LANES],
+        b: f64,
+    ) -> ([f64; LANES], [f64; LANES]) {
+        use std::arch::x86_64::*;
+        // SAFETY: only reached from `pair_kernel_avx2`, i.e. on a CPU with AVX2;
+        // loads and stores are of local arrays of exactly four f64.
+        unsafe {
+            let (dx, dy) = (_mm256_loadu_pd(dx.as_ptr()), _mm256_loadu_pd(dy.as_ptr()));
+            let (dvx, dvy) = (_mm256_loadu_pd(dvx.as_ptr()), _mm256_loadu_pd(dvy.as_ptr()));
+            let (d, k) = (_mm256_loadu_pd(d.as_ptr()), _mm256_loadu_pd(k.as_ptr()));
+            let zero = _mm256_setzero_pd();
+            // The arithmetic of `pair_force`, operation for operation.
+            let r2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+            let r = _mm256_sqrt_pd(r2);
+            let pos = _mm256_cmp_pd::<_CMP_GT_OQ>(r, zero);
+            let n0 = _mm256_blendv_pd(_mm256_set1_pd(1.0), _mm256_div_pd(dx, r), pos);
+            let n1 = _mm256_blendv_pd(zero, _mm256_div_pd(dy, r), pos);
+            let delta = _mm256_sub_pd(d, r);
+            let vn = _mm256_add_pd(_mm256_mul_pd(dvx, n0), _mm256_mul_pd(dvy, n1));
+            let fmag = _mm256_sub_pd(
+                _mm256_mul_pd(k, delta),
+                _mm256_mul_pd(_mm256_set1_pd(b), vn),
+            );
+            let touch = _mm256_and_pd(
+                _mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(d, d)),
+                _mm256_cmp_pd::<_CMP_GT_OQ>(delta, zero),
+            );
+            let f0 = _mm256_and_pd(_mm256_mul_pd(fmag, n0), touch);
+            let f1 = _mm256_and_pd(_mm256_mul_pd(fmag, n1), touch);
+            let (mut a, mut c) = ([0.0; LANES], [0.0; LANES]);
+            _mm256_storeu_pd(a.as_mut_ptr(), f0);
+            _mm256_storeu_pd(c.as_mut_ptr(), f1);
+            (a, c)
+        }
+    }
 }
 
 /// Lanes per chunk of the pair kernel.
-const LANES: usize = 8;
+const LANES: usize = 4;
 
 /// Pair forces, `LANES` pairs at a time: gather, compute branch-free (vectorised),
 /// then scatter in pair order (the order of [`accumulate`], so sums are identical).
@@ -392,7 +480,7 @@ const LANES: usize = 8;
 /// other particles are skipped, without it `lo = 0` and the arrays hold every
 /// particle.
 #[inline(always)]
-fn pair_kernel<const OWNED: bool>(k: &Kernel, lo: usize, fx: &mut [f64], fy: &mut [f64]) {
+fn pair_kernel<const OWNED: bool, C: Chunk>(k: &Kernel, lo: usize, fx: &mut [f64], fy: &mut [f64]) {
     let (x, y, vx, vy) = (k.x, k.y, k.vx, k.vy);
     let n = x.len();
     // Every index was checked against the particle count when the table was built
@@ -446,11 +534,11 @@ fn pair_kernel<const OWNED: bool>(k: &Kernel, lo: usize, fx: &mut [f64], fy: &mu
                 dvy[l] = vy.get_unchecked(i) - vy.get_unchecked(j);
             }
         }
-        let mut f0 = [0.0; LANES];
-        let mut f1 = [0.0; LANES];
-        for l in 0..LANES {
-            (f0[l], f1[l]) = pair_force(dx[l], dy[l], dvx[l], dvy[l], dc[l], kc[l], b);
-        }
+        let mut dd = [0.0; LANES];
+        let mut kk = [0.0; LANES];
+        dd.copy_from_slice(dc);
+        kk.copy_from_slice(kc);
+        let (f0, f1) = C::forces(dx, dy, dvx, dvy, dd, kk, b);
         for l in 0..LANES {
             let [i, j] = pc[l];
             scatter(i as usize, j as usize, f0[l], f1[l]);
@@ -473,21 +561,34 @@ fn pair_kernel<const OWNED: bool>(k: &Kernel, lo: usize, fx: &mut [f64], fy: &mu
 
 /// The arithmetic of [`contact_laws::pair`] with selects for its branches: the
 /// force on `i` of a touching pair, `(+0.0, +0.0)` otherwise.
+///
+/// The selects are bit masks, not `if`: with `if`, LLVM turns them back into
+/// per-lane branches (to skip the divisions), which mispredict and stop the
+/// vectorisation. Every lane computes everything (a division by `r = 0` gives
+/// inf/NaN that the mask then discards).
 #[inline(always)]
 fn pair_force(dx: f64, dy: f64, dvx: f64, dvy: f64, d: f64, k: f64, b: f64) -> (f64, f64) {
+    #[inline(always)]
+    fn mask(c: bool) -> u64 {
+        (c as u64).wrapping_neg()
+    }
+    #[inline(always)]
+    fn sel(m: u64, a: f64, b: f64) -> f64 {
+        f64::from_bits((a.to_bits() & m) | (b.to_bits() & !m))
+    }
     let r2 = dx * dx + dy * dy;
     let r = r2.sqrt();
-    let pos = r > 0.0;
-    let n0 = if pos { dx / r } else { 1.0 };
-    let n1 = if pos { dy / r } else { 0.0 };
+    let pos = mask(r > 0.0);
+    let n0 = sel(pos, dx / r, 1.0);
+    let n1 = sel(pos, dy / r, 0.0);
     let delta = d - r;
     let fmag = k * delta - b * (dvx * n0 + dvy * n1);
-    let touch = r2 < d * d && delta > 0.0;
-    if touch {
-        (fmag * n0, fmag * n1)
-    } else {
-        (0.0, 0.0)
-    }
+    let touch = mask(r2 < d * d) & mask(delta > 0.0);
+    // `+0.0` has all bits clear.
+    (
+        f64::from_bits((fmag * n0).to_bits() & touch),
+        f64::from_bits((fmag * n1).to_bits() & touch),
+    )
 }
 
 /// Particle-cruiser contacts with MODEL.md's channel rule: a centre in the notch
@@ -787,6 +888,36 @@ mod tests {
                 assert_eq!(fc[0].to_bits(), fc2[0].to_bits());
                 assert_eq!(fc[1].to_bits(), fc2[1].to_bits());
             }
+        }
+    }
+
+    #[test]
+    fn portable_and_avx2_chunks_agree_bit_for_bit() {
+        let sys = random_system(11);
+        let n = sys.particles.len();
+        let mut cand = Candidates::default();
+        VerletList::new(0.3).update(&sys, &mut cand);
+        let mut t = PairTable::default();
+        t.build(&cand, &sys.particles.d, 1.0);
+        let p = &sys.particles;
+        let k = Kernel {
+            pairs: &cand.pairs,
+            dij: &t.dij,
+            kij: &t.k,
+            x: &p.x,
+            y: &p.y,
+            vx: &p.vx,
+            vy: &p.vy,
+            b: 0.5,
+        };
+        let (mut ax, mut ay) = (vec![0.0; n], vec![0.0; n]);
+        pair_kernel::<false, Portable>(&k, 0, &mut ax, &mut ay);
+        // The dispatcher (AVX2 where available) must give the same bits.
+        let (mut bx, mut by) = (vec![0.0; n], vec![0.0; n]);
+        dispatch::<false>(&k, 0, &mut bx, &mut by);
+        for i in 0..n {
+            assert_eq!(ax[i].to_bits(), bx[i].to_bits(), "fx {i}");
+            assert_eq!(ay[i].to_bits(), by[i].to_bits(), "fy {i}");
         }
     }
 
