@@ -146,6 +146,18 @@ pub fn accumulate<S: ForceSink>(sys: &System, cand: &Candidates, ctx: &LawContex
         }
     }
 
+    walls_and_cruiser(sys, cand, ctx, sink);
+}
+
+/// The wall and cruiser terms of [`accumulate`] (the last two of its four stages).
+fn walls_and_cruiser<S: ForceSink>(
+    sys: &System,
+    cand: &Candidates,
+    ctx: &LawContext,
+    sink: &mut S,
+) {
+    let p = &sys.particles;
+    let (x, y, d) = (&p.x[..], &p.y[..], &p.d[..]);
     for &(i, w) in &cand.walls {
         let i = i as usize;
         let h = sys.sim_box.distance(w, x[i], y[i]);
@@ -164,6 +176,419 @@ pub fn accumulate<S: ForceSink>(sys: &System, cand: &Candidates, ctx: &LawContex
     if let Some(c) = &sys.cruiser {
         cruiser_contacts(c, sys, cand, ctx, sink);
     }
+}
+
+/// Per-pair constants of the candidate pairs, for the integrator's fast kernel
+/// ([`forces_only`]): `d_ij = (d_i + d_j)/2` and `k_ij = eps / d_ij^2`, computed
+/// once per detection by exactly the arithmetic of [`contact_laws::pair`], so the
+/// kernel's forces are bit-identical to [`accumulate`]'s.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PairTable {
+    /// `d_ij` per candidate pair (same order as [`Candidates::pairs`]).
+    pub dij: Vec<f64>,
+    /// `eps / d_ij^2` per candidate pair.
+    pub k: Vec<f64>,
+    /// Particle count the table was built for (indices checked against it).
+    n: usize,
+    /// `eps` it was built with.
+    eps: f64,
+    /// Two-thread split of the pair loop, if it pays (see [`PairTable::PARALLEL_MIN`]).
+    split: Option<Split>,
+}
+
+/// The owner-computes split of the pair loop: particles `< split` are summed by the
+/// first thread over pairs `..end0`, the others by the second over pairs `start1..`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Split {
+    split: usize,
+    end0: usize,
+    start1: usize,
+}
+
+impl PairTable {
+    /// Rebuild for `cand` and the diameters `d`. Panics if a pair index is out of
+    /// range (the kernel relies on this check).
+    pub fn build(&mut self, cand: &Candidates, d: &[f64], eps: f64) {
+        let n = d.len();
+        self.dij.clear();
+        self.k.clear();
+        self.dij.reserve(cand.pairs.len());
+        self.k.reserve(cand.pairs.len());
+        for &[i, j] in &cand.pairs {
+            let (i, j) = (i as usize, j as usize);
+            assert!(i < n && j < n, "pair index out of range");
+            let dij = 0.5 * (d[i] + d[j]);
+            self.dij.push(dij);
+            self.k.push(eps / (dij * dij));
+        }
+        self.n = n;
+        self.eps = eps;
+        self.split = None;
+        if n >= Self::PARALLEL_MIN && rayon::current_num_threads() >= 2 {
+            let split = n / 2;
+            let p = &cand.pairs;
+            let end0 = p
+                .iter()
+                .rposition(|&[i, j]| (i.min(j) as usize) < split)
+                .map_or(0, |k| k + 1);
+            let start1 = p
+                .iter()
+                .position(|&[i, j]| (i.max(j) as usize) >= split)
+                .unwrap_or(p.len());
+            // Worth it only if the two ranges barely overlap (storage sorted by
+            // cell, as `Simulation::sort_by_cell` makes it).
+            if end0.saturating_sub(start1) < p.len() / 8 {
+                self.split = Some(Split {
+                    split,
+                    end0,
+                    start1,
+                });
+            }
+        }
+    }
+
+    /// Particle count from which the pair loop runs on two threads (when the
+    /// rayon pool has two and the storage is sorted by cell).
+    pub const PARALLEL_MIN: usize = 50_000;
+
+    /// Whether the table is valid for `cand`, `n` particles and `eps`.
+    pub fn fits(&self, cand: &Candidates, n: usize, eps: f64) -> bool {
+        self.n == n && self.dij.len() == cand.pairs.len() && self.eps == eps
+    }
+}
+
+/// The integrator's force pass without energies: the same terms, the same order and
+/// bit-identical sums as [`accumulate`] with a `SumSink<false>`, written for speed
+/// (gravity fused with the zeroing, a branch-free, chunked pair kernel on the
+/// precomputed [`PairTable`], compiled for AVX2 when the CPU has it). Overwrites
+/// `fx`, `fy` and returns the force on the cruiser.
+///
+/// Bit-identity: a pair that does not touch adds `+0.0`, which leaves every sum
+/// unchanged (a force sum starting from `+0.0` is never `-0.0` in round-to-nearest).
+pub fn forces_only(
+    sys: &System,
+    cand: &Candidates,
+    table: &PairTable,
+    ctx: &LawContext,
+    fx: &mut [f64],
+    fy: &mut [f64],
+) -> [f64; 2] {
+    let p = &sys.particles;
+    let n = p.len();
+    assert!(table.fits(cand, n, ctx.eps), "pair table out of date");
+    assert!(fx.len() == n && fy.len() == n);
+    assert!(p.vx.len() == n && p.vy.len() == n && p.y.len() == n && p.m.len() == n);
+    let g = ctx.g;
+    let mut fc = [0.0; 2];
+    fx.fill(0.0);
+    if g != 0.0 {
+        // `0.0 + (-m g)`: exactly the zeroed array plus the gravity term.
+        for (f, &m) in fy.iter_mut().zip(&p.m) {
+            *f = 0.0 + -m * g;
+        }
+        if let Some(c) = &sys.cruiser {
+            fc[1] += -c.mass * g;
+        }
+    } else {
+        fy.fill(0.0);
+    }
+    pair_forces(cand, table, p, ctx.b, fx, fy);
+    let mut sink = SumSink::<false>::new(fx, fy);
+    sink.fc = fc;
+    walls_and_cruiser(sys, cand, ctx, &mut sink);
+    sink.fc
+}
+
+fn pair_forces(
+    cand: &Candidates,
+    t: &PairTable,
+    p: &crate::particles::Particles,
+    b: f64,
+    fx: &mut [f64],
+    fy: &mut [f64],
+) {
+    let pairs = &cand.pairs[..];
+    let k = Kernel {
+        pairs,
+        dij: &t.dij[..pairs.len()],
+        kij: &t.k[..pairs.len()],
+        x: &p.x,
+        y: &p.y,
+        vx: &p.vx,
+        vy: &p.vy,
+        b,
+    };
+    if let Some(s) = t.split {
+        // Owner computes: each half of the particles is summed by one thread, which
+        // walks (in list order) the part of the pair list that can touch it and
+        // adds only to its own particles. Every particle therefore receives its
+        // contributions in exactly the serial order: bit-identical to one thread.
+        let (fx0, fx1) = fx.split_at_mut(s.split);
+        let (fy0, fy1) = fy.split_at_mut(s.split);
+        let (k0, k1) = (k.range(0, s.end0), k.range(s.start1, pairs.len()));
+        rayon::join(
+            || dispatch::<true>(&k0, 0, fx0, fy0),
+            || dispatch::<true>(&k1, s.split, fx1, fy1),
+        );
+    } else {
+        dispatch::<false>(&k, 0, fx, fy);
+    }
+}
+
+/// Inputs of the pair kernel (a contiguous part of the candidate list).
+struct Kernel<'a> {
+    pairs: &'a [[u32; 2]],
+    dij: &'a [f64],
+    kij: &'a [f64],
+    x: &'a [f64],
+    y: &'a [f64],
+    vx: &'a [f64],
+    vy: &'a [f64],
+    b: f64,
+}
+
+impl<'a> Kernel<'a> {
+    fn range(&self, a: usize, b: usize) -> Kernel<'a> {
+        Kernel {
+            pairs: &self.pairs[a..b],
+            dij: &self.dij[a..b],
+            kij: &self.kij[a..b],
+            ..*self
+        }
+    }
+}
+
+fn dispatch<const OWNED: bool>(k: &Kernel, lo: usize, fx: &mut [f64], fy: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            unsafe { pair_kernel_avx2::<OWNED>(k, lo, fx, fy) };
+            return;
+        }
+    }
+    pair_kernel::<OWNED, Portable>(k, lo, fx, fy);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn pair_kernel_avx2<const OWNED: bool>(
+    k: &Kernel,
+    lo: usize,
+    fx: &mut [f64],
+    fy: &mut [f64],
+) {
+    // The AVX2 chunk is IEEE lane-wise arithmetic in the scalar order (no FMA), so
+    // its results are bit-identical to the portable chunk.
+    pair_kernel::<OWNED, Avx2>(k, lo, fx, fy);
+}
+
+/// Forces of one chunk of `LANES` pairs from their separations.
+trait Chunk {
+    /// `(f_x, f_y)` on `i` per lane, as [`pair_force`] computes them.
+    fn forces(
+        dx: [f64; LANES],
+        dy: [f64; LANES],
+        dvx: [f64; LANES],
+        dvy: [f64; LANES],
+        d: [f64; LANES],
+        k: [f64; LANES],
+        b: f64,
+    ) -> ([f64; LANES], [f64; LANES]);
+}
+
+/// Lane by lane with [`pair_force`].
+struct Portable;
+
+impl Chunk for Portable {
+    #[inline(always)]
+    fn forces(
+        dx: [f64; LANES],
+        dy: [f64; LANES],
+        dvx: [f64; LANES],
+        dvy: [f64; LANES],
+        d: [f64; LANES],
+        k: [f64; LANES],
+        b: f64,
+    ) -> ([f64; LANES], [f64; LANES]) {
+        let mut f0 = [0.0; LANES];
+        let mut f1 = [0.0; LANES];
+        for l in 0..LANES {
+            (f0[l], f1[l]) = pair_force(dx[l], dy[l], dvx[l], dvy[l], d[l], k[l], b);
+        }
+        (f0, f1)
+    }
+}
+
+/// Four lanes in AVX registers. Written with intrinsics because LLVM turns the
+/// selects of the portable code back into per-lane branches around the divisions.
+#[cfg(target_arch = "x86_64")]
+struct Avx2;
+
+#[cfg(target_arch = "x86_64")]
+impl Chunk for Avx2 {
+    #[inline(always)]
+    fn forces(
+        dx: [f64; LANES],
+        dy: [f64; LANES],
+        dvx: [f64; LANES],
+        dvy: [f64; LANES],
+        d: [f64; LANES],
+        k: [f64; LANES],
+        b: f64,
+    ) -> ([f64; LANES], [f64; LANES]) {
+        use std::arch::x86_64::*;
+        // SAFETY: only reached from `pair_kernel_avx2`, i.e. on a CPU with AVX2;
+        // loads and stores are of local arrays of exactly four f64.
+        unsafe {
+            let (dx, dy) = (_mm256_loadu_pd(dx.as_ptr()), _mm256_loadu_pd(dy.as_ptr()));
+            let (dvx, dvy) = (_mm256_loadu_pd(dvx.as_ptr()), _mm256_loadu_pd(dvy.as_ptr()));
+            let (d, k) = (_mm256_loadu_pd(d.as_ptr()), _mm256_loadu_pd(k.as_ptr()));
+            let zero = _mm256_setzero_pd();
+            // The arithmetic of `pair_force`, operation for operation.
+            let r2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+            let r = _mm256_sqrt_pd(r2);
+            let pos = _mm256_cmp_pd::<_CMP_GT_OQ>(r, zero);
+            let n0 = _mm256_blendv_pd(_mm256_set1_pd(1.0), _mm256_div_pd(dx, r), pos);
+            let n1 = _mm256_blendv_pd(zero, _mm256_div_pd(dy, r), pos);
+            let delta = _mm256_sub_pd(d, r);
+            let vn = _mm256_add_pd(_mm256_mul_pd(dvx, n0), _mm256_mul_pd(dvy, n1));
+            let fmag = _mm256_sub_pd(
+                _mm256_mul_pd(k, delta),
+                _mm256_mul_pd(_mm256_set1_pd(b), vn),
+            );
+            let touch = _mm256_and_pd(
+                _mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(d, d)),
+                _mm256_cmp_pd::<_CMP_GT_OQ>(delta, zero),
+            );
+            let f0 = _mm256_and_pd(_mm256_mul_pd(fmag, n0), touch);
+            let f1 = _mm256_and_pd(_mm256_mul_pd(fmag, n1), touch);
+            let (mut a, mut c) = ([0.0; LANES], [0.0; LANES]);
+            _mm256_storeu_pd(a.as_mut_ptr(), f0);
+            _mm256_storeu_pd(c.as_mut_ptr(), f1);
+            (a, c)
+        }
+    }
+}
+
+/// Lanes per chunk of the pair kernel.
+const LANES: usize = 4;
+
+/// Pair forces, `LANES` pairs at a time: gather, compute branch-free (vectorised),
+/// then scatter in pair order (the order of [`accumulate`], so sums are identical).
+/// `fx`, `fy` hold particles `lo..lo + fx.len()`; with `OWNED` the contributions to
+/// other particles are skipped, without it `lo = 0` and the arrays hold every
+/// particle.
+#[inline(always)]
+fn pair_kernel<const OWNED: bool, C: Chunk>(k: &Kernel, lo: usize, fx: &mut [f64], fy: &mut [f64]) {
+    let (x, y, vx, vy) = (k.x, k.y, k.vx, k.vy);
+    let n = x.len();
+    // Every index was checked against the particle count when the table was built
+    // and `forces_only` checked that every array has that length.
+    assert!(y.len() == n && vx.len() == n && vy.len() == n && fy.len() == fx.len());
+    assert!(OWNED || (lo == 0 && fx.len() == n));
+    let nf = fx.len();
+    let (pairs, dij, kij, b) = (k.pairs, k.dij, k.kij, k.b);
+    // Full chunks with a constant trip count (the gather stays in registers: a
+    // variable count spills it to the stack, and narrow stores do not forward to
+    // the wide loads of the vector code), then the tail one pair at a time.
+    let full = pairs.len() / LANES * LANES;
+    let mut scatter = |i: usize, j: usize, f0: f64, f1: f64| {
+        if OWNED {
+            let (i, j) = (i.wrapping_sub(lo), j.wrapping_sub(lo));
+            if i < nf {
+                fx[i] += f0;
+                fy[i] += f1;
+            }
+            if j < nf {
+                fx[j] -= f0;
+                fy[j] -= f1;
+            }
+        } else {
+            // SAFETY: i, j < n = fx.len() = fy.len() (see above).
+            unsafe {
+                *fx.get_unchecked_mut(i) += f0;
+                *fy.get_unchecked_mut(i) += f1;
+                *fx.get_unchecked_mut(j) -= f0;
+                *fy.get_unchecked_mut(j) -= f1;
+            }
+        }
+    };
+    for ((pc, dc), kc) in pairs[..full]
+        .chunks_exact(LANES)
+        .zip(dij[..full].chunks_exact(LANES))
+        .zip(kij[..full].chunks_exact(LANES))
+    {
+        let mut dx = [0.0; LANES];
+        let mut dy = [0.0; LANES];
+        let mut dvx = [0.0; LANES];
+        let mut dvy = [0.0; LANES];
+        for l in 0..LANES {
+            let [i, j] = pc[l];
+            let (i, j) = (i as usize, j as usize);
+            // SAFETY: i, j < n (see above).
+            unsafe {
+                dx[l] = x.get_unchecked(i) - x.get_unchecked(j);
+                dy[l] = y.get_unchecked(i) - y.get_unchecked(j);
+                dvx[l] = vx.get_unchecked(i) - vx.get_unchecked(j);
+                dvy[l] = vy.get_unchecked(i) - vy.get_unchecked(j);
+            }
+        }
+        let mut dd = [0.0; LANES];
+        let mut kk = [0.0; LANES];
+        dd.copy_from_slice(dc);
+        kk.copy_from_slice(kc);
+        let (f0, f1) = C::forces(dx, dy, dvx, dvy, dd, kk, b);
+        for l in 0..LANES {
+            let [i, j] = pc[l];
+            scatter(i as usize, j as usize, f0[l], f1[l]);
+        }
+    }
+    for (k, &[i, j]) in pairs.iter().enumerate().skip(full) {
+        let (i, j) = (i as usize, j as usize);
+        let (f0, f1) = pair_force(
+            x[i] - x[j],
+            y[i] - y[j],
+            vx[i] - vx[j],
+            vy[i] - vy[j],
+            dij[k],
+            kij[k],
+            b,
+        );
+        scatter(i, j, f0, f1);
+    }
+}
+
+/// The arithmetic of [`contact_laws::pair`] with selects for its branches: the
+/// force on `i` of a touching pair, `(+0.0, +0.0)` otherwise.
+///
+/// The selects are bit masks, not `if`: with `if`, LLVM turns them back into
+/// per-lane branches (to skip the divisions), which mispredict and stop the
+/// vectorisation. Every lane computes everything (a division by `r = 0` gives
+/// inf/NaN that the mask then discards).
+#[inline(always)]
+fn pair_force(dx: f64, dy: f64, dvx: f64, dvy: f64, d: f64, k: f64, b: f64) -> (f64, f64) {
+    #[inline(always)]
+    fn mask(c: bool) -> u64 {
+        (c as u64).wrapping_neg()
+    }
+    #[inline(always)]
+    fn sel(m: u64, a: f64, b: f64) -> f64 {
+        f64::from_bits((a.to_bits() & m) | (b.to_bits() & !m))
+    }
+    let r2 = dx * dx + dy * dy;
+    let r = r2.sqrt();
+    let pos = mask(r > 0.0);
+    let n0 = sel(pos, dx / r, 1.0);
+    let n1 = sel(pos, dy / r, 0.0);
+    let delta = d - r;
+    let fmag = k * delta - b * (dvx * n0 + dvy * n1);
+    let touch = mask(r2 < d * d) & mask(delta > 0.0);
+    // `+0.0` has all bits clear.
+    (
+        f64::from_bits((fmag * n0).to_bits() & touch),
+        f64::from_bits((fmag * n1).to_bits() & touch),
+    )
 }
 
 /// Particle-cruiser contacts with MODEL.md's channel rule: a centre in the notch
@@ -400,5 +825,145 @@ impl ForceSink for Breakdown {
     fn cruiser_gravity(&mut self, o: &LawOut) {
         add(&mut self.cruiser_force, o.f, 1.0);
         self.energies.gravity += o.v;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cruiser::{Cruiser, Notch};
+    use crate::detection::{native::VerletList, Detector};
+    use crate::particles::Particles;
+    use crate::walls::SimBox;
+    use rand::{Rng, SeedableRng};
+
+    /// Dense random discs (deep overlaps, some coincident centres) around a cruiser.
+    fn random_system(seed: u64) -> System {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut p = Particles::default();
+        for k in 0..1500u64 {
+            let d = if k % 2 == 0 { 1.0 } else { 1.4 };
+            let pos = [rng.random_range(-19.9..19.9), rng.random_range(-19.9..19.9)];
+            let vel = [rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1)];
+            p.push(k, d, d * d, pos, vel);
+        }
+        // Coincident centres exercise the r = 0 choice.
+        p.x[1] = p.x[0];
+        p.y[1] = p.y[0];
+        let c = Cruiser::new([0.0, -5.0], 7.56, [0.0, 1.0], Notch::default());
+        System {
+            sim_box: SimBox::new(40.0),
+            particles: p,
+            cruiser: Some(c),
+            time: 0.0,
+        }
+    }
+
+    #[test]
+    fn fast_kernel_is_bit_identical_to_accumulate() {
+        for seed in 0..4 {
+            let sys = random_system(seed);
+            let n = sys.particles.len();
+            let mut cand = Candidates::default();
+            VerletList::new(0.3).update(&sys, &mut cand);
+            for g in [1e-3, 0.0] {
+                let model = ModelParams {
+                    gravity: g,
+                    ..ModelParams::default()
+                };
+                let ctx = LawContext::new(&model);
+                let (mut ax, mut ay) = (vec![0.0; n], vec![0.0; n]);
+                let mut sink = SumSink::<false>::new(&mut ax, &mut ay);
+                accumulate(&sys, &cand, &ctx, &mut sink);
+                let fc = sink.fc;
+                let mut t = PairTable::default();
+                t.build(&cand, &sys.particles.d, ctx.eps);
+                // Garbage in the output arrays must not matter.
+                let (mut bx, mut by) = (vec![7.0; n], vec![-3.0; n]);
+                let fc2 = forces_only(&sys, &cand, &t, &ctx, &mut bx, &mut by);
+                for i in 0..n {
+                    assert_eq!(ax[i].to_bits(), bx[i].to_bits(), "fx {i} seed {seed}");
+                    assert_eq!(ay[i].to_bits(), by[i].to_bits(), "fy {i} seed {seed}");
+                }
+                assert_eq!(fc[0].to_bits(), fc2[0].to_bits());
+                assert_eq!(fc[1].to_bits(), fc2[1].to_bits());
+            }
+        }
+    }
+
+    #[test]
+    fn portable_and_avx2_chunks_agree_bit_for_bit() {
+        let sys = random_system(11);
+        let n = sys.particles.len();
+        let mut cand = Candidates::default();
+        VerletList::new(0.3).update(&sys, &mut cand);
+        let mut t = PairTable::default();
+        t.build(&cand, &sys.particles.d, 1.0);
+        let p = &sys.particles;
+        let k = Kernel {
+            pairs: &cand.pairs,
+            dij: &t.dij,
+            kij: &t.k,
+            x: &p.x,
+            y: &p.y,
+            vx: &p.vx,
+            vy: &p.vy,
+            b: 0.5,
+        };
+        let (mut ax, mut ay) = (vec![0.0; n], vec![0.0; n]);
+        pair_kernel::<false, Portable>(&k, 0, &mut ax, &mut ay);
+        // The dispatcher (AVX2 where available) must give the same bits.
+        let (mut bx, mut by) = (vec![0.0; n], vec![0.0; n]);
+        dispatch::<false>(&k, 0, &mut bx, &mut by);
+        for i in 0..n {
+            assert_eq!(ax[i].to_bits(), bx[i].to_bits(), "fx {i}");
+            assert_eq!(ay[i].to_bits(), by[i].to_bits(), "fy {i}");
+        }
+    }
+
+    #[test]
+    fn two_thread_kernel_is_bit_identical() {
+        // A dense random packing big enough for the split, sorted by cell.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let side = 250.0;
+        let mut p = Particles::default();
+        for k in 0..60_000u64 {
+            let d = if k % 2 == 0 { 1.0 } else { 1.4 };
+            let h = 0.5 * side - 1.0;
+            let pos = [rng.random_range(-h..h), rng.random_range(-h..h)];
+            let vel = [rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1)];
+            p.push(k, d, d * d, pos, vel);
+        }
+        let mut sys = System {
+            sim_box: SimBox::new(side),
+            particles: p,
+            cruiser: None,
+            time: 0.0,
+        };
+        let order = crate::simulation::cell_order(&sys);
+        sys.particles.permute(&order);
+        let n = sys.particles.len();
+        let mut cand = Candidates::default();
+        VerletList::new(0.3).update(&sys, &mut cand);
+        let ctx = LawContext::new(&ModelParams::default());
+        let (mut ax, mut ay) = (vec![0.0; n], vec![0.0; n]);
+        let mut sink = SumSink::<false>::new(&mut ax, &mut ay);
+        accumulate(&sys, &cand, &ctx, &mut sink);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let (bx, by, split) = pool.install(|| {
+            let mut t = PairTable::default();
+            t.build(&cand, &sys.particles.d, ctx.eps);
+            let (mut bx, mut by) = (vec![0.0; n], vec![0.0; n]);
+            forces_only(&sys, &cand, &t, &ctx, &mut bx, &mut by);
+            (bx, by, t.split)
+        });
+        assert!(split.is_some(), "the split should apply to sorted storage");
+        for i in 0..n {
+            assert_eq!(ax[i].to_bits(), bx[i].to_bits(), "fx {i}");
+            assert_eq!(ay[i].to_bits(), by[i].to_bits(), "fy {i}");
+        }
     }
 }

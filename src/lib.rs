@@ -10,7 +10,6 @@
 //! - [`forces`]: the one loop applying the laws to contact candidates
 //! - [`detection`]: contact-detection backends (native, brute force, rapier)
 //! - [`simulation`]: the velocity-Verlet time step and health checks
-//! - [`lammps`]: export to LAMMPS, run `lmp` and compare trajectories
 //! - [`state_io`]: state files (CSV)
 //! - [`scenario`]: scenario files (TOML) into validated parameters
 //! - [`protocol`]: preparation, ejections, relaxation, the ensemble runner
@@ -19,7 +18,9 @@
 //! - [`output`], [`plots`]: atomic file output and SVG figures
 //! - [`dump`], [`render`], [`import`]: LAMMPS-dump trajectories, pictures of a
 //!   configuration (SVG/PNG), import of LAMMPS data files and dumps
+//! - [`bench`]: the `bench` command (throughput, LAMMPS reference, scaling)
 
+pub mod bench;
 pub mod contact_history;
 pub mod contact_laws;
 pub mod cruiser;

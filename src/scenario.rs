@@ -155,22 +155,15 @@ impl CruiserSpec {
 }
 
 /// `[detection]`: contact-detection settings.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct DetectionSpec {
-    /// Verlet skin / rapier prediction distance (length).
-    pub skin: f64,
+    /// Verlet skin / rapier prediction distance (length). Omitted: each backend's
+    /// tuned value (native 0.3, rapier 0.6, measured by `bench`); the skin never
+    /// changes a result, only the cost.
+    pub skin: Option<f64>,
     /// Rapier only: amortised (default) or every step.
     pub mode: DetectionMode,
-}
-
-impl Default for DetectionSpec {
-    fn default() -> Self {
-        Self {
-            skin: crate::detection::native::VerletList::DEFAULT_SKIN,
-            mode: DetectionMode::Amortised,
-        }
-    }
 }
 
 /// `[fire]`: FIRE minimisation for overlap removal (LAMMPS defaults).
@@ -404,7 +397,7 @@ impl Scenario {
         self.model.validate("model.")?;
         check_range(
             "detection.skin",
-            self.detection.skin,
+            self.detection.skin.unwrap_or(1.0),
             0.0,
             true,
             10.0,

@@ -75,10 +75,14 @@ pub fn for_scenario(
 ) -> Result<Box<dyn Detector>, String> {
     use crate::scenario::{Backend, DetectionMode};
     Ok(match backend {
-        Backend::Native => Box::new(native::VerletList::new(spec.skin)),
+        Backend::Native => Box::new(native::VerletList::new(
+            spec.skin.unwrap_or(native::VerletList::DEFAULT_SKIN),
+        )),
         Backend::Rapier => {
             let mode = match spec.mode {
-                DetectionMode::Amortised => rapier::RapierMode::Amortised { skin: spec.skin },
+                DetectionMode::Amortised => rapier::RapierMode::Amortised {
+                    skin: spec.skin.unwrap_or(rapier::RapierDetector::TUNED_SKIN),
+                },
                 DetectionMode::EveryStep => rapier::RapierMode::EveryStep,
             };
             Box::new(rapier::RapierDetector::new(sys, mode))

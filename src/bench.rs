@@ -1,0 +1,788 @@
+//! `cruiser bench`: step throughput of every backend on the paper's relaxed packing,
+//! an optional LAMMPS reference on the same state, and a scaling study.
+//!
+//! Every figure is wall-clock on a possibly shared machine, so the bench reports
+//! *ratios measured in the same run* next to the absolute numbers: compare ratios,
+//! not seconds, across machines or runs.
+//!
+//! - The state: the relaxed upward-scene packing (configuration 0 of
+//!   `scenarios/upward.toml`, native backend), cached in [`BENCH_STATE`] because
+//!   preparing it (FIRE + settling) takes minutes.
+//! - Backends: native; rapier amortised; rapier every step (fewer steps: it is
+//!   ~10x slower per step). Each backend integrates the same state for the same
+//!   model; the timed phase follows a short warm-up (first detection, caches).
+//! - `--lammps`: the same particles (cruiser as one more atom type without notch)
+//!   in LAMMPS `pair_style granular hooke`, timed by LAMMPS' own "Loop time".
+//! - `--scaling`: packings of 1e3..1e6 discs at phi = 0.833 (see [`scaling_system`]).
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use crate::detection::native::VerletList;
+use crate::detection::rapier::{RapierDetector, RapierMode};
+use crate::detection::Detector;
+use crate::params::ModelParams;
+use crate::particles::Particles;
+use crate::scenario::{Backend, Scenario};
+use crate::simulation::Simulation;
+use crate::system::System;
+use crate::walls::SimBox;
+
+/// Where the prepared bench state is cached (relative to the crate root).
+pub const BENCH_STATE: &str = "validation/bench_state.csv";
+
+/// One timed run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BenchLine {
+    /// Backend (`native`, `rapier`, `lammps`).
+    pub backend: String,
+    /// Detection mode (`verlet`, `amortised`, `every-step`, ...).
+    pub detection: String,
+    /// Number of particles (without the cruiser).
+    pub particles: usize,
+    /// Timed steps.
+    pub steps: u64,
+    /// Wall-clock seconds of the timed steps.
+    pub seconds: f64,
+    /// `particles * steps / seconds`.
+    pub particle_steps_per_s: f64,
+    /// CPU seconds of the timing thread (Linux schedstat; equals `seconds` where
+    /// unavailable). On a shared machine this, not the wall clock, is the cost.
+    pub cpu_seconds: f64,
+    /// Which state was timed (`relaxed`, `ejection`, `lattice`).
+    pub workload: String,
+}
+
+impl BenchLine {
+    /// A line from a [`Timing`].
+    pub fn new(backend: &str, detection: &str, particles: usize, steps: u64, t: Timing) -> Self {
+        Self {
+            backend: backend.into(),
+            detection: detection.into(),
+            particles,
+            steps,
+            seconds: t.wall,
+            particle_steps_per_s: particles as f64 * steps as f64 / t.wall,
+            cpu_seconds: t.cpu,
+            workload: String::new(),
+        }
+    }
+
+    /// `particles * steps / cpu_seconds`.
+    pub fn cpu_particle_steps_per_s(&self) -> f64 {
+        self.particles as f64 * self.steps as f64 / self.cpu_seconds
+    }
+
+    /// The line as one JSON object.
+    pub fn json(&self) -> String {
+        serde_json::json!({
+            "workload": self.workload,
+            "backend": self.backend,
+            "detection": self.detection,
+            "particles": self.particles,
+            "steps": self.steps,
+            "seconds": self.seconds,
+            "particle_steps_per_s": self.particle_steps_per_s,
+            "cpu_seconds": self.cpu_seconds,
+            "cpu_particle_steps_per_s": self.cpu_particle_steps_per_s(),
+        })
+        .to_string()
+    }
+
+    /// CPU microseconds per step.
+    pub fn us_per_step(&self) -> f64 {
+        1e6 * self.cpu_seconds / self.steps as f64
+    }
+
+    /// CPU nanoseconds per particle-step.
+    pub fn ns_per_particle_step(&self) -> f64 {
+        1e9 / self.cpu_particle_steps_per_s()
+    }
+}
+
+/// Wall-clock and CPU time of a timed section.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Timing {
+    /// Wall-clock seconds.
+    pub wall: f64,
+    /// CPU seconds of the calling thread.
+    pub cpu: f64,
+}
+
+/// CPU time of the calling thread in seconds: `/proc/thread-self/schedstat` (ns
+/// resolution) on Linux, `None` elsewhere.
+pub fn thread_cpu_seconds() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
+}
+
+/// Time `f` (wall and thread CPU).
+pub fn timed<T>(f: impl FnOnce() -> T) -> (Timing, T) {
+    let c0 = thread_cpu_seconds();
+    let t = Instant::now();
+    let out = f();
+    let wall = t.elapsed().as_secs_f64();
+    let cpu = match (c0, thread_cpu_seconds()) {
+        (Some(a), Some(b)) => b - a,
+        _ => wall,
+    };
+    (Timing { wall, cpu }, out)
+}
+
+/// The bench state: read `path` if it exists, else prepare configuration 0 of
+/// `scenarios/upward.toml` with the native backend and save it to `path`.
+pub fn bench_state(path: &Path, scenario: &Path) -> anyhow::Result<System> {
+    if path.exists() {
+        return Ok(crate::state_io::read(path)?);
+    }
+    let mut sc = Scenario::load(scenario)?;
+    sc.backend = Backend::Native;
+    eprintln!(
+        "bench: {} not found; preparing configuration 0 of {} (FIRE + settling, minutes)",
+        path.display(),
+        scenario.display()
+    );
+    let t = Instant::now();
+    let mut last = 0.0;
+    let (sys, rep) = crate::protocol::prepare(&sc, 0, &mut |stage, k, total| {
+        let e = t.elapsed().as_secs_f64();
+        if e - last > 10.0 {
+            last = e;
+            eprintln!("bench: {stage} {k}/{total} ({e:.0} s)");
+        }
+    })?;
+    eprintln!(
+        "bench: prepared in {:.0} s (FIRE {} steps, settling {} steps, converged {}); saving {}",
+        t.elapsed().as_secs_f64(),
+        rep.fire.steps,
+        rep.relax.steps,
+        rep.relax.converged,
+        path.display()
+    );
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    crate::state_io::write(&sys, path)?;
+    Ok(sys)
+}
+
+/// Time `steps` steps of `sys` with `det` after `warmup` untimed steps.
+pub fn time_steps(
+    sys: &System,
+    model: &ModelParams,
+    det: Box<dyn Detector>,
+    warmup: u64,
+    steps: u64,
+) -> anyhow::Result<(Timing, Simulation)> {
+    let mut sim = Simulation::new(sys.clone(), model.clone(), det);
+    sim.run(warmup)?;
+    let (t, r) = timed(|| sim.run(steps));
+    r?;
+    Ok((t, sim))
+}
+
+/// Options of [`run_backends`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct BackendOptions {
+    /// Timed steps of native and rapier amortised.
+    pub steps: u64,
+    /// Timed steps of rapier every-step.
+    pub every_step_steps: u64,
+    /// Verlet skin / rapier prediction distance.
+    pub skin: f64,
+    /// Native only (no rapier).
+    pub native_only: bool,
+}
+
+/// Native, rapier amortised and rapier every-step on `sys`, in that order.
+/// `warm` untimed steps first.
+pub fn run_backends(
+    sys: &System,
+    model: &ModelParams,
+    o: &BackendOptions,
+    warm: u64,
+) -> anyhow::Result<Vec<BenchLine>> {
+    let n = sys.particles.len();
+    let mut out = Vec::new();
+    let (t, sim) = time_steps(sys, model, Box::new(VerletList::new(o.skin)), warm, o.steps)?;
+    let c = sim.candidates();
+    eprintln!(
+        "bench: native: {} candidate pairs ({:.2} per particle), {} wall, {} cruiser candidates, {} detections in {} steps",
+        c.pairs.len(),
+        c.pairs.len() as f64 / n as f64,
+        c.walls.len(),
+        c.cruiser.len(),
+        sim.detections(),
+        sim.steps
+    );
+    out.push(BenchLine::new("native", "verlet", n, o.steps, t));
+    let mut sorted = sys.clone();
+    {
+        let mut s = Simulation::new(sorted, model.clone(), Box::new(VerletList::new(o.skin)));
+        s.sort_by_cell();
+        sorted = s.sys;
+    }
+    let (t, _) = time_steps(
+        &sorted,
+        model,
+        Box::new(VerletList::new(o.skin)),
+        warm,
+        o.steps,
+    )?;
+    out.push(BenchLine::new("native", "verlet-sorted", n, o.steps, t));
+    if o.native_only {
+        return Ok(out);
+    }
+    let det = RapierDetector::new(sys, RapierMode::Amortised { skin: o.skin });
+    let (t, sim) = time_steps(sys, model, Box::new(det), warm, o.steps)?;
+    eprintln!(
+        "bench: rapier amortised: {} detections in {} steps",
+        sim.detections(),
+        sim.steps
+    );
+    out.push(BenchLine::new("rapier", "amortised", n, o.steps, t));
+    let tuned = RapierDetector::TUNED_SKIN;
+    if o.skin != tuned {
+        let det = RapierDetector::new(sys, RapierMode::Amortised { skin: tuned });
+        let (t, sim) = time_steps(sys, model, Box::new(det), warm, o.steps)?;
+        eprintln!(
+            "bench: rapier amortised (skin {tuned}): {} detections in {} steps",
+            sim.detections(),
+            sim.steps
+        );
+        out.push(BenchLine::new("rapier", "amortised-0.6", n, o.steps, t));
+    }
+    if o.every_step_steps > 0 {
+        let det = RapierDetector::new(sys, RapierMode::EveryStep);
+        let (t, _) = time_steps(sys, model, Box::new(det), warm.min(5), o.every_step_steps)?;
+        out.push(BenchLine::new(
+            "rapier",
+            "every-step",
+            n,
+            o.every_step_steps,
+            t,
+        ));
+    }
+    Ok(out)
+}
+
+/// CPU microseconds per call of the integrator's force pass
+/// ([`crate::forces::forces_only`]) and of the reference loop
+/// ([`crate::forces::accumulate`] with a `SumSink<false>`) on the fixed state `sys`
+/// (candidates from a native Verlet list), best of 5 rounds of `reps` calls.
+pub fn kernel_us(sys: &System, model: &ModelParams, reps: u32) -> (f64, f64) {
+    use crate::forces::{accumulate, forces_only, Candidates, LawContext, PairTable, SumSink};
+    let n = sys.particles.len();
+    let mut cand = Candidates::default();
+    VerletList::new(VerletList::DEFAULT_SKIN).update(sys, &mut cand);
+    let ctx = LawContext::new(model);
+    let mut t = PairTable::default();
+    t.build(&cand, &sys.particles.d, ctx.eps);
+    let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
+    let mut best = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..5 {
+        let (a, _) = timed(|| {
+            for _ in 0..reps {
+                std::hint::black_box(forces_only(sys, &cand, &t, &ctx, &mut fx, &mut fy));
+            }
+        });
+        let (b, _) = timed(|| {
+            for _ in 0..reps {
+                fx.fill(0.0);
+                fy.fill(0.0);
+                let mut sink = SumSink::<false>::new(&mut fx, &mut fy);
+                accumulate(sys, &cand, &ctx, &mut sink);
+                std::hint::black_box(sink.fc);
+            }
+        });
+        best.0 = best.0.min(a.cpu);
+        best.1 = best.1.min(b.cpu);
+    }
+    (1e6 * best.0 / reps as f64, 1e6 * best.1 / reps as f64)
+}
+
+/// Whether an executable called `name` is on `PATH`.
+pub fn on_path(name: &str) -> Option<PathBuf> {
+    let path = std::env::var_os("PATH")?;
+    std::env::split_paths(&path)
+        .map(|d| d.join(name))
+        .find(|p| p.is_file())
+}
+
+/// A packing of `n` discs (half small, half large, alternating) at phi = 0.833 in
+/// a square box, no cruiser, placed on a jittered square lattice (spacing
+/// `L / ceil(sqrt(n))`, ~1.09 d_s at phi = 0.833: the large discs overlap their
+/// neighbours by up to ~0.3 d_s at first, so the timed phase is a packing that
+/// expands and settles, with a contact count close to the relaxed one).
+pub fn scaling_system(n: usize, seed: u64) -> System {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let (ds, dl) = (crate::units::D_SMALL, crate::units::D_LARGE);
+    let ns = n / 2;
+    let sum_d2 = ns as f64 * ds * ds + (n - ns) as f64 * dl * dl;
+    let side = SimBox::side_for_packing_fraction(sum_d2, 0.833);
+    let k = (n as f64).sqrt().ceil() as usize;
+    let a = side / k as f64;
+    let half = 0.5 * side;
+    let mut p = Particles::default();
+    let mut id = 0u64;
+    'outer: for row in 0..k {
+        for col in 0..k {
+            if id as usize == n {
+                break 'outer;
+            }
+            let d = if (row + col) % 2 == 0 { ds } else { dl };
+            let jx = rng.random_range(-0.05..0.05) * a;
+            let jy = rng.random_range(-0.05..0.05) * a;
+            let x = -half + (col as f64 + 0.5) * a + jx;
+            let y = -half + (row as f64 + 0.5) * a + jy;
+            p.push(id + 1, d, crate::units::disc_mass(d), [x, y], [0.0; 2]);
+            id += 1;
+        }
+    }
+    System {
+        sim_box: SimBox::new(side),
+        particles: p,
+        cruiser: None,
+        time: 0.0,
+    }
+}
+
+/// Options of the `bench` command.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BenchOptions {
+    /// One JSON object per line instead of a table.
+    pub json: bool,
+    /// Also time LAMMPS (if `lmp` is on PATH).
+    pub lammps: bool,
+    /// Timed steps (native, rapier amortised, LAMMPS).
+    pub steps: u64,
+    /// Timed steps of rapier every-step (0: skip it).
+    pub every_step_steps: u64,
+    /// Use a lattice packing of this many discs instead of the paper state.
+    pub particles: Option<usize>,
+    /// Run the scaling study instead.
+    pub scaling: bool,
+    /// Largest N of the scaling study.
+    pub scaling_max: usize,
+    /// Bench-state file.
+    pub state: PathBuf,
+    /// Verlet skin.
+    pub skin: f64,
+    /// Native only.
+    pub native_only: bool,
+    /// Repetitions of the force-pass micro-benchmark (0 skips it).
+    pub kernel_reps: u32,
+}
+
+impl Default for BenchOptions {
+    fn default() -> Self {
+        Self {
+            json: false,
+            lammps: false,
+            steps: 2000,
+            every_step_steps: 100,
+            particles: None,
+            scaling: false,
+            scaling_max: 1_000_000,
+            state: PathBuf::from(BENCH_STATE),
+            skin: VerletList::DEFAULT_SKIN,
+            native_only: false,
+            kernel_reps: 500,
+        }
+    }
+}
+
+fn print_line(l: &BenchLine, json: bool, extra: &[(&str, f64)]) {
+    if json {
+        let mut v: serde_json::Value = serde_json::from_str(&l.json()).unwrap();
+        for (k, x) in extra {
+            v[*k] = serde_json::json!(x);
+        }
+        println!("{v}");
+    } else {
+        let mut s = format!(
+            "{:<8} {:<7} {:<13} N = {:>7} {:>6} steps  wall {:>7.3} s  cpu {:>7.3} s  {:>9.1} cpu-us/step  {:>10.3e} particle-steps/cpu-s",
+            l.workload,
+            l.backend,
+            l.detection,
+            l.particles,
+            l.steps,
+            l.seconds,
+            l.cpu_seconds,
+            l.us_per_step(),
+            l.cpu_particle_steps_per_s()
+        );
+        for (k, x) in extra {
+            s.push_str(&format!("  {k} {x:.3}"));
+        }
+        println!("{s}");
+    }
+}
+
+/// LAMMPS input for `sys`: a data file (atom_style sphere; types 1 small, 2
+/// large, 3 the cruiser as a plain disc without notch) and an input script with
+/// MODEL.md's laws as in `/work/shared/lammps/bidisperse-gravity.in`: `pair_style
+/// granular` hooke with `k_n = eps / d_ij^2` per type pair and velocity damping `b`
+/// between particles (none against the cruiser), box walls as undamped
+/// `wall/gran` hooke with `k = 4 eps / d_i^2`, gravity, `nve/sphere disc`, skin 0.3.
+pub fn lammps_input(sys: &System, model: &ModelParams, steps: u64) -> (String, String) {
+    use std::fmt::Write as _;
+    let p = &sys.particles;
+    let h = sys.sim_box.half();
+    let mut types: Vec<f64> = Vec::new();
+    for &d in &p.d {
+        if !types.contains(&d) {
+            types.push(d);
+        }
+    }
+    types.sort_by(f64::total_cmp);
+    let nt = types.len() + usize::from(sys.cruiser.is_some());
+    let mut data = String::new();
+    let _ = writeln!(data, "cruiser bench state (t = {})\n", sys.time);
+    let _ = writeln!(
+        data,
+        "{} atoms\n{} atom types\n",
+        p.len() + usize::from(sys.cruiser.is_some()),
+        nt
+    );
+    let _ = writeln!(
+        data,
+        "{} {} xlo xhi\n{} {} ylo yhi\n-0.5 0.5 zlo zhi\n",
+        -h, h, -h, h
+    );
+    let _ = writeln!(data, "Atoms # sphere\n");
+    // Mass = d^2: density is set per type below (density/disc 4/pi).
+    let ty = |d: f64| types.iter().position(|&t| t == d).unwrap() + 1;
+    for i in 0..p.len() {
+        let _ = writeln!(
+            data,
+            "{} {} {} 1 {} {} 0",
+            i + 1,
+            ty(p.d[i]),
+            p.d[i],
+            p.x[i],
+            p.y[i]
+        );
+    }
+    if let Some(c) = &sys.cruiser {
+        let _ = writeln!(
+            data,
+            "{} {} {} 1 {} {} 0",
+            p.len() + 1,
+            nt,
+            2.0 * c.radius,
+            c.pos[0],
+            c.pos[1]
+        );
+    }
+    let _ = writeln!(data, "\nVelocities\n");
+    for i in 0..p.len() {
+        let _ = writeln!(data, "{} {} {} 0 0 0 0", i + 1, p.vx[i], p.vy[i]);
+    }
+    if let Some(c) = &sys.cruiser {
+        let _ = writeln!(data, "{} {} {} 0 0 0 0", p.len() + 1, c.vel[0], c.vel[1]);
+    }
+    let mut diam: Vec<(f64, bool)> = types.iter().map(|&d| (d, false)).collect();
+    if let Some(c) = &sys.cruiser {
+        diam.push((2.0 * c.radius, true));
+    }
+    let mut inp = String::new();
+    let _ = writeln!(
+        inp,
+        "units lj\ndimension 2\natom_style sphere\nboundary f f p\ncomm_modify vel yes"
+    );
+    let _ = writeln!(inp, "read_data bench.data");
+    for (k, (d, cr)) in diam.iter().enumerate() {
+        // Mass d^2 (the cruiser: (2R)^2 = m_C as in the state).
+        let _ = writeln!(
+            inp,
+            "set type {} density/disc {}",
+            k + 1,
+            4.0 / std::f64::consts::PI
+        );
+        let _ = writeln!(inp, "group t{} type {}", k + 1, k + 1);
+        if !cr {
+            let kw = 4.0 * model.eps / (d * d) * model.eps_wall() / (2.0 * model.eps);
+            let _ = writeln!(inp, "fix w{}x t{} wall/gran granular hooke {kw} 0.0 tangential linear_nohistory 0.0 0.0 damping velocity xplane {} {}", k + 1, k + 1, -h, h);
+            let _ = writeln!(inp, "fix w{}y t{} wall/gran granular hooke {kw} 0.0 tangential linear_nohistory 0.0 0.0 damping velocity yplane {} {}", k + 1, k + 1, -h, h);
+        }
+    }
+    let _ = writeln!(inp, "pair_style granular");
+    for a in 0..diam.len() {
+        for b in a..diam.len() {
+            let dij = 0.5 * (diam[a].0 + diam[b].0);
+            let kn = model.eps / (dij * dij);
+            let damp = if diam[a].1 || diam[b].1 {
+                0.0
+            } else {
+                model.damping
+            };
+            let _ = writeln!(inp, "pair_coeff {} {} hooke {kn} {damp} tangential linear_nohistory 0.0 0.0 damping velocity", a + 1, b + 1);
+        }
+    }
+    let _ = writeln!(
+        inp,
+        "neighbor {} multi\nneigh_modify delay 0 every 1 check yes",
+        VerletList::DEFAULT_SKIN
+    );
+    let _ = writeln!(inp, "fix g all gravity {} vector 0 -1 0", model.gravity);
+    let _ = writeln!(inp, "fix nve all nve/sphere disc\nfix e2d all enforce2d");
+    let _ = writeln!(inp, "timestep {}\nthermo {}", model.dt, steps.max(1));
+    let _ = writeln!(inp, "run 50\nrun {steps}");
+    (data, inp)
+}
+
+/// Run LAMMPS (`lmp`) on `sys` for `steps` steps; `Ok(None)` if `lmp` is not on
+/// PATH. The timing is LAMMPS' own "Loop time" of the second run (wall) and its
+/// reported CPU use.
+pub fn run_lammps(
+    sys: &System,
+    model: &ModelParams,
+    steps: u64,
+) -> anyhow::Result<Option<BenchLine>> {
+    let Some(lmp) = on_path("lmp") else {
+        return Ok(None);
+    };
+    let dir = std::env::temp_dir().join(format!("cruiser-bench-lammps-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let (data, inp) = lammps_input(sys, model, steps);
+    std::fs::write(dir.join("bench.data"), data)?;
+    std::fs::write(dir.join("bench.in"), inp)?;
+    let out = std::process::Command::new(lmp)
+        .args(["-in", "bench.in", "-log", "none"])
+        .env("OMP_NUM_THREADS", "1")
+        .current_dir(&dir)
+        .output()?;
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    if !out.status.success() {
+        anyhow::bail!("lmp failed (input in {}):\n{}", dir.display(), text);
+    }
+    // The last "Loop time of T on 1 procs for S steps" and "C% CPU use".
+    let loop_line = text
+        .lines()
+        .rfind(|l| l.starts_with("Loop time of"))
+        .ok_or_else(|| anyhow::anyhow!("no Loop time in LAMMPS output"))?;
+    let wall: f64 = loop_line
+        .split_whitespace()
+        .nth(3)
+        .and_then(|v| v.parse().ok())
+        .ok_or_else(|| anyhow::anyhow!("cannot parse `{loop_line}`"))?;
+    let cpu_pct: f64 = text
+        .lines()
+        .rfind(|l| l.contains("% CPU use"))
+        .and_then(|l| l.split('%').next()?.trim().parse().ok())
+        .unwrap_or(100.0);
+    let _ = std::fs::remove_dir_all(&dir);
+    let n = sys.particles.len();
+    Ok(Some(BenchLine::new(
+        "lammps",
+        "granular-hooke",
+        n,
+        steps,
+        Timing {
+            wall,
+            cpu: wall * cpu_pct / 100.0,
+        },
+    )))
+}
+
+/// Resident memory of this process in bytes (Linux `/proc/self/status`).
+pub fn rss_bytes() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmRSS:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
+}
+
+/// One row of the scaling study.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScalingRow {
+    /// Particles.
+    pub n: usize,
+    /// Timed steps.
+    pub steps: u64,
+    /// CPU nanoseconds per particle-step, one thread.
+    pub ns_per_particle_step: f64,
+    /// Wall seconds, one thread.
+    pub wall_1: f64,
+    /// Wall seconds, two threads (pair loop split), if measured.
+    pub wall_2: Option<f64>,
+    /// Resident-memory growth per particle (bytes), one thread.
+    pub bytes_per_particle: f64,
+    /// Candidate pairs per particle.
+    pub pairs_per_particle: f64,
+    /// Full detections during the timed steps.
+    pub detections: u64,
+}
+
+fn scaling_run(
+    n: usize,
+    threads: usize,
+    model: &ModelParams,
+) -> anyhow::Result<(Timing, u64, f64, f64, u64)> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
+    pool.install(|| {
+        let rss0 = rss_bytes().unwrap_or(0.0);
+        let sys = scaling_system(n, 1);
+        let mut sim = Simulation::new(
+            sys,
+            model.clone(),
+            Box::new(VerletList::new(VerletList::DEFAULT_SKIN)),
+        );
+        sim.sort_by_cell();
+        // The lattice's first steps are a (small) expansion: warm up past them.
+        sim.run(5)?;
+        let d0 = sim.detections();
+        let steps = (4e7 / n as f64).clamp(20.0, 20_000.0) as u64;
+        let (t, r) = timed(|| sim.run(steps));
+        r?;
+        let rss = rss_bytes().unwrap_or(0.0) - rss0;
+        let ppp = sim.candidates().pairs.len() as f64 / n as f64;
+        Ok((t, steps, rss / n as f64, ppp, sim.detections() - d0))
+    })
+}
+
+/// The scaling study: N = 1e3, 1e4, ... up to `max` (see [`scaling_system`]).
+pub fn scaling(max: usize, model: &ModelParams) -> anyhow::Result<Vec<ScalingRow>> {
+    let mut rows = Vec::new();
+    let mut n = 1000;
+    while n <= max {
+        let (t, steps, bytes, ppp, det) = scaling_run(n, 1, model)?;
+        let wall_2 = if n >= crate::forces::PairTable::PARALLEL_MIN {
+            Some(scaling_run(n, 2, model)?.0.wall)
+        } else {
+            None
+        };
+        rows.push(ScalingRow {
+            n,
+            steps,
+            ns_per_particle_step: 1e9 * t.cpu / (n as f64 * steps as f64),
+            wall_1: t.wall,
+            wall_2,
+            bytes_per_particle: bytes,
+            pairs_per_particle: ppp,
+            detections: det,
+        });
+        n *= 10;
+    }
+    Ok(rows)
+}
+
+/// The `bench` command.
+pub fn run(o: &BenchOptions) -> anyhow::Result<()> {
+    let model = ModelParams::default();
+    if o.scaling {
+        let rows = scaling(o.scaling_max, &model)?;
+        let base = rows
+            .iter()
+            .find(|r| r.n == 10_000)
+            .map_or(rows[0].ns_per_particle_step, |r| r.ns_per_particle_step);
+        for r in &rows {
+            let speedup = r.wall_2.map(|w2| r.wall_1 / w2);
+            if o.json {
+                println!(
+                    "{}",
+                    serde_json::json!({
+                        "backend": "native",
+                        "detection": "verlet-sorted",
+                        "particles": r.n,
+                        "steps": r.steps,
+                        "cpu_ns_per_particle_step": r.ns_per_particle_step,
+                        "ratio_to_1e4": r.ns_per_particle_step / base,
+                        "bytes_per_particle": r.bytes_per_particle,
+                        "pairs_per_particle": r.pairs_per_particle,
+                        "detections": r.detections,
+                        "wall_1_thread": r.wall_1,
+                        "wall_2_threads": r.wall_2,
+                        "speedup_2_threads": speedup,
+                    })
+                );
+            } else {
+                println!(
+                    "N = {:>8}  {:>6} steps  {:>6.1} cpu-ns/particle-step  x{:.2} of N=1e4  {:>6.0} B/particle  {:.2} pairs/particle  {} detections  2-thread speedup {}",
+                    r.n,
+                    r.steps,
+                    r.ns_per_particle_step,
+                    r.ns_per_particle_step / base,
+                    r.bytes_per_particle,
+                    r.pairs_per_particle,
+                    r.detections,
+                    speedup.map_or("-".into(), |s| format!("{s:.2}"))
+                );
+            }
+        }
+        return Ok(());
+    }
+    let sys = match o.particles {
+        Some(n) => scaling_system(n, 1),
+        None => bench_state(&o.state, Path::new("scenarios/upward.toml"))?,
+    };
+    if o.kernel_reps > 0 {
+        let (fast, reference) = kernel_us(&sys, &model, o.kernel_reps);
+        eprintln!(
+            "bench: force pass on the fixed state: {fast:.1} us (fast kernel) vs {reference:.1} us (reference loop), ratio {:.2}",
+            reference / fast
+        );
+    }
+    let bo = BackendOptions {
+        steps: o.steps,
+        every_step_steps: o.every_step_steps,
+        skin: o.skin,
+        native_only: o.native_only,
+    };
+    // Two workloads: the relaxed packing (the long tail of every relaxation, few
+    // rebuilds) and the first steps after an ejection (delta = 0.5, the strongest
+    // kick: fast particles, frequent rebuilds).
+    let mut workloads = vec![("relaxed", sys.clone(), 50)];
+    if sys.cruiser.is_some() {
+        let mut kicked = sys.clone();
+        let ids = crate::protocol::ejection::shift_pocketed(&mut kicked, 0.5);
+        eprintln!("bench: ejection workload: {} particles shifted", ids.len());
+        workloads.push(("ejection", kicked, 0));
+    }
+    let mut all = Vec::new();
+    for (name, s, warm) in &workloads {
+        let mut lines = run_backends(s, &model, &bo, *warm)?;
+        for l in &mut lines {
+            l.workload = name.to_string();
+        }
+        let native = lines[0].cpu_particle_steps_per_s();
+        for l in &lines {
+            print_line(
+                l,
+                o.json,
+                &[("ratio_to_native", l.cpu_particle_steps_per_s() / native)],
+            );
+        }
+        all.extend(lines);
+        if o.lammps {
+            match run_lammps(s, &model, o.steps)? {
+                None => eprintln!("bench: lmp not found on PATH: LAMMPS skipped"),
+                Some(mut l) => {
+                    l.workload = name.to_string();
+                    let lr = l.cpu_particle_steps_per_s();
+                    print_line(&l, o.json, &[("ratio_to_native", lr / native)]);
+                    for b in all.iter().filter(|b| b.workload == *name) {
+                        let r = b.cpu_particle_steps_per_s() / lr;
+                        if o.json {
+                            println!(
+                                "{}",
+                                serde_json::json!({"workload": name, "backend": b.backend, "detection": b.detection, "ratio_to_lammps": r})
+                            );
+                        } else {
+                            println!(
+                                "{name:<8} {:<7} {:<13} ratio to LAMMPS {r:.3}",
+                                b.backend, b.detection
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
+}
