@@ -33,3 +33,4 @@ pub mod state_io;
 pub mod system;
 pub mod units;
 pub mod walls;
+pub mod validation;

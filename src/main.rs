@@ -83,6 +83,22 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Run the validation checks (LAMMPS, error vs run time, stability, backend and
+    /// analytic agreement), print a table and write validation/REPORT.md.
+    Validate {
+        /// Quick variants only (what CI runs).
+        #[arg(long)]
+        quick: bool,
+        /// Also print one JSON object per check and line.
+        #[arg(long)]
+        json: bool,
+        /// Run one section only: 1/lammps, 2/convergence, 3/stability, 4/agreement.
+        #[arg(long)]
+        only: Option<String>,
+        /// Output directory of the report and figures.
+        #[arg(long, default_value = "validation")]
+        out: PathBuf,
+    },
 }
 
 fn parse_backend(s: &str) -> Result<Backend, String> {
@@ -219,6 +235,53 @@ fn real_main() -> Result<()> {
                 sim.backend_name(),
                 out.display()
             );
+        }
+        Command::Validate {
+            quick,
+            json,
+            only,
+            out,
+        } => {
+            use cruiser::validation;
+            let sections: Vec<u8> = match only {
+                Some(o) => vec![validation::parse_section(&o).with_context(|| {
+                    format!("unknown section `{o}`: expected 1-4 or lammps, convergence, stability, agreement")
+                })?],
+                None => validation::SECTIONS.iter().map(|s| s.0).collect(),
+            };
+            let settings = validation::Settings {
+                quick,
+                work_dir: out.join("work"),
+                out_dir: out,
+                verbose: true,
+            };
+            let mut results = Vec::new();
+            for n in sections {
+                let r = validation::run_section(n, &settings);
+                if json {
+                    for c in &r.checks {
+                        println!("{}", c.json());
+                    }
+                }
+                results.push((n, r));
+            }
+            let table = validation::table(&results);
+            if json {
+                eprint!("{table}");
+            } else {
+                print!("{table}");
+            }
+            let path = validation::write_report(&results, &settings)?;
+            let failed: Vec<String> = results
+                .iter()
+                .flat_map(|r| r.1.checks.iter())
+                .filter(|c| !c.passed)
+                .map(|c| c.name.clone())
+                .collect();
+            eprintln!("report written to {}", path.display());
+            if !failed.is_empty() {
+                bail!("{} check(s) failed: {}", failed.len(), failed.join(", "));
+            }
         }
     }
     Ok(())

@@ -1,0 +1,442 @@
+//! Section 2: error against run time for one ejection.
+//!
+//! The quantity the paper reports is the cruiser's displacement after an ejection's
+//! relaxation, and the force and velocity time series of that ejection. Each
+//! variant (time step, backend and detection mode, relaxation tolerance, check
+//! interval) starts from the same prepared state (prepared once, saved with
+//! [`crate::state_io`], reused), makes one ejection and relaxes it; its results are
+//! compared with a converged reference (smallest `dt`, tightest tolerance), and its
+//! wall time is measured.
+//!
+//! The dynamics are chaotic, so a displacement measured after hundreds of time
+//! units differs between variants by chaotic divergence as well as by
+//! discretisation error. The noise floor is measured directly: the paper's settings
+//! from initial states perturbed by 1e-9 d_s.
+
+use super::plot::{chart, pareto, Series};
+use super::{fmt_num, Check, SectionResult, Settings};
+use crate::protocol::{self, ejection, relax};
+use crate::scenario::{Backend, DetectionMode, Scenario};
+use crate::state_io;
+use crate::system::System;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::fmt::Write as _;
+use std::time::Instant;
+
+/// Sampling interval of the compared time series (time units; a whole number of
+/// steps for every `dt` studied).
+pub const SAMPLE: f64 = 0.1;
+
+/// One set of numerical settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Variant {
+    /// Which study it belongs to (`dt`, `backend`, `tolerance`, `interval`, `noise`, `reference`).
+    pub group: &'static str,
+    /// Label for tables.
+    pub label: String,
+    /// Backend.
+    pub backend: Backend,
+    /// Rapier detection mode.
+    pub mode: DetectionMode,
+    /// Verlet skin / rapier prediction distance.
+    pub skin: f64,
+    /// Time step.
+    pub dt: f64,
+    /// Relaxation tolerance on eta.
+    pub tol: f64,
+    /// Check interval Delta_t (time units).
+    pub interval: f64,
+    /// Perturb the initial state by 1e-9 (seeded) before the ejection.
+    pub perturb: Option<u64>,
+}
+
+impl Variant {
+    fn native(group: &'static str, label: String, dt: f64, tol: f64, interval: f64) -> Self {
+        Self {
+            group,
+            label,
+            backend: Backend::Native,
+            mode: DetectionMode::Amortised,
+            skin: 0.3,
+            dt,
+            tol,
+            interval,
+            perturb: None,
+        }
+    }
+}
+
+/// What one variant produced.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    /// The settings.
+    pub variant: Variant,
+    /// Particles ejected.
+    pub ejected: usize,
+    /// Displacement along e after the relaxation (d_s).
+    pub displacement: f64,
+    /// Relaxation time (time units) and whether it converged.
+    pub relax_time: f64,
+    /// Converged before the time limit.
+    pub converged: bool,
+    /// Wall time of the relaxation (s).
+    pub wall: f64,
+    /// Total force along e, every [`SAMPLE`], over the window.
+    pub force: Vec<f64>,
+    /// Velocity along e, every [`SAMPLE`], over the window.
+    pub velocity: Vec<f64>,
+    /// A blow-up, if the run stopped.
+    pub error: Option<String>,
+}
+
+/// Errors of an outcome against the reference.
+#[derive(Debug, Clone, Copy)]
+pub struct Errors {
+    /// `|D - D_ref|` (d_s).
+    pub displacement: f64,
+    /// RMS force difference over the window / max |F_ref|.
+    pub force: f64,
+    /// RMS velocity difference over the window / max |v_ref|.
+    pub velocity: f64,
+}
+
+fn rms_rel(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    if n == 0 {
+        return f64::NAN;
+    }
+    let scale = b[..n].iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let s: f64 = (0..n).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>() / n as f64;
+    s.sqrt() / scale
+}
+
+impl Outcome {
+    /// Errors against `r`.
+    pub fn errors(&self, r: &Outcome) -> Errors {
+        Errors {
+            displacement: (self.displacement - r.displacement).abs(),
+            force: rms_rel(&self.force, &r.force),
+            velocity: rms_rel(&self.velocity, &r.velocity),
+        }
+    }
+}
+
+/// The study scene: `scenarios/small-horizontal.toml` (600 discs, R = 0.22 L)
+/// built in code (so tests do not depend on the working directory); quick: 300 discs.
+pub fn scene(quick: bool) -> Scenario {
+    let mut sc = Scenario {
+        name: if quick { "validate-quick".into() } else { "small-horizontal".into() },
+        ..Default::default()
+    };
+    let n = if quick { 150 } else { 300 };
+    sc.packing.n_small = n;
+    sc.packing.n_large = n;
+    sc.packing.packing_fraction = 0.8;
+    sc.cruiser.radius_fraction = if quick { 0.25 } else { 0.22 };
+    sc.cruiser.start = [-0.2, 0.0];
+    sc.cruiser.heading = [1.0, 0.0];
+    sc.protocol.check_interval = 100.0;
+    sc.protocol.max_time = if quick { 600.0 } else { 5000.0 };
+    sc.backend = Backend::Native;
+    sc
+}
+
+/// Prepare the study scene once (cached in `work_dir`); picks the first
+/// configuration whose pocket is not empty.
+pub fn prepared(sc: &Scenario, s: &Settings) -> Result<System, String> {
+    let path = s.work_dir.join(format!("prepared_{}.csv", sc.name));
+    if let Ok(sys) = state_io::read(&path) {
+        return Ok(sys);
+    }
+    for config in 0..6 {
+        s.log(&format!("preparing {} configuration {config}", sc.name));
+        let (sys, _) = protocol::prepare(sc, config, &mut |_, _, _| {}).map_err(|e| e.to_string())?;
+        if !ejection::pocketed(&sys).is_empty() {
+            std::fs::create_dir_all(&s.work_dir).map_err(|e| e.to_string())?;
+            state_io::write(&sys, &path).map_err(|e| e.to_string())?;
+            return Ok(sys);
+        }
+    }
+    Err("no configuration with a particle in the pocket".into())
+}
+
+/// Run one variant: perturb (optionally), eject with shift `delta`, relax.
+pub fn run_variant(base: &Scenario, prepared: &System, v: &Variant, delta: f64, window: f64) -> Outcome {
+    let mut sc = base.clone();
+    sc.model.dt = v.dt;
+    sc.protocol.tolerance = v.tol;
+    sc.protocol.check_interval = v.interval;
+    sc.backend = v.backend;
+    sc.detection.mode = v.mode;
+    sc.detection.skin = v.skin;
+    let mut sys = prepared.clone();
+    let c0 = sys.cruiser.clone().expect("cruiser");
+    let (x0, e) = (c0.pos, c0.heading);
+    if let Some(seed) = v.perturb {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let p = &mut sys.particles;
+        for i in 0..p.len() {
+            let a: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+            p.x[i] += 1e-9 * a.cos();
+            p.y[i] += 1e-9 * a.sin();
+        }
+    }
+    let ids = ejection::shift_pocketed(&mut sys, delta);
+    let mut out = Outcome {
+        variant: v.clone(),
+        ejected: ids.len(),
+        displacement: f64::NAN,
+        relax_time: f64::NAN,
+        converged: false,
+        wall: f64::NAN,
+        force: Vec::new(),
+        velocity: Vec::new(),
+        error: None,
+    };
+    let mut sim = match protocol::simulation(&sc, sys) {
+        Ok(s) => s,
+        Err(e) => {
+            out.error = Some(e.to_string());
+            return out;
+        }
+    };
+    let mut rs = protocol::relax_settings(&sc);
+    rs.stride = (SAMPLE / v.dt).round() as u64;
+    let nwin = (window / SAMPLE).round() as u64;
+    let (mut force, mut vel) = (Vec::new(), Vec::new());
+    let t = Instant::now();
+    let rep = relax::relax(&mut sim, &rs, &mut |s, k| {
+        if k / rs.stride <= nwin {
+            let c = s.sys.cruiser.as_ref().expect("cruiser");
+            force.push(c.force[0] * e[0] + c.force[1] * e[1]);
+            vel.push(c.vel[0] * e[0] + c.vel[1] * e[1]);
+        }
+    });
+    out.wall = t.elapsed().as_secs_f64();
+    out.force = force;
+    out.velocity = vel;
+    match rep {
+        Ok(r) => {
+            let c = sim.sys.cruiser.as_ref().expect("cruiser");
+            out.displacement = (c.pos[0] - x0[0]) * e[0] + (c.pos[1] - x0[1]) * e[1];
+            out.relax_time = r.time;
+            out.converged = r.converged;
+        }
+        Err(b) => out.error = Some(b.to_string()),
+    }
+    out
+}
+
+/// The variants of the study.
+pub fn variants(quick: bool) -> (Variant, Vec<Variant>) {
+    let paper = |group, label: &str| Variant::native(group, label.into(), 0.01, 1e-5, 100.0);
+    if quick {
+        let reference = Variant::native("reference", "reference dt=0.0025".into(), 0.0025, 1e-5, 100.0);
+        let mut v = vec![
+            Variant::native("dt", "dt=0.02".into(), 0.02, 1e-5, 100.0),
+            paper("dt", "dt=0.01 (paper)"),
+            Variant::native("dt", "dt=0.005".into(), 0.005, 1e-5, 100.0),
+        ];
+        let mut n = paper("noise", "dt=0.01 perturbed 1e-9 #1");
+        n.perturb = Some(1);
+        v.push(n);
+        return (reference, v);
+    }
+    let reference = Variant::native("reference", "reference: dt=0.00125, tol=1e-7".into(), 0.00125, 1e-7, 100.0);
+    let mut v = Vec::new();
+    for dt in [0.02, 0.01, 0.005, 0.0025, 0.00125] {
+        let l = if dt == 0.01 { "native dt=0.01 (paper)".to_string() } else { format!("native dt={dt}") };
+        v.push(Variant::native("dt", l, dt, 1e-5, 100.0));
+    }
+    let mut every = paper("backend", "rapier every step");
+    every.backend = Backend::Rapier;
+    every.mode = DetectionMode::EveryStep;
+    v.push(every);
+    for skin in [0.1, 0.3, 0.6] {
+        let mut a = paper("backend", &format!("rapier amortised skin={skin}"));
+        a.backend = Backend::Rapier;
+        a.skin = skin;
+        v.push(a);
+    }
+    for skin in [0.1, 0.6] {
+        let mut a = paper("backend", &format!("native skin={skin}"));
+        a.skin = skin;
+        v.push(a);
+    }
+    for tol in [1e-3, 1e-4, 1e-6, 1e-7] {
+        v.push(Variant::native("tolerance", format!("tol={tol:e}"), 0.01, tol, 100.0));
+    }
+    for iv in [25.0, 50.0, 200.0, 400.0] {
+        v.push(Variant::native("interval", format!("Delta_t={iv}"), 0.01, 1e-5, iv));
+    }
+    for seed in 1..=4 {
+        let mut n = paper("noise", &format!("paper settings perturbed 1e-9 #{seed}"));
+        n.perturb = Some(seed);
+        v.push(n);
+    }
+    (reference, v)
+}
+
+/// Run section 2.
+pub fn run(s: &Settings) -> SectionResult {
+    let mut r = SectionResult::default();
+    let sc = scene(s.quick);
+    let delta = 0.5;
+    let window = if s.quick { 20.0 } else { 30.0 };
+    let prep = match prepared(&sc, s) {
+        Ok(p) => p,
+        Err(e) => {
+            r.checks.push(Check::failed(2, "convergence.prepare", &e));
+            return r;
+        }
+    };
+    let (refv, vars) = variants(s.quick);
+    s.log(&format!("reference: {}", refv.label));
+    let reference = run_variant(&sc, &prep, &refv, delta, window);
+    s.log(&format!("  wall {:.1} s, D = {:.4}", reference.wall, reference.displacement));
+    let mut outs = Vec::new();
+    for v in &vars {
+        s.log(&format!("variant {}", v.label));
+        let o = run_variant(&sc, &prep, v, delta, window);
+        s.log(&format!("  wall {:.1} s, D = {:.4}, converged {}, {:?}", o.wall, o.displacement, o.converged, o.error));
+        outs.push(o);
+    }
+    report(&mut r, s, &sc, &prep, &reference, &outs, delta, window);
+    r
+}
+
+#[allow(clippy::too_many_arguments)]
+fn report(r: &mut SectionResult, s: &Settings, sc: &Scenario, prep: &System, reference: &Outcome, outs: &[Outcome], delta: f64, window: f64) {
+    let errs: Vec<Errors> = outs.iter().map(|o| o.errors(reference)).collect();
+    let noise: Vec<usize> = (0..outs.len()).filter(|&k| outs[k].variant.group == "noise").collect();
+    let paper = outs.iter().position(|o| o.variant.dt == 0.01 && o.variant.group == "dt" && o.variant.perturb.is_none());
+    // Noise floor: spread of D over the perturbed runs and the unperturbed one.
+    let mut ds: Vec<f64> = noise.iter().map(|&k| outs[k].displacement).collect();
+    if let Some(p) = paper {
+        ds.push(outs[p].displacement);
+    }
+    let spread = ds.iter().cloned().fold(f64::MIN, f64::max) - ds.iter().cloned().fold(f64::MAX, f64::min);
+    let noise_force = noise.iter().map(|&k| paper.map(|p| rms_rel(&outs[k].force, &outs[p].force)).unwrap_or(f64::NAN)).fold(0.0, f64::max);
+
+    // CSV of every variant.
+    let mut csv = String::from("group,label,backend,mode,skin,dt,tol,check_interval,perturb,ejected,displacement,relax_time,converged,wall_s,err_displacement,err_force,err_velocity,error\n");
+    let mut row = |o: &Outcome, e: Option<&Errors>| {
+        let v = &o.variant;
+        let _ = writeln!(csv, "{},{},{:?},{:?},{},{},{:e},{},{},{},{},{},{},{:.3},{},{},{},{}",
+            v.group, v.label.replace(',', ";"), v.backend, v.mode, v.skin, v.dt, v.tol, v.interval,
+            v.perturb.map(|x| x.to_string()).unwrap_or_default(), o.ejected, o.displacement, o.relax_time,
+            o.converged, o.wall, e.map_or(0.0, |e| e.displacement), e.map_or(0.0, |e| e.force),
+            e.map_or(0.0, |e| e.velocity), o.error.clone().unwrap_or_default().replace(',', ";"));
+    };
+    row(reference, None);
+    for (o, e) in outs.iter().zip(&errs) {
+        row(o, Some(e));
+    }
+    let _ = crate::output::atomic_write(&s.out_dir.join("convergence.csv"), csv.as_bytes());
+
+    // Checks.
+    let all_ok = reference.error.is_none() && outs.iter().all(|o| o.error.is_none() && o.displacement.is_finite());
+    r.checks.push(Check::holds(2, "convergence.all_variants_finish", all_ok,
+        "every variant (dt up to 0.02) relaxes without a blow-up and with finite results"));
+    r.checks.push(Check::holds(2, "convergence.reference_converged", reference.converged,
+        "the reference relaxation met its tolerance before protocol.max_time"));
+    let dtk = |dt: f64| outs.iter().position(|o| o.variant.group == "dt" && o.variant.dt == dt);
+    if let (Some(a), Some(b)) = (dtk(0.02), dtk(0.01)) {
+        let ord = (errs[a].force / errs[b].force).log2();
+        r.checks.push(Check::at_least(2, "convergence.force_series_order", ord, 0.8,
+            &format!("log2(err(dt=0.02) / err(dt=0.01)) of the force series over t < {window}: first order (the dashpot switching) or better")));
+    }
+    if let Some(p) = paper {
+        r.checks.push(Check::at_most(2, "convergence.paper_force_series_err", errs[p].force, 0.05,
+            &format!("RMS force-series error at dt = 0.01 over t < {window}, relative to the peak force")));
+        let floor = spread.max(1e-3);
+        r.checks.push(Check::at_most(2, "convergence.paper_displacement_err_over_noise", errs[p].displacement / floor, 3.0,
+            "|D(paper settings) - D_ref| / (spread of D over 1e-9 perturbations): discretisation error hidden in the chaotic noise"));
+    }
+
+    // Markdown.
+    let md = &mut r.markdown;
+    let c = prep.cruiser.as_ref().expect("cruiser");
+    let _ = writeln!(md, "**Scene (reduced, said plainly):** `{}` ({} small + {} large discs at phi = {}, box L = {:.2}, \
+        cruiser R = {:.2} = {} L, heading +x, {} discs after insertion), not the paper's 4096 discs. One prepared state \
+        (FIRE + settling, saved to `{}` and reused by every variant), one ejection with delta = {delta} ({} particle(s) ejected), \
+        relaxed until eta < tol over Delta_t. Time series sampled every {SAMPLE} over the first {window} time units (phases I-II). \
+        The reference is `{}` ({:.0} time units of relaxation, converged: {}, D_ref = {:.4} d_s, wall {:.0} s).\n",
+        sc.name, sc.packing.n_small, sc.packing.n_large, sc.packing.packing_fraction, prep.sim_box.side, c.radius,
+        sc.cruiser.radius_fraction, prep.particles.len(), s.work_dir.join(format!("prepared_{}.csv", sc.name)).display(),
+        reference.ejected, reference.variant.label, reference.relax_time, reference.converged, reference.displacement, reference.wall);
+    let _ = writeln!(md, "| group | variant | D (d_s) | relax time | conv. | wall (s) | err D | err F series | err v series |\n|---|---|---|---|---|---|---|---|---|");
+    for (o, e) in outs.iter().zip(&errs) {
+        let _ = writeln!(md, "| {} | {} | {:.4} | {:.0} | {} | {:.1} | {} | {} | {} |{}",
+            o.variant.group, o.variant.label, o.displacement, o.relax_time, if o.converged { "yes" } else { "no" },
+            o.wall, fmt_num(e.displacement), fmt_num(e.force), fmt_num(e.velocity),
+            o.error.as_ref().map(|x| format!(" stopped: {x}")).unwrap_or_default());
+    }
+    let _ = writeln!(md, "\n`err D` = |D - D_ref| in d_s; `err F/v series` = RMS difference over t < {window} divided by the reference's peak |F| or |v|. All rows in `convergence.csv`.\n");
+    let _ = writeln!(md, "**Noise floor (chaos).** The same paper settings from states perturbed by 1e-9 d_s give displacements spread over {} d_s \
+        (the e-folding time of a difference is ~19 time units, so a 1e-9 perturbation reaches O(1) within ~400 time units, \
+        shorter than one relaxation); their force series differ from the unperturbed one by {} (relative RMS) over the window. \
+        Any displacement error at or below that spread is not a discretisation error but the choice of one chaotic realisation: \
+        the displacement of a single ejection is only meaningful as an ensemble statistic.\n",
+        fmt_num(spread), fmt_num(noise_force));
+
+    // Plot: error vs wall time, Pareto front.
+    let groups = ["dt", "backend", "tolerance", "interval", "noise"];
+    let mk = |f: &dyn Fn(&Errors) -> f64| -> Vec<Series> {
+        let mut v: Vec<Series> = groups.iter().map(|g| {
+            Series::points(g, outs.iter().zip(&errs).filter(|(o, _)| o.variant.group == *g).map(|(o, e)| (o.wall, f(e))).collect())
+        }).collect();
+        let all: Vec<(f64, f64)> = outs.iter().zip(&errs).filter(|(o, _)| o.variant.group != "noise").map(|(o, e)| (o.wall, f(e))).collect();
+        v.push(Series::line("Pareto front", pareto(&all)));
+        v
+    };
+    let mut sd = mk(&|e| e.displacement);
+    if spread.is_finite() && spread > 0.0 {
+        let (lo, hi) = outs.iter().map(|o| o.wall).fold((f64::MAX, f64::MIN), |a, w| (a.0.min(w), a.1.max(w)));
+        sd.push(Series::line("noise floor (spread over 1e-9 perturbations)", vec![(lo, spread), (hi, spread)]));
+    }
+    let _ = chart(&s.out_dir.join("convergence_displacement.svg"), "displacement after one ejection: error vs run time",
+        "wall time of the relaxation (s)", "|D - D_ref| (d_s)", &sd, true, true);
+    let _ = chart(&s.out_dir.join("convergence_force.svg"), &format!("force time series (t < {window}): error vs run time"),
+        "wall time of the relaxation (s)", "RMS |F - F_ref| / max |F_ref|", &mk(&|e| e.force), true, true);
+    let _ = writeln!(md, "![displacement error vs run time](convergence_displacement.svg)\n\n![force series error vs run time](convergence_force.svg)\n");
+    // Series overlay.
+    let tser = |o: &Outcome, f: &dyn Fn(&Outcome) -> &Vec<f64>| -> Vec<(f64, f64)> {
+        f(o).iter().enumerate().map(|(k, x)| (k as f64 * SAMPLE, *x)).collect()
+    };
+    let mut ov = vec![Series::line("reference", tser(reference, &|o| &o.force))];
+    for o in outs.iter().filter(|o| o.variant.group == "dt" && [0.02, 0.01].contains(&o.variant.dt)) {
+        ov.push(Series::line(&o.variant.label, tser(o, &|o| &o.force)));
+    }
+    let _ = chart(&s.out_dir.join("convergence_series.svg"), "total force on the cruiser along e after the ejection",
+        "t since the ejection", "F_e", &ov, false, false);
+    let mut ov = vec![Series::line("reference", tser(reference, &|o| &o.velocity))];
+    for o in outs.iter().filter(|o| o.variant.group == "dt" && [0.02, 0.01].contains(&o.variant.dt)) {
+        ov.push(Series::line(&o.variant.label, tser(o, &|o| &o.velocity)));
+    }
+    let _ = chart(&s.out_dir.join("convergence_velocity.svg"), "cruiser velocity along e after the ejection",
+        "t since the ejection", "v_e", &ov, false, false);
+    let _ = writeln!(md, "![force series](convergence_series.svg)\n\n![velocity series](convergence_velocity.svg)\n");
+
+    // Recommendation, from the numbers.
+    let front: Vec<(f64, f64)> = pareto(&outs.iter().zip(&errs).filter(|(o, _)| o.variant.group != "noise").map(|(o, e)| (o.wall, e.force)).collect::<Vec<_>>());
+    let on_front = |o: &Outcome, e: &Errors| front.iter().any(|p| p.0 == o.wall && p.1 == e.force);
+    let _ = writeln!(md, "**Recommendation (generated from the table above).**\n");
+    let _ = writeln!(md, "- Pareto front of the force-series error against wall time: {}.",
+        outs.iter().zip(&errs).filter(|(o, e)| on_front(o, e)).map(|(o, e)| format!("{} ({} in {:.1} s)", o.variant.label, fmt_num(e.force), o.wall)).collect::<Vec<_>>().join("; "));
+    if let Some(p) = paper {
+        let _ = writeln!(md, "- The paper's settings (dt = 0.01, tol = 1e-5, Delta_t = 100 here for Delta_t = 1000 in the paper scene) give a force-series error of {} and a displacement error of {} d_s against a chaotic spread of {} d_s, in {:.1} s.",
+            fmt_num(errs[p].force), fmt_num(errs[p].displacement), fmt_num(spread), outs[p].wall);
+    }
+    for (o, e) in outs.iter().zip(&errs).filter(|(o, _)| o.variant.group == "dt") {
+        let _ = writeln!(md, "  - dt = {}: force-series error {}, velocity-series error {}, {:.1} s.", o.variant.dt, fmt_num(e.force), fmt_num(e.velocity), o.wall);
+    }
+    let _ = writeln!(md, "- The backends give the same trajectory up to round-off (section 4), so among them only the cost differs: compare the wall times of the `backend` rows; their error differences are chaos seeded by round-off.");
+    let _ = writeln!(md, "- Tolerance and Delta_t change *when* the relaxation stops, not how each step is integrated: their error shows in D (the creep of phase III), not in the phase I-II series.\n");
+    let _ = writeln!(md, "**Scaling to the paper scene.** Per step the cost is proportional to N (cell list, ~{} discs here vs 4096), and the \
+        relaxation time grows with the system (the paper's Delta_t = 1000 against 100 here). The discretisation error per contact depends only on \
+        omega_0 dt and zeta (the same laws, masses and stiffnesses), so the dt conclusions carry over unchanged; the chaotic spread of D is at least \
+        as large in the bigger system (more contacts, longer relaxation). The tolerance and Delta_t rows carry over in relative terms only: \
+        with ~7x more discs the potential is ~7x larger, so a given eta corresponds to a ~7x larger absolute energy change.\n", prep.particles.len());
+}

@@ -1,0 +1,310 @@
+//! The validation report (`cruiser validate`): every numerical check of the model
+//! in one place, each with its measured value, its limit and a verdict.
+//!
+//! Sections (issue 5):
+//! 1. [`lammps_check`]: the LAMMPS cross-check ([`crate::lammps`]);
+//! 2. [`convergence`]: error of one ejection against run time, over `dt`, backend
+//!    and detection mode, relaxation tolerance and check interval;
+//! 3. [`stability`]: predicted against observed critical time steps per contact
+//!    type, extreme cases, the energy jump at the notch-channel edge;
+//! 4. [`agreement`]: backend agreement and the analytic tests, recomputed here.
+//!
+//! Each section has a quick variant (run in CI by `tests/validate_quick.rs`) and a
+//! full one (the committed `validation/REPORT.md`). A check that cannot be run
+//! (e.g. `lmp` missing) is a failed check, never a silent pass.
+
+pub mod agreement;
+pub mod convergence;
+pub mod lammps_check;
+pub mod plot;
+pub mod stability;
+
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// How a check compares its value with its limit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Cmp {
+    /// Passes when `value <= limit`.
+    AtMost,
+    /// Passes when `value >= limit`.
+    AtLeast,
+}
+
+/// One check: a measured value against a limit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Check {
+    /// Section number (1-4).
+    pub section: u8,
+    /// Short machine-readable name, e.g. `lammps.max_dx_2000`.
+    pub name: String,
+    /// Measured value (NaN if it could not be measured: then it fails).
+    pub value: f64,
+    /// The limit.
+    pub limit: f64,
+    /// Comparison.
+    pub cmp: Cmp,
+    /// Verdict (false whenever `value` is not finite).
+    pub passed: bool,
+    /// One line: what was measured, in what unit, why this limit.
+    pub note: String,
+}
+
+impl Check {
+    /// A check that passes when `value <= limit`.
+    pub fn at_most(section: u8, name: &str, value: f64, limit: f64, note: &str) -> Self {
+        Self {
+            section,
+            name: name.into(),
+            value,
+            limit,
+            cmp: Cmp::AtMost,
+            passed: value.is_finite() && value <= limit,
+            note: note.into(),
+        }
+    }
+    /// A check that passes when `value >= limit`.
+    pub fn at_least(section: u8, name: &str, value: f64, limit: f64, note: &str) -> Self {
+        Self {
+            section,
+            name: name.into(),
+            value,
+            limit,
+            cmp: Cmp::AtLeast,
+            passed: value.is_finite() && value >= limit,
+            note: note.into(),
+        }
+    }
+    /// A check that could not be run: fails, with the reason.
+    pub fn failed(section: u8, name: &str, reason: &str) -> Self {
+        Self {
+            section,
+            name: name.into(),
+            value: f64::NAN,
+            limit: f64::NAN,
+            cmp: Cmp::AtMost,
+            passed: false,
+            note: format!("NOT RUN: {reason}"),
+        }
+    }
+    /// A yes/no check (value 1 = yes, limit 1).
+    pub fn holds(section: u8, name: &str, ok: bool, note: &str) -> Self {
+        Self::at_least(section, name, if ok { 1.0 } else { 0.0 }, 1.0, note)
+    }
+    /// `{"check": NAME, "value": X, "limit": Y, "passed": BOOL}` (NaN as null).
+    pub fn json(&self) -> String {
+        serde_json::json!({
+            "check": self.name,
+            "value": self.value,
+            "limit": self.limit,
+            "passed": self.passed,
+        })
+        .to_string()
+    }
+}
+
+/// What a validation run is allowed to cost.
+#[derive(Debug, Clone)]
+pub struct Settings {
+    /// Quick variants (CI): small cases only.
+    pub quick: bool,
+    /// Where REPORT.md, SVG and CSV files go.
+    pub out_dir: PathBuf,
+    /// Scratch directory (prepared states shared across variants).
+    pub work_dir: PathBuf,
+    /// Print progress to stderr.
+    pub verbose: bool,
+}
+
+impl Settings {
+    /// Quick settings writing into `dir` (used by the CI test).
+    pub fn quick_in(dir: &Path) -> Self {
+        Self {
+            quick: true,
+            out_dir: dir.to_path_buf(),
+            work_dir: dir.join("work"),
+            verbose: false,
+        }
+    }
+    pub(crate) fn log(&self, msg: &str) {
+        if self.verbose {
+            eprintln!("[validate] {msg}");
+        }
+    }
+}
+
+/// The result of one section: checks plus a Markdown chapter for the report.
+#[derive(Debug, Clone, Default)]
+pub struct SectionResult {
+    /// The checks.
+    pub checks: Vec<Check>,
+    /// Markdown body of the section (tables, figures, discussion).
+    pub markdown: String,
+    /// Wall time of the section (s).
+    pub wall: f64,
+}
+
+/// The sections, by number and name (`--only` accepts either).
+pub const SECTIONS: [(u8, &str, &str); 4] = [
+    (1, "lammps", "LAMMPS cross-check"),
+    (2, "convergence", "Error against run time"),
+    (3, "stability", "Numerical stability on stiff and extreme cases"),
+    (4, "agreement", "Backend agreement and analytic tests"),
+];
+
+/// Parse `--only` (a number or a name).
+pub fn parse_section(s: &str) -> Option<u8> {
+    SECTIONS
+        .iter()
+        .find(|(n, name, _)| s == n.to_string() || s.eq_ignore_ascii_case(name))
+        .map(|s| s.0)
+}
+
+/// Run one section.
+pub fn run_section(n: u8, s: &Settings) -> SectionResult {
+    let t = std::time::Instant::now();
+    std::fs::create_dir_all(&s.out_dir).ok();
+    std::fs::create_dir_all(&s.work_dir).ok();
+    let mut r = match n {
+        1 => lammps_check::run(s),
+        2 => convergence::run(s),
+        3 => stability::run(s),
+        4 => agreement::run(s),
+        _ => SectionResult {
+            checks: vec![Check::failed(n, "unknown_section", "no such section")],
+            ..Default::default()
+        },
+    };
+    r.wall = t.elapsed().as_secs_f64();
+    r
+}
+
+/// The summary table as plain text (one row per check).
+pub fn table(results: &[(u8, SectionResult)]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{:<4} {:<44} {:>12} {:>3} {:>12}  result",
+        "sec", "check", "value", "", "limit"
+    );
+    for (_, r) in results {
+        for c in &r.checks {
+            let op = match c.cmp {
+                Cmp::AtMost => "<=",
+                Cmp::AtLeast => ">=",
+            };
+            let _ = writeln!(
+                s,
+                "{:<4} {:<44} {:>12} {:>3} {:>12}  {}",
+                c.section,
+                c.name,
+                fmt_num(c.value),
+                op,
+                fmt_num(c.limit),
+                if c.passed { "pass" } else { "FAIL" }
+            );
+        }
+    }
+    s
+}
+
+/// Compact number formatting for tables.
+pub fn fmt_num(x: f64) -> String {
+    if !x.is_finite() {
+        return format!("{x}");
+    }
+    let a = x.abs();
+    if a == 0.0 {
+        "0".into()
+    } else if !(1e-3..1e4).contains(&a) {
+        format!("{x:.3e}")
+    } else if a >= 100.0 {
+        format!("{x:.1}")
+    } else {
+        format!("{x:.4}")
+    }
+}
+
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|s| s.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
+    let date = std::process::Command::new("date")
+        .args(["-u", "+%Y-%m-%d %H:%M UTC"])
+        .output()
+        .ok()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_default();
+    format!("{cpu}, {cores} cores available (shared with other builds), {date}")
+}
+
+/// Write `REPORT.md` from the section results.
+pub fn write_report(results: &[(u8, SectionResult)], s: &Settings) -> std::io::Result<PathBuf> {
+    let mut md = String::new();
+    let total: usize = results.iter().map(|r| r.1.checks.len()).sum();
+    let passed: usize = results
+        .iter()
+        .map(|r| r.1.checks.iter().filter(|c| c.passed).count())
+        .sum();
+    let _ = writeln!(md, "# Validation report\n");
+    let _ = writeln!(
+        md,
+        "Generated by `cargo run --release -- validate{}` (the source is `src/validation/`). \
+         Machine and date: {}. Timings are wall-clock on that shared machine: ratios are \
+         meaningful to ~20 %, absolute values only roughly.\n",
+        if s.quick { " --quick" } else { "" },
+        machine()
+    );
+    let _ = writeln!(
+        md,
+        "**{passed} of {total} checks pass.** Sections run: {}.\n",
+        results
+            .iter()
+            .map(|(n, r)| format!("{n} ({:.0} s)", r.wall))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let _ = writeln!(md, "| sec | check | value | limit | result | what |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|");
+    for (_, r) in results {
+        for c in &r.checks {
+            let op = match c.cmp {
+                Cmp::AtMost => "<=",
+                Cmp::AtLeast => ">=",
+            };
+            let _ = writeln!(
+                md,
+                "| {} | `{}` | {} | {op} {} | {} | {} |",
+                c.section,
+                c.name,
+                fmt_num(c.value),
+                fmt_num(c.limit),
+                if c.passed { "pass" } else { "**FAIL**" },
+                c.note.replace('|', "\\|")
+            );
+        }
+    }
+    for (n, r) in results {
+        let title = SECTIONS
+            .iter()
+            .find(|x| x.0 == *n)
+            .map(|x| x.2)
+            .unwrap_or("?");
+        let _ = writeln!(md, "\n## {n}. {title}\n");
+        md.push_str(&r.markdown);
+        md.push('\n');
+    }
+    let path = s.out_dir.join("REPORT.md");
+    crate::output::atomic_write(&path, md.as_bytes())?;
+    Ok(path)
+}
