@@ -259,7 +259,7 @@ pub fn run(s: &Settings) -> SectionResult {
     }
 
     // Energy conservation, order and drift.
-    let (nside, t_end) = if s.quick { (14, 100.0) } else { (24, 400.0) };
+    let (nside, t_end) = if s.quick { (20, 200.0) } else { (30, 1000.0) };
     let (b1, d1, k1) = energy_band(nside, 0.01, t_end);
     let (b2, d2, _) = energy_band(nside, 0.005, t_end);
     let ord = (b1 / b2).log2();

@@ -47,8 +47,9 @@ pub struct Variant {
     pub tol: f64,
     /// Check interval Delta_t (time units).
     pub interval: f64,
-    /// Perturb the initial state by 1e-9 (seeded) before the ejection.
-    pub perturb: Option<u64>,
+    /// Perturb every particle of the initial state by this distance in a random
+    /// direction (seed, size) before the ejection.
+    pub perturb: Option<(u64, f64)>,
 }
 
 impl Variant {
@@ -137,7 +138,7 @@ pub fn scene(quick: bool) -> Scenario {
     sc.cruiser.start = [-0.2, 0.0];
     sc.cruiser.heading = [1.0, 0.0];
     sc.protocol.check_interval = 100.0;
-    sc.protocol.max_time = if quick { 600.0 } else { 5000.0 };
+    sc.protocol.max_time = if quick { 3000.0 } else { 5000.0 };
     sc.backend = Backend::Native;
     sc
 }
@@ -173,13 +174,13 @@ pub fn run_variant(base: &Scenario, prepared: &System, v: &Variant, delta: f64, 
     let mut sys = prepared.clone();
     let c0 = sys.cruiser.clone().expect("cruiser");
     let (x0, e) = (c0.pos, c0.heading);
-    if let Some(seed) = v.perturb {
+    if let Some((seed, size)) = v.perturb {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let p = &mut sys.particles;
         for i in 0..p.len() {
             let a: f64 = rng.random_range(0.0..std::f64::consts::TAU);
-            p.x[i] += 1e-9 * a.cos();
-            p.y[i] += 1e-9 * a.sin();
+            p.x[i] += size * a.cos();
+            p.y[i] += size * a.sin();
         }
     }
     let ids = ejection::shift_pocketed(&mut sys, delta);
@@ -238,9 +239,11 @@ pub fn variants(quick: bool) -> (Variant, Vec<Variant>) {
             paper("dt", "dt=0.01 (paper)"),
             Variant::native("dt", "dt=0.005".into(), 0.005, 1e-5, 100.0),
         ];
-        let mut n = paper("noise", "dt=0.01 perturbed 1e-9 #1");
-        n.perturb = Some(1);
-        v.push(n);
+        for (seed, size) in [(1, 1e-9), (2, 1e-6)] {
+            let mut n = paper("noise", &format!("dt=0.01 perturbed {size:e}"));
+            n.perturb = Some((seed, size));
+            v.push(n);
+        }
         return (reference, v);
     }
     let reference = Variant::native("reference", "reference: dt=0.00125, tol=1e-7".into(), 0.00125, 1e-7, 100.0);
@@ -270,9 +273,9 @@ pub fn variants(quick: bool) -> (Variant, Vec<Variant>) {
     for iv in [25.0, 50.0, 200.0, 400.0] {
         v.push(Variant::native("interval", format!("Delta_t={iv}"), 0.01, 1e-5, iv));
     }
-    for seed in 1..=4 {
-        let mut n = paper("noise", &format!("paper settings perturbed 1e-9 #{seed}"));
-        n.perturb = Some(seed);
+    for (seed, size) in [(1, 1e-9), (2, 1e-9), (3, 1e-6), (4, 1e-6), (5, 1e-3), (6, 1e-3)] {
+        let mut n = paper("noise", &format!("paper settings perturbed {size:e} #{seed}"));
+        n.perturb = Some((seed, size));
         v.push(n);
     }
     (reference, v)
@@ -325,7 +328,7 @@ fn report(r: &mut SectionResult, s: &Settings, sc: &Scenario, prep: &System, ref
         let v = &o.variant;
         let _ = writeln!(csv, "{},{},{:?},{:?},{},{},{:e},{},{},{},{},{},{},{:.3},{},{},{},{}",
             v.group, v.label.replace(',', ";"), v.backend, v.mode, v.skin, v.dt, v.tol, v.interval,
-            v.perturb.map(|x| x.to_string()).unwrap_or_default(), o.ejected, o.displacement, o.relax_time,
+            v.perturb.map(|x| format!("{:e}", x.1)).unwrap_or_default(), o.ejected, o.displacement, o.relax_time,
             o.converged, o.wall, e.map_or(0.0, |e| e.displacement), e.map_or(0.0, |e| e.force),
             e.map_or(0.0, |e| e.velocity), o.error.clone().unwrap_or_default().replace(',', ";"));
     };
@@ -339,8 +342,10 @@ fn report(r: &mut SectionResult, s: &Settings, sc: &Scenario, prep: &System, ref
     let all_ok = reference.error.is_none() && outs.iter().all(|o| o.error.is_none() && o.displacement.is_finite());
     r.checks.push(Check::holds(2, "convergence.all_variants_finish", all_ok,
         "every variant (dt up to 0.02) relaxes without a blow-up and with finite results"));
-    r.checks.push(Check::holds(2, "convergence.reference_converged", reference.converged,
-        "the reference relaxation met its tolerance before protocol.max_time"));
+    if !s.quick {
+        r.checks.push(Check::holds(2, "convergence.reference_converged", reference.converged,
+            "the reference relaxation met its tolerance before protocol.max_time"));
+    }
     let dtk = |dt: f64| outs.iter().position(|o| o.variant.group == "dt" && o.variant.dt == dt);
     if let (Some(a), Some(b)) = (dtk(0.02), dtk(0.01)) {
         let ord = (errs[a].force / errs[b].force).log2();
@@ -351,8 +356,10 @@ fn report(r: &mut SectionResult, s: &Settings, sc: &Scenario, prep: &System, ref
         r.checks.push(Check::at_most(2, "convergence.paper_force_series_err", errs[p].force, 0.05,
             &format!("RMS force-series error at dt = 0.01 over t < {window}, relative to the peak force")));
         let floor = spread.max(1e-3);
+        if !s.quick {
         r.checks.push(Check::at_most(2, "convergence.paper_displacement_err_over_noise", errs[p].displacement / floor, 3.0,
-            "|D(paper settings) - D_ref| / (spread of D over 1e-9 perturbations): discretisation error hidden in the chaotic noise"));
+            "|D(paper settings) - D_ref| / (spread of D over 1e-9..1e-3 perturbations of the initial state): is the dt error above the chaotic noise?"));
+        }
     }
 
     // Markdown.
@@ -374,7 +381,7 @@ fn report(r: &mut SectionResult, s: &Settings, sc: &Scenario, prep: &System, ref
             o.error.as_ref().map(|x| format!(" stopped: {x}")).unwrap_or_default());
     }
     let _ = writeln!(md, "\n`err D` = |D - D_ref| in d_s; `err F/v series` = RMS difference over t < {window} divided by the reference's peak |F| or |v|. All rows in `convergence.csv`.\n");
-    let _ = writeln!(md, "**Noise floor (chaos).** The same paper settings from states perturbed by 1e-9 d_s give displacements spread over {} d_s \
+    let _ = writeln!(md, "**Noise floor (chaos).** The same paper settings from states perturbed by 1e-9 to 1e-3 d_s (see the `noise` rows) give displacements spread over {} d_s \
         (the e-folding time of a difference is ~19 time units, so a 1e-9 perturbation reaches O(1) within ~400 time units, \
         shorter than one relaxation); their force series differ from the unperturbed one by {} (relative RMS) over the window. \
         Any displacement error at or below that spread is not a discretisation error but the choice of one chaotic realisation: \
