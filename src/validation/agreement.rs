@@ -259,7 +259,8 @@ pub fn run(s: &Settings) -> SectionResult {
     }
 
     // Energy conservation, order and drift.
-    let (nside, t_end) = if s.quick { (20, 200.0) } else { (30, 1000.0) };
+    // The case of tests/energy.rs (shorter runs show the kink random walk as drift).
+    let (nside, t_end) = (30, 1000.0);
     let (b1, d1, k1) = energy_band(nside, 0.01, t_end);
     let (b2, d2, _) = energy_band(nside, 0.005, t_end);
     let ord = (b1 / b2).log2();

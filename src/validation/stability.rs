@@ -267,7 +267,8 @@ fn extreme_cases(s: &Settings) -> Vec<CaseOutcome> {
         let c = cr([0.0, 0.0], [1.0, 0.0]);
         let (u0, u1) = (r - 2.0, c.side_wall_end());
         let sys = sys_of(40.0, &[(1.0, [u0, 1.0], [0.0; 2]), (1.0, [u1, -1.0], [0.0; 2]), (1.0, [u0, -0.2], [0.0; 2])], Some(c));
-        v.push(run_case("discs exactly at the notch bottom corner, at the mouth corner, and on the bottom wall (g = 1e-3, free cruiser)", Expect::Complete, sim_of(sys, ModelParams::default()), long));
+        // g = 0: a free cruiser under gravity with nothing below it falls onto the floor.
+        v.push(run_case("discs exactly at the notch bottom corner, at the mouth corner, and on the bottom wall (g = 0, free cruiser)", Expect::Complete, sim_of(sys, ModelParams { gravity: 0.0, ..Default::default() }), long));
     }
     // Box corner.
     {
