@@ -32,5 +32,5 @@ pub mod simulation;
 pub mod state_io;
 pub mod system;
 pub mod units;
-pub mod walls;
 pub mod validation;
+pub mod walls;

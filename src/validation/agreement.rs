@@ -22,7 +22,9 @@ use std::fmt::Write as _;
 /// `v`, a cruiser of radius `r` at a random spot with a random heading.
 pub fn random_system(seed: u64, n: usize, phi: f64, v: f64, r: f64, carve: bool) -> System {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let ds: Vec<f64> = (0..n).map(|_| if rng.random::<bool>() { 1.0 } else { 1.4 }).collect();
+    let ds: Vec<f64> = (0..n)
+        .map(|_| if rng.random::<bool>() { 1.0 } else { 1.4 })
+        .collect();
     let side = SimBox::side_for_packing_fraction(ds.iter().map(|d| d * d).sum(), phi);
     let half = 0.5 * side;
     let mut p = Particles::default();
@@ -32,28 +34,46 @@ pub fn random_system(seed: u64, n: usize, phi: f64, v: f64, r: f64, carve: bool)
         p.push(k as u64, d, d * d, pos, vel);
     }
     let m = r + 1.5;
-    let pos = [rng.random_range(-half + m..half - m), rng.random_range(-half + m..half - m)];
+    let pos = [
+        rng.random_range(-half + m..half - m),
+        rng.random_range(-half + m..half - m),
+    ];
     let a: f64 = rng.random_range(0.0..std::f64::consts::TAU);
     let c = Cruiser::new(pos, r, [a.cos(), a.sin()], Notch::default());
     if carve {
         let (x, y) = (p.x.clone(), p.y.clone());
         p.retain(|i| (x[i] - c.pos[0]).hypot(y[i] - c.pos[1]) > c.radius);
     }
-    System { sim_box: SimBox::new(side), particles: p, cruiser: Some(c), time: 0.0 }
+    System {
+        sim_box: SimBox::new(side),
+        particles: p,
+        cruiser: Some(c),
+        time: 0.0,
+    }
 }
 
 fn breakdown(sys: &System, det: &mut dyn Detector) -> Breakdown {
     let mut cand = Candidates::default();
     det.update(sys, &mut cand);
     let mut b = Breakdown::new(sys.particles.len());
-    accumulate(sys, &cand, &LawContext::new(&ModelParams::default()), &mut b);
+    accumulate(
+        sys,
+        &cand,
+        &LawContext::new(&ModelParams::default()),
+        &mut b,
+    );
     b
 }
 
 /// Largest per-particle relative force difference (particles with |F| above 1e-9
 /// of the largest), including the cruiser's total force.
 fn force_diff(a: &Breakdown, b: &Breakdown, n: usize) -> f64 {
-    let fmax = (0..n).map(|i| { let f = b.total(i); f[0].hypot(f[1]) }).fold(0.0, f64::max);
+    let fmax = (0..n)
+        .map(|i| {
+            let f = b.total(i);
+            f[0].hypot(f[1])
+        })
+        .fold(0.0, f64::max);
     let mut worst: f64 = 0.0;
     for i in 0..n {
         let (fa, fb) = (a.total(i), b.total(i));
@@ -77,7 +97,8 @@ fn max_gap(a: &System, b: &System) -> f64 {
         g = g.max((p.x[i] - q.x[i]).abs()).max((p.y[i] - q.y[i]).abs());
     }
     let (c, d) = (a.cruiser.as_ref().unwrap(), b.cruiser.as_ref().unwrap());
-    g.max((c.pos[0] - d.pos[0]).abs()).max((c.pos[1] - d.pos[1]).abs())
+    g.max((c.pos[0] - d.pos[0]).abs())
+        .max((c.pos[1] - d.pos[1]).abs())
 }
 
 /// One head-on collision of two discs at `dt`, entry phase `phase`: `(e, t_c)`.
@@ -87,10 +108,31 @@ fn collide(di: f64, dj: f64, dt: f64, phase: f64) -> (f64, f64) {
     let v0 = 0.1;
     let gap = 0.02 + phase * v0 * dt;
     let mut p = Particles::default();
-    p.push(0, di, mi, [-0.5 * (dij + gap), 0.0], [v0 * mj / (mi + mj), 0.0]);
-    p.push(1, dj, mj, [0.5 * (dij + gap), 0.0], [-v0 * mi / (mi + mj), 0.0]);
-    let sys = System { sim_box: SimBox::new(100.0), particles: p, cruiser: None, time: 0.0 };
-    let m = ModelParams { gravity: 0.0, dt, ..Default::default() };
+    p.push(
+        0,
+        di,
+        mi,
+        [-0.5 * (dij + gap), 0.0],
+        [v0 * mj / (mi + mj), 0.0],
+    );
+    p.push(
+        1,
+        dj,
+        mj,
+        [0.5 * (dij + gap), 0.0],
+        [-v0 * mi / (mi + mj), 0.0],
+    );
+    let sys = System {
+        sim_box: SimBox::new(100.0),
+        particles: p,
+        cruiser: None,
+        time: 0.0,
+    };
+    let m = ModelParams {
+        gravity: 0.0,
+        dt,
+        ..Default::default()
+    };
     let mut sim = Simulation::new(sys, m, Box::new(VerletList::new(0.3)));
     let sep = |s: &Simulation| s.sys.particles.x[1] - s.sys.particles.x[0];
     let (mut r_prev, mut t_prev) = (sep(&sim), 0.0);
@@ -127,8 +169,18 @@ fn energy_band(nside: usize, dt: f64, t_end: f64) -> (f64, f64, f64) {
             p.push((iy * nside + ix) as u64, d, disc_mass(d), [x, y], v);
         }
     }
-    let sys = System { sim_box: SimBox::new(side), particles: p, cruiser: None, time: 0.0 };
-    let m = ModelParams { damping: 0.0, gravity: 0.0, dt, ..Default::default() };
+    let sys = System {
+        sim_box: SimBox::new(side),
+        particles: p,
+        cruiser: None,
+        time: 0.0,
+    };
+    let m = ModelParams {
+        damping: 0.0,
+        gravity: 0.0,
+        dt,
+        ..Default::default()
+    };
     let mut sim = Simulation::new(sys, m, Box::new(VerletList::new(0.3)));
     let every = (1.0 / dt).round() as u64;
     let e0 = sim.energies().total();
@@ -158,7 +210,12 @@ fn resting_column(d1: f64, d2: f64) -> (f64, f64) {
     let mut p = Particles::default();
     p.push(0, d1, disc_mass(d1), [0.0, y1], [0.0; 2]);
     p.push(1, d2, disc_mass(d2), [0.0, y2], [0.0; 2]);
-    let sys = System { sim_box: SimBox::new(side), particles: p, cruiser: None, time: 0.0 };
+    let sys = System {
+        sim_box: SimBox::new(side),
+        particles: p,
+        cruiser: None,
+        time: 0.0,
+    };
     let m = ModelParams::default();
     let mut sim = Simulation::new(sys, m.clone(), Box::new(VerletList::new(0.3)));
     let _ = sim.run(200_000);
@@ -177,22 +234,59 @@ pub fn run(s: &Settings) -> SectionResult {
     let md = &mut r.markdown;
 
     // Forces on random packings.
-    let seeds: Vec<u64> = if s.quick { vec![1, 2] } else { (1..=6).collect() };
+    let seeds: Vec<u64> = if s.quick {
+        vec![1, 2]
+    } else {
+        (1..=6).collect()
+    };
     let (mut w_nat, mut w_every, mut w_am) = (0.0f64, 0.0f64, 0.0f64);
     for &seed in &seeds {
         for carve in [false, true] {
             let sys = random_system(seed, 600, 0.8, 0.1, 5.0, carve);
             let oracle = breakdown(&sys, &mut BruteForce::default());
             let n = sys.particles.len();
-            w_nat = w_nat.max(force_diff(&breakdown(&sys, &mut VerletList::new(0.3)), &oracle, n));
-            w_every = w_every.max(force_diff(&breakdown(&sys, &mut RapierDetector::new(&sys, RapierMode::EveryStep)), &oracle, n));
-            w_am = w_am.max(force_diff(&breakdown(&sys, &mut RapierDetector::new(&sys, RapierMode::Amortised { skin: 0.3 })), &oracle, n));
+            w_nat = w_nat.max(force_diff(
+                &breakdown(&sys, &mut VerletList::new(0.3)),
+                &oracle,
+                n,
+            ));
+            w_every = w_every.max(force_diff(
+                &breakdown(&sys, &mut RapierDetector::new(&sys, RapierMode::EveryStep)),
+                &oracle,
+                n,
+            ));
+            w_am = w_am.max(force_diff(
+                &breakdown(
+                    &sys,
+                    &mut RapierDetector::new(&sys, RapierMode::Amortised { skin: 0.3 }),
+                ),
+                &oracle,
+                n,
+            ));
         }
     }
     let note = format!("largest per-disc relative force difference to the all-pairs oracle over {} random packings (600 discs, phi 0.8, overlaps allowed, cruiser R = 5 with/without carving)", 2 * seeds.len());
-    r.checks.push(Check::at_most(4, "agreement.forces.native", w_nat, 1e-12, &note));
-    r.checks.push(Check::at_most(4, "agreement.forces.rapier_every_step", w_every, 1e-12, &note));
-    r.checks.push(Check::at_most(4, "agreement.forces.rapier_amortised", w_am, 1e-12, &note));
+    r.checks.push(Check::at_most(
+        4,
+        "agreement.forces.native",
+        w_nat,
+        1e-12,
+        &note,
+    ));
+    r.checks.push(Check::at_most(
+        4,
+        "agreement.forces.rapier_every_step",
+        w_every,
+        1e-12,
+        &note,
+    ));
+    r.checks.push(Check::at_most(
+        4,
+        "agreement.forces.rapier_amortised",
+        w_am,
+        1e-12,
+        &note,
+    ));
     let _ = writeln!(md, "Forces (same positions, per-disc totals against `BruteForce`): native {}, rapier every step {}, rapier amortised {}.\n",
         fmt_num(w_nat), fmt_num(w_every), fmt_num(w_am));
 
@@ -203,9 +297,16 @@ pub fn run(s: &Settings) -> SectionResult {
         c.vel = [0.2 * c.heading[0], 0.2 * c.heading[1]];
     }
     let model = ModelParams::default();
-    let mk = |d: Box<dyn Detector>| { let mut s = Simulation::new(sys.clone(), model.clone(), d); s.max_overlap = 1.5; s };
+    let mk = |d: Box<dyn Detector>| {
+        let mut s = Simulation::new(sys.clone(), model.clone(), d);
+        s.max_overlap = 1.5;
+        s
+    };
     let mut nat = mk(Box::new(VerletList::new(0.3)));
-    let mut am = mk(Box::new(RapierDetector::new(&sys, RapierMode::Amortised { skin: 0.3 })));
+    let mut am = mk(Box::new(RapierDetector::new(
+        &sys,
+        RapierMode::Amortised { skin: 0.3 },
+    )));
     let mut ev = mk(Box::new(RapierDetector::new(&sys, RapierMode::EveryStep)));
     let (mut ga, mut ge) = (0.0f64, 0.0f64);
     let mut failed = false;
@@ -225,7 +326,11 @@ pub fn run(s: &Settings) -> SectionResult {
     let _ = writeln!(md, "| pair | dt | e analytic | worst rel. err e | limit 1.1 b dt/m_eff | t_c analytic | worst abs err t_c / dt |\n|---|---|---|---|---|---|---|");
     let dts: &[f64] = if s.quick { &[0.01] } else { &[0.01, 0.005] };
     let mut mean_err = Vec::new();
-    for (name, di, dj) in [("small-small", 1.0, 1.0), ("small-large", 1.0, 1.4), ("large-large", 1.4, 1.4)] {
+    for (name, di, dj) in [
+        ("small-small", 1.0, 1.0),
+        ("small-large", 1.0, 1.4),
+        ("large-large", 1.4, 1.4),
+    ] {
         let dij = 0.5 * (di + dj);
         let meff = disc_mass(di) * disc_mass(dj) / (disc_mass(di) + disc_mass(dj));
         let ts = ContactTimescale::new(1.0 / (dij * dij), 0.5, meff);
@@ -238,21 +343,41 @@ pub fn run(s: &Settings) -> SectionResult {
                 me += (e / ts.restitution() - 1.0) / phases as f64;
             }
             let lim = 1.1 * 0.5 * dt / meff;
-            let _ = writeln!(md, "| {name} | {dt} | {:.5} | {} | {} | {:.4} | {:.3} |", ts.restitution(), fmt_num(we), fmt_num(lim), ts.contact_time(), wt);
+            let _ = writeln!(
+                md,
+                "| {name} | {dt} | {:.5} | {} | {} | {:.4} | {:.3} |",
+                ts.restitution(),
+                fmt_num(we),
+                fmt_num(lim),
+                ts.contact_time(),
+                wt
+            );
             if dt == 0.01 {
                 r.checks.push(Check::at_most(4, &format!("analytic.restitution.{name}"), we, lim,
                     &format!("{name}, dt = 0.01: worst relative error of e over {phases} entry phases (limit: one step of the dashpot, 1.1 b dt / m_eff)")));
-                r.checks.push(Check::at_most(4, &format!("analytic.contact_time.{name}"), wt, 1.0,
-                    &format!("{name}, dt = 0.01: worst |t_c - t_c^th| / dt over {phases} phases")));
+                r.checks.push(Check::at_most(
+                    4,
+                    &format!("analytic.contact_time.{name}"),
+                    wt,
+                    1.0,
+                    &format!("{name}, dt = 0.01: worst |t_c - t_c^th| / dt over {phases} phases"),
+                ));
             }
             mean_err.push((name, dt, me));
         }
     }
     if !s.quick {
         for name in ["small-small", "small-large", "large-large"] {
-            let e: Vec<f64> = mean_err.iter().filter(|x| x.0 == name).map(|x| x.2.abs()).collect();
+            let e: Vec<f64> = mean_err
+                .iter()
+                .filter(|x| x.0 == name)
+                .map(|x| x.2.abs())
+                .collect();
             let ord = (e[0] / e[1]).log2();
-            let _ = writeln!(md, "\n{name}: order of the phase-mean restitution error 0.01 -> 0.005: {ord:.3}");
+            let _ = writeln!(
+                md,
+                "\n{name}: order of the phase-mean restitution error 0.01 -> 0.005: {ord:.3}"
+            );
             r.checks.push(Check::at_least(4, &format!("analytic.restitution_order.{name}"), ord, 0.9,
                 &format!("{name}: log2 of the phase-mean e error ratio dt = 0.01 -> 0.005 (first order expected)")));
         }
@@ -264,10 +389,30 @@ pub fn run(s: &Settings) -> SectionResult {
     let (b1, d1, k1) = energy_band(nside, 0.01, t_end);
     let (b2, d2, _) = energy_band(nside, 0.005, t_end);
     let ord = (b1 / b2).log2();
-    r.checks.push(Check::at_most(4, "analytic.energy_band_over_kinetic", b1 / k1, 1e-4,
-        &format!("undamped {} discs, g = 0, dt = 0.01, t = {t_end}: max |E - E0| / <K>", nside * nside)));
-    r.checks.push(Check::at_least(4, "analytic.energy_order", ord, 1.7, "log2 of the energy band ratio dt = 0.01 -> 0.005 (second order)"));
-    r.checks.push(Check::at_most(4, "analytic.energy_drift_over_band", d1 / b1, 1.0, "fitted secular drift over the run / the band: no drift"));
+    r.checks.push(Check::at_most(
+        4,
+        "analytic.energy_band_over_kinetic",
+        b1 / k1,
+        1e-4,
+        &format!(
+            "undamped {} discs, g = 0, dt = 0.01, t = {t_end}: max |E - E0| / <K>",
+            nside * nside
+        ),
+    ));
+    r.checks.push(Check::at_least(
+        4,
+        "analytic.energy_order",
+        ord,
+        1.7,
+        "log2 of the energy band ratio dt = 0.01 -> 0.005 (second order)",
+    ));
+    r.checks.push(Check::at_most(
+        4,
+        "analytic.energy_drift_over_band",
+        d1 / b1,
+        1.0,
+        "fitted secular drift over the run / the band: no drift",
+    ));
     let _ = writeln!(md, "\nEnergy ({} discs, undamped, g = 0, t = {t_end}): band max|E - E0| = {} at dt = 0.01 ({} of <K> = {}), {} at dt = 0.005, order {ord:.3}; fitted drift {} and {}.\n",
         nside * nside, fmt_num(b1), fmt_num(b1 / k1), fmt_num(k1), fmt_num(b2), fmt_num(d1), fmt_num(d2));
 
@@ -279,6 +424,10 @@ pub fn run(s: &Settings) -> SectionResult {
     }
     r.checks.push(Check::at_most(4, "analytic.resting_overlap", worst, 1e-6,
         "two-disc columns on the floor at rest: worst relative error of the wall overlap (m1+m2) g d^2/eps_W and pair overlap m2 g d12^2/eps"));
-    let _ = writeln!(md, "Resting overlaps (four two-disc columns): worst relative error {}.\n", fmt_num(worst));
+    let _ = writeln!(
+        md,
+        "Resting overlaps (four two-disc columns): worst relative error {}.\n",
+        fmt_num(worst)
+    );
     r
 }

@@ -127,7 +127,11 @@ impl Outcome {
 /// built in code (so tests do not depend on the working directory); quick: 300 discs.
 pub fn scene(quick: bool) -> Scenario {
     let mut sc = Scenario {
-        name: if quick { "validate-quick".into() } else { "small-horizontal".into() },
+        name: if quick {
+            "validate-quick".into()
+        } else {
+            "small-horizontal".into()
+        },
         ..Default::default()
     };
     let n = if quick { 150 } else { 300 };
@@ -152,7 +156,8 @@ pub fn prepared(sc: &Scenario, s: &Settings) -> Result<System, String> {
     }
     for config in 0..6 {
         s.log(&format!("preparing {} configuration {config}", sc.name));
-        let (sys, _) = protocol::prepare(sc, config, &mut |_, _, _| {}).map_err(|e| e.to_string())?;
+        let (sys, _) =
+            protocol::prepare(sc, config, &mut |_, _, _| {}).map_err(|e| e.to_string())?;
         if !ejection::pocketed(&sys).is_empty() {
             std::fs::create_dir_all(&s.work_dir).map_err(|e| e.to_string())?;
             state_io::write(&sys, &path).map_err(|e| e.to_string())?;
@@ -163,7 +168,13 @@ pub fn prepared(sc: &Scenario, s: &Settings) -> Result<System, String> {
 }
 
 /// Run one variant: perturb (optionally), eject with shift `delta`, relax.
-pub fn run_variant(base: &Scenario, prepared: &System, v: &Variant, delta: f64, window: f64) -> Outcome {
+pub fn run_variant(
+    base: &Scenario,
+    prepared: &System,
+    v: &Variant,
+    delta: f64,
+    window: f64,
+) -> Outcome {
     let mut sc = base.clone();
     sc.model.dt = v.dt;
     sc.protocol.tolerance = v.tol;
@@ -233,7 +244,13 @@ pub fn run_variant(base: &Scenario, prepared: &System, v: &Variant, delta: f64, 
 pub fn variants(quick: bool) -> (Variant, Vec<Variant>) {
     let paper = |group, label: &str| Variant::native(group, label.into(), 0.01, 1e-5, 100.0);
     if quick {
-        let reference = Variant::native("reference", "reference dt=0.0025".into(), 0.0025, 1e-5, 100.0);
+        let reference = Variant::native(
+            "reference",
+            "reference dt=0.0025".into(),
+            0.0025,
+            1e-5,
+            100.0,
+        );
         let mut v = vec![
             Variant::native("dt", "dt=0.02".into(), 0.02, 1e-5, 100.0),
             paper("dt", "dt=0.01 (paper)"),
@@ -246,10 +263,20 @@ pub fn variants(quick: bool) -> (Variant, Vec<Variant>) {
         }
         return (reference, v);
     }
-    let reference = Variant::native("reference", "reference: dt=0.00125, tol=1e-7".into(), 0.00125, 1e-7, 100.0);
+    let reference = Variant::native(
+        "reference",
+        "reference: dt=0.00125, tol=1e-7".into(),
+        0.00125,
+        1e-7,
+        100.0,
+    );
     let mut v = Vec::new();
     for dt in [0.02, 0.01, 0.005, 0.0025, 0.00125] {
-        let l = if dt == 0.01 { "native dt=0.01 (paper)".to_string() } else { format!("native dt={dt}") };
+        let l = if dt == 0.01 {
+            "native dt=0.01 (paper)".to_string()
+        } else {
+            format!("native dt={dt}")
+        };
         v.push(Variant::native("dt", l, dt, 1e-5, 100.0));
     }
     let mut every = paper("backend", "rapier every step");
@@ -268,13 +295,35 @@ pub fn variants(quick: bool) -> (Variant, Vec<Variant>) {
         v.push(a);
     }
     for tol in [1e-3, 1e-4, 1e-6, 1e-7] {
-        v.push(Variant::native("tolerance", format!("tol={tol:e}"), 0.01, tol, 100.0));
+        v.push(Variant::native(
+            "tolerance",
+            format!("tol={tol:e}"),
+            0.01,
+            tol,
+            100.0,
+        ));
     }
     for iv in [25.0, 50.0, 200.0, 400.0] {
-        v.push(Variant::native("interval", format!("Delta_t={iv}"), 0.01, 1e-5, iv));
+        v.push(Variant::native(
+            "interval",
+            format!("Delta_t={iv}"),
+            0.01,
+            1e-5,
+            iv,
+        ));
     }
-    for (seed, size) in [(1, 1e-9), (2, 1e-9), (3, 1e-6), (4, 1e-6), (5, 1e-3), (6, 1e-3)] {
-        let mut n = paper("noise", &format!("paper settings perturbed {size:e} #{seed}"));
+    for (seed, size) in [
+        (1, 1e-9),
+        (2, 1e-9),
+        (3, 1e-6),
+        (4, 1e-6),
+        (5, 1e-3),
+        (6, 1e-3),
+    ] {
+        let mut n = paper(
+            "noise",
+            &format!("paper settings perturbed {size:e} #{seed}"),
+        );
         n.perturb = Some((seed, size));
         v.push(n);
     }
@@ -297,40 +346,233 @@ pub fn run(s: &Settings) -> SectionResult {
     let (refv, vars) = variants(s.quick);
     s.log(&format!("reference: {}", refv.label));
     let reference = run_variant(&sc, &prep, &refv, delta, window);
-    s.log(&format!("  wall {:.1} s, D = {:.4}", reference.wall, reference.displacement));
+    s.log(&format!(
+        "  wall {:.1} s, D = {:.4}",
+        reference.wall, reference.displacement
+    ));
     let mut outs = Vec::new();
     for v in &vars {
         s.log(&format!("variant {}", v.label));
         let o = run_variant(&sc, &prep, v, delta, window);
-        s.log(&format!("  wall {:.1} s, D = {:.4}, converged {}, {:?}", o.wall, o.displacement, o.converged, o.error));
+        s.log(&format!(
+            "  wall {:.1} s, D = {:.4}, converged {}, {:?}",
+            o.wall, o.displacement, o.converged, o.error
+        ));
         outs.push(o);
     }
     report(&mut r, s, &sc, &prep, &reference, &outs, delta, window);
+    if !s.quick {
+        scale_study(&mut r, s, delta, window);
+    }
     r
 }
 
+/// The 1500-disc scene with the paper's cruiser size (R = 0.162 L = 7.56).
+pub fn scene_large() -> Scenario {
+    let mut sc = scene(false);
+    sc.name = "scale-1500".into();
+    sc.packing.n_small = 750;
+    sc.packing.n_large = 750;
+    sc.cruiser.radius_fraction = 0.162;
+    sc
+}
+
+/// A second, smaller study on 1500 discs: dt and the chaotic noise floor, to show
+/// how the conclusions of the 600-disc study change with the system size.
+fn scale_study(r: &mut SectionResult, s: &Settings, delta: f64, window: f64) {
+    let sc = scene_large();
+    let md = &mut r.markdown;
+    let prep = match prepared(&sc, s) {
+        Ok(p) => p,
+        Err(e) => {
+            r.checks
+                .push(Check::failed(2, "convergence.scale.prepare", &e));
+            return;
+        }
+    };
+    let refv = Variant::native(
+        "reference",
+        "reference: dt=0.00125, tol=1e-7".into(),
+        0.00125,
+        1e-7,
+        100.0,
+    );
+    let mut vars = Vec::new();
+    for dt in [0.02, 0.01, 0.005, 0.0025] {
+        vars.push(Variant::native(
+            "dt",
+            format!("native dt={dt}"),
+            dt,
+            1e-5,
+            100.0,
+        ));
+    }
+    for (seed, size) in [
+        (1, 1e-9),
+        (2, 1e-9),
+        (3, 1e-6),
+        (4, 1e-6),
+        (5, 1e-3),
+        (6, 1e-3),
+    ] {
+        let mut n = Variant::native(
+            "noise",
+            format!("dt=0.01 perturbed {size:e} #{seed}"),
+            0.01,
+            1e-5,
+            100.0,
+        );
+        n.perturb = Some((seed, size));
+        vars.push(n);
+    }
+    s.log("scale study: reference");
+    let reference = run_variant(&sc, &prep, &refv, delta, window);
+    let mut outs = Vec::new();
+    for v in &vars {
+        s.log(&format!("scale study: {}", v.label));
+        outs.push(run_variant(&sc, &prep, v, delta, window));
+    }
+    let c = prep.cruiser.as_ref().expect("cruiser");
+    let _ = writeln!(
+        md,
+        "### Scale check: 1500 discs, the paper's cruiser size
+"
+    );
+    let _ = writeln!(md, "`{}`: {} + {} discs, phi = 0.8, L = {:.2}, R = {:.2} (the paper's 7.56; m_C = {:.0}), {} discs after insertion; same protocol, delta = {delta}, {} particle(s) ejected. Reference `{}`: D_ref = {:.4}, {:.0} time units, converged: {}, wall {:.0} s.\n",
+        sc.name, sc.packing.n_small, sc.packing.n_large, prep.sim_box.side, c.radius, c.mass, prep.particles.len(),
+        reference.ejected, reference.variant.label, reference.displacement, reference.relax_time, reference.converged, reference.wall);
+    let same_tol = outs
+        .iter()
+        .find(|o| o.variant.dt == 0.0025 && o.variant.perturb.is_none())
+        .map_or(f64::NAN, |o| o.displacement);
+    let _ = writeln!(md, "| variant | D (d_s) | relax time | conv. | wall (s) | err D | D - D(dt=0.0025, same tol) | err F series | err v series |\n|---|---|---|---|---|---|---|---|---|");
+    let mut csv = String::from("label,dt,perturb,displacement,relax_time,converged,wall_s,err_displacement,err_force,err_velocity\n");
+    for o in &outs {
+        let e = o.errors(&reference);
+        let _ = writeln!(
+            md,
+            "| {} | {:.4} | {:.0} | {} | {:.1} | {} | {:+.4} | {} | {} |",
+            o.variant.label,
+            o.displacement,
+            o.relax_time,
+            if o.converged { "yes" } else { "no" },
+            o.wall,
+            fmt_num(e.displacement),
+            o.displacement - same_tol,
+            fmt_num(e.force),
+            fmt_num(e.velocity)
+        );
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{:.3},{},{},{}",
+            o.variant.label,
+            o.variant.dt,
+            o.variant
+                .perturb
+                .map(|p| format!("{:e}", p.1))
+                .unwrap_or_default(),
+            o.displacement,
+            o.relax_time,
+            o.converged,
+            o.wall,
+            e.displacement,
+            e.force,
+            e.velocity
+        );
+    }
+    let _ = crate::output::atomic_write(&s.out_dir.join("convergence_scale.csv"), csv.as_bytes());
+    let ds: Vec<f64> = outs
+        .iter()
+        .filter(|o| o.variant.dt == 0.01)
+        .map(|o| o.displacement)
+        .collect();
+    let spread =
+        ds.iter().cloned().fold(f64::MIN, f64::max) - ds.iter().cloned().fold(f64::MAX, f64::min);
+    let paper = outs
+        .iter()
+        .find(|o| o.variant.dt == 0.01 && o.variant.perturb.is_none());
+    if let Some(p) = paper {
+        let e = p.errors(&reference);
+        let _ = writeln!(md, "\nAt 1500 discs the chaotic spread of D at the paper's settings is {} d_s (D ~ {:.3}); the paper settings' errors are {} d_s in D and {} in the force series. Wall time per relaxation at dt = 0.01: {:.1} s. `err D` is against the tol = 1e-7 reference, so for the tol = 1e-5 rows it includes the phase-III creep that the tighter tolerance allows{}; the column against dt = 0.0025 at the same tolerance isolates the time step. The noise floor depends on the configuration: a 1e-9 perturbation moves D by up to {} d_s here; compare the 1e-9 rows of the 600-disc study above (a grain rearrangement that happens or not).\n",
+            fmt_num(spread), p.displacement, fmt_num(e.displacement), fmt_num(e.force), p.wall,
+            if reference.converged { String::new() } else { format!(" (the reference itself did not converge: it ran to protocol.max_time = {:.0})", sc.protocol.max_time) },
+            fmt_num(outs.iter().filter(|o| o.variant.perturb.is_some_and(|x| x.1 == 1e-9)).map(|o| (o.displacement - p.displacement).abs()).fold(0.0, f64::max)));
+        r.checks.push(Check::at_most(
+            2,
+            "convergence.scale.paper_force_series_err",
+            e.force,
+            0.05,
+            "1500-disc scene: RMS force-series error at dt = 0.01, relative to the peak force",
+        ));
+        r.checks.push(Check::holds(
+            2,
+            "convergence.scale.all_finish",
+            reference.error.is_none() && outs.iter().all(|o| o.error.is_none()),
+            "1500-disc scene: every variant relaxes without a blow-up",
+        ));
+    }
+}
+
 #[allow(clippy::too_many_arguments)]
-fn report(r: &mut SectionResult, s: &Settings, sc: &Scenario, prep: &System, reference: &Outcome, outs: &[Outcome], delta: f64, window: f64) {
+fn report(
+    r: &mut SectionResult,
+    s: &Settings,
+    sc: &Scenario,
+    prep: &System,
+    reference: &Outcome,
+    outs: &[Outcome],
+    delta: f64,
+    window: f64,
+) {
     let errs: Vec<Errors> = outs.iter().map(|o| o.errors(reference)).collect();
-    let noise: Vec<usize> = (0..outs.len()).filter(|&k| outs[k].variant.group == "noise").collect();
-    let paper = outs.iter().position(|o| o.variant.dt == 0.01 && o.variant.group == "dt" && o.variant.perturb.is_none());
+    let noise: Vec<usize> = (0..outs.len())
+        .filter(|&k| outs[k].variant.group == "noise")
+        .collect();
+    let paper = outs.iter().position(|o| {
+        o.variant.dt == 0.01 && o.variant.group == "dt" && o.variant.perturb.is_none()
+    });
     // Noise floor: spread of D over the perturbed runs and the unperturbed one.
     let mut ds: Vec<f64> = noise.iter().map(|&k| outs[k].displacement).collect();
     if let Some(p) = paper {
         ds.push(outs[p].displacement);
     }
-    let spread = ds.iter().cloned().fold(f64::MIN, f64::max) - ds.iter().cloned().fold(f64::MAX, f64::min);
-    let noise_force = noise.iter().map(|&k| paper.map(|p| rms_rel(&outs[k].force, &outs[p].force)).unwrap_or(f64::NAN)).fold(0.0, f64::max);
+    let spread =
+        ds.iter().cloned().fold(f64::MIN, f64::max) - ds.iter().cloned().fold(f64::MAX, f64::min);
+    let noise_force = noise
+        .iter()
+        .map(|&k| {
+            paper
+                .map(|p| rms_rel(&outs[k].force, &outs[p].force))
+                .unwrap_or(f64::NAN)
+        })
+        .fold(0.0, f64::max);
 
     // CSV of every variant.
     let mut csv = String::from("group,label,backend,mode,skin,dt,tol,check_interval,perturb,ejected,displacement,relax_time,converged,wall_s,err_displacement,err_force,err_velocity,error\n");
     let mut row = |o: &Outcome, e: Option<&Errors>| {
         let v = &o.variant;
-        let _ = writeln!(csv, "{},{},{:?},{:?},{},{},{:e},{},{},{},{},{},{},{:.3},{},{},{},{}",
-            v.group, v.label.replace(',', ";"), v.backend, v.mode, v.skin, v.dt, v.tol, v.interval,
-            v.perturb.map(|x| format!("{:e}", x.1)).unwrap_or_default(), o.ejected, o.displacement, o.relax_time,
-            o.converged, o.wall, e.map_or(0.0, |e| e.displacement), e.map_or(0.0, |e| e.force),
-            e.map_or(0.0, |e| e.velocity), o.error.clone().unwrap_or_default().replace(',', ";"));
+        let _ = writeln!(
+            csv,
+            "{},{},{:?},{:?},{},{},{:e},{},{},{},{},{},{},{:.3},{},{},{},{}",
+            v.group,
+            v.label.replace(',', ";"),
+            v.backend,
+            v.mode,
+            v.skin,
+            v.dt,
+            v.tol,
+            v.interval,
+            v.perturb.map(|x| format!("{:e}", x.1)).unwrap_or_default(),
+            o.ejected,
+            o.displacement,
+            o.relax_time,
+            o.converged,
+            o.wall,
+            e.map_or(0.0, |e| e.displacement),
+            e.map_or(0.0, |e| e.force),
+            e.map_or(0.0, |e| e.velocity),
+            o.error.clone().unwrap_or_default().replace(',', ";")
+        );
     };
     row(reference, None);
     for (o, e) in outs.iter().zip(&errs) {
@@ -339,38 +581,73 @@ fn report(r: &mut SectionResult, s: &Settings, sc: &Scenario, prep: &System, ref
     let _ = crate::output::atomic_write(&s.out_dir.join("convergence.csv"), csv.as_bytes());
 
     // Checks.
-    let all_ok = reference.error.is_none() && outs.iter().all(|o| o.error.is_none() && o.displacement.is_finite());
-    r.checks.push(Check::holds(2, "convergence.all_variants_finish", all_ok,
-        "every variant (dt up to 0.02) relaxes without a blow-up and with finite results"));
+    let all_ok = reference.error.is_none()
+        && outs
+            .iter()
+            .all(|o| o.error.is_none() && o.displacement.is_finite());
+    r.checks.push(Check::holds(
+        2,
+        "convergence.all_variants_finish",
+        all_ok,
+        "every variant (dt up to 0.02) relaxes without a blow-up and with finite results",
+    ));
     if !s.quick {
-        r.checks.push(Check::holds(2, "convergence.reference_converged", reference.converged,
-            "the reference relaxation met its tolerance before protocol.max_time"));
+        r.checks.push(Check::holds(
+            2,
+            "convergence.reference_converged",
+            reference.converged,
+            "the reference relaxation met its tolerance before protocol.max_time",
+        ));
     }
     // Fitted order of the force-series error over the dt variants (the reference's dt excluded).
-    let pts: Vec<(f64, f64)> = outs.iter().zip(&errs)
-        .filter(|(o, e)| o.variant.group == "dt" && o.variant.dt > reference.variant.dt && e.force > 0.0)
-        .map(|(o, e)| (o.variant.dt.ln(), e.force.ln())).collect();
+    let pts: Vec<(f64, f64)> = outs
+        .iter()
+        .zip(&errs)
+        .filter(|(o, e)| {
+            o.variant.group == "dt" && o.variant.dt > reference.variant.dt && e.force > 0.0
+        })
+        .map(|(o, e)| (o.variant.dt.ln(), e.force.ln()))
+        .collect();
     let n = pts.len() as f64;
-    let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
-    let slope = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>() / pts.iter().map(|p| (p.0 - mx).powi(2)).sum::<f64>();
+    let (mx, my) = (
+        pts.iter().map(|p| p.0).sum::<f64>() / n,
+        pts.iter().map(|p| p.1).sum::<f64>() / n,
+    );
+    let slope = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>()
+        / pts.iter().map(|p| (p.0 - mx).powi(2)).sum::<f64>();
     r.checks.push(Check::at_least(2, "convergence.force_series_order", slope, 0.5,
         &format!("least-squares slope of ln(force-series error) against ln dt over the dt variants (t < {window}): the series converge; first order expected (dashpot switching), with scatter from contact events")));
-    let p13 = outs.iter().zip(&errs).filter(|(o, _)| o.variant.perturb.is_some_and(|p| p.1 >= 1e-6)).map(|(_, e)| e.force).fold(0.0, f64::max);
+    let p13 = outs
+        .iter()
+        .zip(&errs)
+        .filter(|(o, _)| o.variant.perturb.is_some_and(|p| p.1 >= 1e-6))
+        .map(|(_, e)| e.force)
+        .fold(0.0, f64::max);
     if let Some(p) = paper {
         if !s.quick {
-            let big = outs.iter().filter(|o| o.variant.perturb.is_some_and(|x| x.1 == 1e-3))
-                .map(|o| rms_rel(&o.force, &outs[p].force)).fold(0.0, f64::max);
+            let big = outs
+                .iter()
+                .filter(|o| o.variant.perturb.is_some_and(|x| x.1 == 1e-3))
+                .map(|o| rms_rel(&o.force, &outs[p].force))
+                .fold(0.0, f64::max);
             r.checks.push(Check::at_most(2, "convergence.paper_force_err_over_1e-3_perturbation", errs[p].force / big, 1.0,
                 "force-series error at dt = 0.01 / the series change made by moving every grain by 1e-3 d_s: the dt error is below any physical uncertainty of the state"));
         }
     }
     let _ = p13;
     if let Some(p) = paper {
-        r.checks.push(Check::at_most(2, "convergence.paper_force_series_err", errs[p].force, 0.05,
-            &format!("RMS force-series error at dt = 0.01 over t < {window}, relative to the peak force")));
+        r.checks.push(Check::at_most(
+            2,
+            "convergence.paper_force_series_err",
+            errs[p].force,
+            0.05,
+            &format!(
+                "RMS force-series error at dt = 0.01 over t < {window}, relative to the peak force"
+            ),
+        ));
         let floor = spread.max(1e-3);
         if !s.quick {
-        r.checks.push(Check::at_most(2, "convergence.paper_displacement_err_over_noise", errs[p].displacement / floor, 3.0,
+            r.checks.push(Check::at_most(2, "convergence.paper_displacement_err_over_noise", errs[p].displacement / floor, 3.0,
             "|D(paper settings) - D_ref| / (spread of D over 1e-9..1e-3 perturbations of the initial state): is the dt error above the chaotic noise?"));
         }
     }
@@ -388,69 +665,234 @@ fn report(r: &mut SectionResult, s: &Settings, sc: &Scenario, prep: &System, ref
         reference.ejected, reference.variant.label, reference.relax_time, reference.converged, reference.displacement, reference.wall);
     let _ = writeln!(md, "| group | variant | D (d_s) | relax time | conv. | wall (s) | err D | err F series | err v series |\n|---|---|---|---|---|---|---|---|---|");
     for (o, e) in outs.iter().zip(&errs) {
-        let _ = writeln!(md, "| {} | {} | {:.4} | {:.0} | {} | {:.1} | {} | {} | {} |{}",
-            o.variant.group, o.variant.label, o.displacement, o.relax_time, if o.converged { "yes" } else { "no" },
-            o.wall, fmt_num(e.displacement), fmt_num(e.force), fmt_num(e.velocity),
-            o.error.as_ref().map(|x| format!(" stopped: {x}")).unwrap_or_default());
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.4} | {:.0} | {} | {:.1} | {} | {} | {} |{}",
+            o.variant.group,
+            o.variant.label,
+            o.displacement,
+            o.relax_time,
+            if o.converged { "yes" } else { "no" },
+            o.wall,
+            fmt_num(e.displacement),
+            fmt_num(e.force),
+            fmt_num(e.velocity),
+            o.error
+                .as_ref()
+                .map(|x| format!(" stopped: {x}"))
+                .unwrap_or_default()
+        );
     }
-    let _ = writeln!(md, "\n`err D` = |D - D_ref| in d_s; `err F/v series` = RMS difference over t < {window} divided by the reference's peak |F| or |v|. All rows in `convergence.csv`.\n");
-    let _ = writeln!(md, "**Noise floor (chaos).** The same paper settings from states perturbed by 1e-9 to 1e-3 d_s (see the `noise` rows) give displacements spread over {} d_s \
-        (the e-folding time of a difference is ~19 time units, so a 1e-9 perturbation reaches O(1) within ~400 time units, \
-        shorter than one relaxation); their force series differ from the unperturbed one by {} (relative RMS) over the window. \
-        Any displacement error at or below that spread is not a discretisation error but the choice of one chaotic realisation: \
-        the displacement of a single ejection is only meaningful as an ensemble statistic.\n",
+    let _ = writeln!(md, "\n`err D` = |D - D_ref| in d_s (for tol = 1e-5 rows this includes the extra phase-III creep the reference's tol = 1e-7 allows: compare `native dt=0.00125`, which differs from the reference only in tolerance); `err F/v series` = RMS difference over t < {window} divided by the reference's peak |F| or |v|. All rows in `convergence.csv`.\n");
+    let mut by_size = String::new();
+    for size in [1e-9, 1e-6, 1e-3] {
+        let sel: Vec<&Outcome> = outs
+            .iter()
+            .filter(|o| o.variant.perturb.is_some_and(|x| x.1 == size))
+            .collect();
+        if sel.is_empty() {
+            continue;
+        }
+        let dd = sel
+            .iter()
+            .map(|o| paper.map_or(f64::NAN, |p| (o.displacement - outs[p].displacement).abs()))
+            .fold(0.0, f64::max);
+        let df = sel
+            .iter()
+            .map(|o| paper.map_or(f64::NAN, |p| rms_rel(&o.force, &outs[p].force)))
+            .fold(0.0, f64::max);
+        let _ = write!(
+            by_size,
+            "{size:e}: |dD| up to {} d_s, force series {}; ",
+            fmt_num(dd),
+            fmt_num(df)
+        );
+    }
+    let _ = writeln!(md, "**Noise floor (chaos).** The paper settings from states perturbed by 1e-9 to 1e-3 d_s (the `noise` rows) \
+        give displacements spread over {} d_s (by perturbation size against the unperturbed run: {by_size}the largest force-series change {}). \
+        The phase I-II series barely notice a tiny perturbation, but D after a relaxation of hundreds of time units can: \
+        a perturbation far below any physical accuracy decides whether some grain rearrangement near the cruiser happens, \
+        and differences grow between contact events (LAMMPS comparison: e-folding time ~19 to ~35 time units, section 1). \
+        A displacement error at or below this spread is not a discretisation error but the choice of one realisation: the \
+        displacement of a single ejection is only meaningful as an ensemble statistic over configurations.\n",
         fmt_num(spread), fmt_num(noise_force));
 
     // Plot: error vs wall time, Pareto front.
     let groups = ["dt", "backend", "tolerance", "interval", "noise"];
     let mk = |f: &dyn Fn(&Errors) -> f64| -> Vec<Series> {
-        let mut v: Vec<Series> = groups.iter().map(|g| {
-            Series::points(g, outs.iter().zip(&errs).filter(|(o, _)| o.variant.group == *g).map(|(o, e)| (o.wall, f(e))).collect())
-        }).collect();
-        let all: Vec<(f64, f64)> = outs.iter().zip(&errs).filter(|(o, _)| o.variant.group != "noise").map(|(o, e)| (o.wall, f(e))).collect();
+        let mut v: Vec<Series> = groups
+            .iter()
+            .map(|g| {
+                Series::points(
+                    g,
+                    outs.iter()
+                        .zip(&errs)
+                        .filter(|(o, _)| o.variant.group == *g)
+                        .map(|(o, e)| (o.wall, f(e)))
+                        .collect(),
+                )
+            })
+            .collect();
+        let all: Vec<(f64, f64)> = outs
+            .iter()
+            .zip(&errs)
+            .filter(|(o, _)| o.variant.group != "noise")
+            .map(|(o, e)| (o.wall, f(e)))
+            .collect();
         v.push(Series::line("Pareto front", pareto(&all)));
         v
     };
     let mut sd = mk(&|e| e.displacement);
     if spread.is_finite() && spread > 0.0 {
-        let (lo, hi) = outs.iter().map(|o| o.wall).fold((f64::MAX, f64::MIN), |a, w| (a.0.min(w), a.1.max(w)));
-        sd.push(Series::line("noise floor (spread over 1e-9 perturbations)", vec![(lo, spread), (hi, spread)]));
+        let (lo, hi) = outs
+            .iter()
+            .map(|o| o.wall)
+            .fold((f64::MAX, f64::MIN), |a, w| (a.0.min(w), a.1.max(w)));
+        sd.push(Series::line(
+            "noise floor (spread over 1e-9 perturbations)",
+            vec![(lo, spread), (hi, spread)],
+        ));
     }
-    let _ = chart(&s.out_dir.join("convergence_displacement.svg"), "displacement after one ejection: error vs run time",
-        "wall time of the relaxation (s)", "|D - D_ref| (d_s)", &sd, true, true);
-    let _ = chart(&s.out_dir.join("convergence_force.svg"), &format!("force time series (t < {window}): error vs run time"),
-        "wall time of the relaxation (s)", "RMS |F - F_ref| / max |F_ref|", &mk(&|e| e.force), true, true);
+    let _ = chart(
+        &s.out_dir.join("convergence_displacement.svg"),
+        "displacement after one ejection: error vs run time",
+        "wall time of the relaxation (s)",
+        "|D - D_ref| (d_s)",
+        &sd,
+        true,
+        true,
+    );
+    let _ = chart(
+        &s.out_dir.join("convergence_force.svg"),
+        &format!("force time series (t < {window}): error vs run time"),
+        "wall time of the relaxation (s)",
+        "RMS |F - F_ref| / max |F_ref|",
+        &mk(&|e| e.force),
+        true,
+        true,
+    );
     let _ = writeln!(md, "![displacement error vs run time](convergence_displacement.svg)\n\n![force series error vs run time](convergence_force.svg)\n");
     // Series overlay.
     let tser = |o: &Outcome, f: &dyn Fn(&Outcome) -> &Vec<f64>| -> Vec<(f64, f64)> {
-        f(o).iter().enumerate().map(|(k, x)| (k as f64 * SAMPLE, *x)).collect()
+        f(o).iter()
+            .enumerate()
+            .map(|(k, x)| (k as f64 * SAMPLE, *x))
+            .collect()
     };
     let mut ov = vec![Series::line("reference", tser(reference, &|o| &o.force))];
-    for o in outs.iter().filter(|o| o.variant.group == "dt" && [0.02, 0.01].contains(&o.variant.dt)) {
+    for o in outs
+        .iter()
+        .filter(|o| o.variant.group == "dt" && [0.02, 0.01].contains(&o.variant.dt))
+    {
         ov.push(Series::line(&o.variant.label, tser(o, &|o| &o.force)));
     }
-    let _ = chart(&s.out_dir.join("convergence_series.svg"), "total force on the cruiser along e after the ejection",
-        "t since the ejection", "F_e", &ov, false, false);
+    let _ = chart(
+        &s.out_dir.join("convergence_series.svg"),
+        "total force on the cruiser along e after the ejection",
+        "t since the ejection",
+        "F_e",
+        &ov,
+        false,
+        false,
+    );
     let mut ov = vec![Series::line("reference", tser(reference, &|o| &o.velocity))];
-    for o in outs.iter().filter(|o| o.variant.group == "dt" && [0.02, 0.01].contains(&o.variant.dt)) {
+    for o in outs
+        .iter()
+        .filter(|o| o.variant.group == "dt" && [0.02, 0.01].contains(&o.variant.dt))
+    {
         ov.push(Series::line(&o.variant.label, tser(o, &|o| &o.velocity)));
     }
-    let _ = chart(&s.out_dir.join("convergence_velocity.svg"), "cruiser velocity along e after the ejection",
-        "t since the ejection", "v_e", &ov, false, false);
-    let _ = writeln!(md, "![force series](convergence_series.svg)\n\n![velocity series](convergence_velocity.svg)\n");
+    let _ = chart(
+        &s.out_dir.join("convergence_velocity.svg"),
+        "cruiser velocity along e after the ejection",
+        "t since the ejection",
+        "v_e",
+        &ov,
+        false,
+        false,
+    );
+    let mut dv = Vec::new();
+    for o in outs
+        .iter()
+        .filter(|o| o.variant.group == "dt" && o.variant.dt > reference.variant.dt)
+    {
+        let pts = o
+            .force
+            .iter()
+            .zip(&reference.force)
+            .enumerate()
+            .map(|(k, (a, b))| (k as f64 * SAMPLE, (a - b).abs().max(1e-16)))
+            .collect();
+        dv.push(Series::line(&o.variant.label, pts));
+    }
+    for o in outs
+        .iter()
+        .filter(|o| o.variant.perturb.is_some_and(|p| p.1 >= 1e-3))
+        .take(1)
+    {
+        let pts = o
+            .force
+            .iter()
+            .zip(&reference.force)
+            .enumerate()
+            .map(|(k, (a, b))| (k as f64 * SAMPLE, (a - b).abs().max(1e-16)))
+            .collect();
+        dv.push(Series::line(&o.variant.label, pts));
+    }
+    let _ = chart(
+        &s.out_dir.join("convergence_series_error.svg"),
+        "|F_e - F_e,ref| after the ejection",
+        "t since the ejection",
+        "|F - F_ref|",
+        &dv,
+        false,
+        true,
+    );
+    let _ = writeln!(md, "![force series](convergence_series.svg)\n\n![force series difference](convergence_series_error.svg)\n\n![velocity series](convergence_velocity.svg)\n");
 
     // Recommendation, from the numbers.
-    let front: Vec<(f64, f64)> = pareto(&outs.iter().zip(&errs).filter(|(o, _)| o.variant.group != "noise").map(|(o, e)| (o.wall, e.force)).collect::<Vec<_>>());
+    let front: Vec<(f64, f64)> = pareto(
+        &outs
+            .iter()
+            .zip(&errs)
+            .filter(|(o, _)| o.variant.group != "noise")
+            .map(|(o, e)| (o.wall, e.force))
+            .collect::<Vec<_>>(),
+    );
     let on_front = |o: &Outcome, e: &Errors| front.iter().any(|p| p.0 == o.wall && p.1 == e.force);
     let _ = writeln!(md, "**Recommendation (generated from the table above).**\n");
-    let _ = writeln!(md, "- Pareto front of the force-series error against wall time: {}.",
-        outs.iter().zip(&errs).filter(|(o, e)| on_front(o, e)).map(|(o, e)| format!("{} ({} in {:.1} s)", o.variant.label, fmt_num(e.force), o.wall)).collect::<Vec<_>>().join("; "));
+    let _ = writeln!(
+        md,
+        "- Pareto front of the force-series error against wall time: {}.",
+        outs.iter()
+            .zip(&errs)
+            .filter(|(o, e)| on_front(o, e))
+            .map(|(o, e)| format!(
+                "{} ({} in {:.1} s)",
+                o.variant.label,
+                fmt_num(e.force),
+                o.wall
+            ))
+            .collect::<Vec<_>>()
+            .join("; ")
+    );
     if let Some(p) = paper {
         let _ = writeln!(md, "- The paper's settings (dt = 0.01, tol = 1e-5, Delta_t = 100 here for Delta_t = 1000 in the paper scene) give a force-series error of {} and a displacement error of {} d_s against a chaotic spread of {} d_s, in {:.1} s.",
             fmt_num(errs[p].force), fmt_num(errs[p].displacement), fmt_num(spread), outs[p].wall);
     }
-    for (o, e) in outs.iter().zip(&errs).filter(|(o, _)| o.variant.group == "dt") {
-        let _ = writeln!(md, "  - dt = {}: force-series error {}, velocity-series error {}, {:.1} s.", o.variant.dt, fmt_num(e.force), fmt_num(e.velocity), o.wall);
+    for (o, e) in outs
+        .iter()
+        .zip(&errs)
+        .filter(|(o, _)| o.variant.group == "dt")
+    {
+        let _ = writeln!(
+            md,
+            "  - dt = {}: force-series error {}, velocity-series error {}, {:.1} s.",
+            o.variant.dt,
+            fmt_num(e.force),
+            fmt_num(e.velocity),
+            o.wall
+        );
     }
     let _ = writeln!(md, "- The backends give the same trajectory up to round-off (section 4), so among them only the cost differs: compare the wall times of the `backend` rows; their error differences are chaos seeded by round-off.");
     let _ = writeln!(md, "- Tolerance and Delta_t change *when* the relaxation stops, not how each step is integrated: their error shows in D (the creep of phase III), not in the phase I-II series (identical columns). A variant whose |D - D_ref| is below the noise floor is as good as the reference for a single ejection; only ensemble averages over configurations can resolve smaller differences.\n");

@@ -118,20 +118,55 @@ pub fn run(s: &Settings) -> SectionResult {
         Ok(c) => {
             let last = c.rows.last().expect("rows");
             let erel = rel(last.ours.total(), last.lammps.total());
-            r.checks.push(Check::at_most(1, NAMES_QUICK[0], c.initial_forces.rel_to_max, 1e-13,
-                "324 discs: max |F_lammps - F_ours| / max |F| at step 0 (round-off is ~1e-16)"));
-            r.checks.push(Check::at_most(1, NAMES_QUICK[1], c.max_dx_until(100), 1e-12,
-                "largest particle position difference up to step 100 (d_s): round-off only"));
-            r.checks.push(Check::at_most(1, NAMES_QUICK[2], c.max_dx_until(2000), 1e-9,
-                "up to step 2000: round-off grown by chaos (a 1 ppm damping error gives > 1e-7)"));
-            r.checks.push(Check::at_most(1, NAMES_QUICK[3], erel, 1e-9,
-                "relative difference of the total energy at step 2000"));
-            let _ = writeln!(md, "Small case (18 x 18 jittered lattice, 324 discs, 2000 steps, log-spaced dumps):\n");
+            r.checks.push(Check::at_most(
+                1,
+                NAMES_QUICK[0],
+                c.initial_forces.rel_to_max,
+                1e-13,
+                "324 discs: max |F_lammps - F_ours| / max |F| at step 0 (round-off is ~1e-16)",
+            ));
+            r.checks.push(Check::at_most(
+                1,
+                NAMES_QUICK[1],
+                c.max_dx_until(100),
+                1e-12,
+                "largest particle position difference up to step 100 (d_s): round-off only",
+            ));
+            r.checks.push(Check::at_most(
+                1,
+                NAMES_QUICK[2],
+                c.max_dx_until(2000),
+                1e-9,
+                "up to step 2000: round-off grown by chaos (a 1 ppm damping error gives > 1e-7)",
+            ));
+            r.checks.push(Check::at_most(
+                1,
+                NAMES_QUICK[3],
+                erel,
+                1e-9,
+                "relative difference of the total energy at step 2000",
+            ));
+            let _ = writeln!(
+                md,
+                "Small case (18 x 18 jittered lattice, 324 discs, 2000 steps, log-spaced dumps):\n"
+            );
             let _ = writeln!(md, "| step | max dx | max dv | KE ours | KE LAMMPS | PE ours | PE LAMMPS |\n|---|---|---|---|---|---|---|");
-            for row in c.rows.iter().filter(|x| [1, 10, 100, 500, 1000, 2000].contains(&x.step)) {
-                let _ = writeln!(md, "| {} | {:.2e} | {:.2e} | {:.12e} | {:.12e} | {:.12e} | {:.12e} |",
-                    row.step, row.max_dx, row.max_dv, row.ours.kinetic, row.lammps.kinetic,
-                    row.ours.potential(), row.lammps.potential());
+            for row in c
+                .rows
+                .iter()
+                .filter(|x| [1, 10, 100, 500, 1000, 2000].contains(&x.step))
+            {
+                let _ = writeln!(
+                    md,
+                    "| {} | {:.2e} | {:.2e} | {:.12e} | {:.12e} | {:.12e} | {:.12e} |",
+                    row.step,
+                    row.max_dx,
+                    row.max_dv,
+                    row.ours.kinetic,
+                    row.lammps.kinetic,
+                    row.ours.potential(),
+                    row.lammps.potential()
+                );
             }
             let _ = writeln!(md, "\nInitial forces: max abs diff {:.2e}, relative to the largest force {:.2e}, largest per-disc relative {:.2e}.\n",
                 c.initial_forces.max_abs, c.initial_forces.rel_to_max, c.initial_forces.max_rel);
@@ -149,7 +184,10 @@ pub fn run(s: &Settings) -> SectionResult {
     match lammps::compare(&sys, &model, 2000, DumpSchedule::Log) {
         Ok(c) => {
             let cdx = c.rows.iter().map(|x| x.cruiser_dx).fold(0.0, f64::max);
-            let inactive = c.rows.iter().all(|x| !x.notch_active && x.ours.notch == 0.0);
+            let inactive = c
+                .rows
+                .iter()
+                .all(|x| !x.notch_active && x.ours.notch == 0.0);
             r.checks.push(Check::at_most(1, NAMES_QUICK[4], cdx.max(c.max_dx_until(2000)), 1e-9,
                 "cruiser R = 4 pressed into 600 discs: largest cruiser or particle position difference up to step 2000"));
             r.checks.push(Check::holds(1, NAMES_QUICK[5], inactive,
@@ -195,32 +233,70 @@ fn long_run(r: &mut SectionResult, s: &Settings, c: &Comparison, steps: u64) {
         .fold(0.0, f64::max);
     let last = c.rows.last().expect("rows");
     let pend = rel(last.ours.potential(), last.lammps.potential());
-    r.checks.push(Check::at_most(1, NAMES_FULL[0], c.max_dx_until(5000), 1e-10,
-        "900 discs settling under gravity: largest position difference up to step 5000 (t = 50)"));
+    r.checks.push(Check::at_most(
+        1,
+        NAMES_FULL[0],
+        c.max_dx_until(5000),
+        1e-10,
+        "900 discs settling under gravity: largest position difference up to step 5000 (t = 50)",
+    ));
     r.checks.push(Check::at_most(1, NAMES_FULL[1], lambda, 0.2,
         "growth rate of ln max dx per time unit over 1e-14..1e-4 (chaos, not a model error: a model error shows as a jump at step 1)"));
-    r.checks.push(Check::at_most(1, NAMES_FULL[2], erel, 1e-9,
-        "largest relative total-energy difference while max dx < 1e-9"));
+    r.checks.push(Check::at_most(
+        1,
+        NAMES_FULL[2],
+        erel,
+        1e-9,
+        "largest relative total-energy difference while max dx < 1e-9",
+    ));
     r.checks.push(Check::at_most(1, NAMES_FULL[3], pend, 1e-2,
         "relative potential-energy difference at the end (t = 400): different microstates, same settled state"));
     let md = &mut r.markdown;
     let _ = writeln!(md, "Long case: 30 x 30 lattice (900 discs, box 36), gravity on, damped (it settles), {steps} steps, dumps every 500 (`lammps_divergence.csv`):\n");
     let _ = writeln!(md, "| step | t | max dx | KE ours | KE LAMMPS | PE ours | PE LAMMPS |\n|---|---|---|---|---|---|---|");
-    for row in c.rows.iter().filter(|x| x.step % 5000 == 0 || x.step == 500 || x.step == 1000) {
-        let _ = writeln!(md, "| {} | {} | {:.2e} | {:.6e} | {:.6e} | {:.8e} | {:.8e} |",
-            row.step, row.time, row.max_dx, row.ours.kinetic, row.lammps.kinetic, row.ours.potential(), row.lammps.potential());
+    for row in c
+        .rows
+        .iter()
+        .filter(|x| x.step % 5000 == 0 || x.step == 500 || x.step == 1000)
+    {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.2e} | {:.6e} | {:.6e} | {:.8e} | {:.8e} |",
+            row.step,
+            row.time,
+            row.max_dx,
+            row.ours.kinetic,
+            row.lammps.kinetic,
+            row.ours.potential(),
+            row.lammps.potential()
+        );
     }
     let _ = writeln!(md, "\nGrowth rate of the difference: lambda = {lambda:.4} per time unit (e-folding time {:.1}); \
         the paper-size run of `validation/lammps/README.md` measured 0.052 (19 time units). \
         Energies agree to {erel:.1e} while the trajectories agree; at the end the potential energies differ by {pend:.1e}.\n", 1.0 / lambda);
     let pts = |f: &dyn Fn(&crate::lammps::CompareRow) -> f64| -> Vec<(f64, f64)> {
-        c.rows.iter().filter(|x| x.step > 0).map(|x| (x.time, f(x))).collect()
+        c.rows
+            .iter()
+            .filter(|x| x.step > 0)
+            .map(|x| (x.time, f(x)))
+            .collect()
     };
     let svg = s.out_dir.join("lammps_divergence.svg");
-    let _ = chart(&svg, "ours vs LAMMPS: 900 discs settling under gravity", "time", "difference",
-        &[Series::line("max |x_ours - x_lammps|", pts(&|x| x.max_dx)),
-          Series::line("max |v_ours - v_lammps|", pts(&|x| x.max_dv)),
-          Series::line("|E_ours - E_lammps| / |E|", pts(&|x| rel(x.ours.total(), x.lammps.total())))],
-        false, true);
+    let _ = chart(
+        &svg,
+        "ours vs LAMMPS: 900 discs settling under gravity",
+        "time",
+        "difference",
+        &[
+            Series::line("max |x_ours - x_lammps|", pts(&|x| x.max_dx)),
+            Series::line("max |v_ours - v_lammps|", pts(&|x| x.max_dv)),
+            Series::line(
+                "|E_ours - E_lammps| / |E|",
+                pts(&|x| rel(x.ours.total(), x.lammps.total())),
+            ),
+        ],
+        false,
+        true,
+    );
     let _ = writeln!(md, "![divergence](lammps_divergence.svg)\n");
 }

@@ -149,7 +149,11 @@ pub struct SectionResult {
 pub const SECTIONS: [(u8, &str, &str); 4] = [
     (1, "lammps", "LAMMPS cross-check"),
     (2, "convergence", "Error against run time"),
-    (3, "stability", "Numerical stability on stiff and extreme cases"),
+    (
+        3,
+        "stability",
+        "Numerical stability on stiff and extreme cases",
+    ),
     (4, "agreement", "Backend agreement and analytic tests"),
 ];
 
@@ -248,6 +252,27 @@ fn machine() -> String {
     format!("{cpu}, {cores} cores available (shared with other builds), {date}")
 }
 
+/// What the validation does not cover, stated in every report.
+pub const SCOPE: &str = "\
+- **Section 2 runs on a reduced scene** (`small-horizontal`: 600 discs before insertion, R = 0.22 L), not the paper's \
+4096 discs and R = 0.1 L: the full study (25 relaxations, down to dt = 0.00125 and tol = 1e-7, plus rapier every step, \
+which costs ~70x native) would take hours on the paper scene (~40 s per relaxation on native at dt = 0.01 and a \
+5-minute preparation). The scaling argument is in section 2. One prepared configuration and one ejection \
+(delta = 0.5) are studied; delta = 2 and 3.5 and later ejections are not. A smaller scale check (dt and the \
+noise floor only, no backend/tolerance/interval rows) runs on 1500 discs with the paper's cruiser size R = 7.56.\n\
+- **The LAMMPS cross-check drops the notch** (stock LAMMPS has no notch law), so only states where no disc is in the \
+notch channel are compared; the notch walls are validated by the analytic notch tests in `tests/notch.rs` and by \
+the critical-dt bisection of section 3. The paper-size LAMMPS divergence run (4096 discs, 1e5 steps) is not redone \
+here; its figures are in `validation/lammps/README.md`.\n\
+- **Wall times** are single-threaded, on a 2-core machine shared with other builds: ratios between variants \
+are meaningful, absolute values only roughly.\n\
+- **The health checks detect some instabilities late**: a time step above a one-sided contact's limit (e.g. \
+dt = 0.1 > 0.0795 for the notch wall) kicks the disc out of contact with a spurious energy gain instead of \
+diverging at once, so the `BlowUp` (runaway overlap) fires only after many kicks, or not within a short run \
+(section 3b). A hook that refuses or warns about `model.dt` above the notch-wall limit \
+`(2/omega_0)(sqrt(1+zeta^2)-zeta)` in `ModelParams::validate` would close this; it is outside the \
+files this report owns.";
+
 /// Write `REPORT.md` from the section results.
 pub fn write_report(results: &[(u8, SectionResult)], s: &Settings) -> std::io::Result<PathBuf> {
     let mut md = String::new();
@@ -294,6 +319,7 @@ pub fn write_report(results: &[(u8, SectionResult)], s: &Settings) -> std::io::R
             );
         }
     }
+    let _ = writeln!(md, "\n## What is reduced or left out\n\n{}\n", SCOPE);
     for (n, r) in results {
         let title = SECTIONS
             .iter()

@@ -40,6 +40,9 @@ fn sim_of(sys: System, model: ModelParams) -> Simulation {
     s
 }
 
+/// A built oscillator: the simulation, its observable and the observable's equilibrium.
+type Built = (Simulation, fn(&Simulation) -> f64, f64);
+
 /// One contact type's oscillator.
 struct Oscillator {
     name: &'static str,
@@ -48,7 +51,7 @@ struct Oscillator {
     /// What the prediction neglects.
     note: &'static str,
     /// Build the system at `dt`: (simulation, observable, its equilibrium value).
-    build: Box<dyn Fn(f64) -> (Simulation, fn(&Simulation) -> f64, f64)>,
+    build: Box<dyn Fn(f64) -> Built>,
 }
 
 /// Initial perturbation: 1e-3 of the smallest static overlap (1e-4), so a 100x
@@ -58,16 +61,28 @@ const AMP: f64 = 1e-7;
 /// Two equal discs squeezed between the left and right walls, made 1000x softer
 /// than the pair spring so the anti-phase mode is the pair's own contact
 /// (its stiffness shifts by `eps_W/d^2 = 1e-3 k`); g = 0; pair dashpot on.
-fn squeezed_pair(d: f64, dt: f64) -> (Simulation, fn(&Simulation) -> f64, f64) {
+fn squeezed_pair(d: f64, dt: f64) -> Built {
     let ratio = 1e-3;
     let dp = 1e-4; // static pair overlap
     let dw = dp / ratio; // static image overlap at each wall
     let a = 0.5 * (d - dp);
     let h = 0.5 * (d - dw);
     let side = 2.0 * (a + h);
-    let sys = sys_of(side, &[(d, [-a - 0.5 * AMP, 0.0], [0.0; 2]), (d, [a + 0.5 * AMP, 0.0], [0.0; 2])], None);
+    let sys = sys_of(
+        side,
+        &[
+            (d, [-a - 0.5 * AMP, 0.0], [0.0; 2]),
+            (d, [a + 0.5 * AMP, 0.0], [0.0; 2]),
+        ],
+        None,
+    );
     // Pushing the pair apart by AMP (a symmetric, anti-phase perturbation).
-    let m = ModelParams { gravity: 0.0, dt, wall_stiffness_ratio: ratio, ..Default::default() };
+    let m = ModelParams {
+        gravity: 0.0,
+        dt,
+        wall_stiffness_ratio: ratio,
+        ..Default::default()
+    };
     let obs: fn(&Simulation) -> f64 = |s| s.sys.particles.x[1] - s.sys.particles.x[0];
     (sim_of(sys, m), obs, 2.0 * a)
 }
@@ -95,7 +110,10 @@ fn oscillators() -> Vec<Oscillator> {
         note: "small disc resting on the floor, g = 1e-3; delta = d - 2h so k = 4 eps/d^2",
         build: Box::new(|dt| {
             let side = 10.0;
-            let m = ModelParams { dt, ..Default::default() };
+            let m = ModelParams {
+                dt,
+                ..Default::default()
+            };
             let delta = m.gravity / m.eps_wall();
             let y = -0.5 * side + 0.5 * (1.0 - delta);
             let sys = sys_of(side, &[(1.0, [0.0, y + AMP], [0.0; 2])], None);
@@ -211,18 +229,45 @@ fn run_case(case: &str, expect: Expect, mut sim: Simulation, steps: u64) -> Case
         emin = emin.min(e);
     }
     let p = &sim.sys.particles;
-    let finite = p.x.iter().chain(&p.y).chain(&p.vx).chain(&p.vy).all(|v| v.is_finite());
+    let finite =
+        p.x.iter()
+            .chain(&p.y)
+            .chain(&p.vx)
+            .chain(&p.vy)
+            .all(|v| v.is_finite());
     let e1 = sim.energies().total();
     let energy = if stopped.is_some() {
-        format!("E0 = {}, max E before the stop = {}", fmt_num(e0), fmt_num(emax))
+        format!(
+            "E0 = {}, max E before the stop = {}",
+            fmt_num(e0),
+            fmt_num(emax)
+        )
     } else {
-        format!("E0 = {} -> {} (max {}, min {})", fmt_num(e0), fmt_num(e1), fmt_num(emax), fmt_num(emin))
+        format!(
+            "E0 = {} -> {} (max {}, min {})",
+            fmt_num(e0),
+            fmt_num(e1),
+            fmt_num(emax),
+            fmt_num(emin)
+        )
     };
     let detect = match &stopped {
-        Some(_) => format!("t = {:.2} (step {}), {:.3} s wall", sim.sys.time, sim.steps, t.elapsed().as_secs_f64()),
+        Some(_) => format!(
+            "t = {:.2} (step {}), {:.3} s wall",
+            sim.sys.time,
+            sim.steps,
+            t.elapsed().as_secs_f64()
+        ),
         None => format!("ran {} steps (t = {:.0})", sim.steps, sim.sys.time),
     };
-    CaseOutcome { case: case.into(), expect, stopped, finite, energy, detect }
+    CaseOutcome {
+        case: case.into(),
+        expect,
+        stopped,
+        finite,
+        energy,
+        detect,
+    }
 }
 
 fn lattice_model(f: impl FnOnce(&mut ModelParams)) -> (System, ModelParams) {
@@ -237,7 +282,14 @@ fn notch_scene(f: impl FnOnce(&mut ModelParams)) -> Simulation {
     let mut c = Cruiser::new([0.0, 0.0], r, [0.0, 1.0], Notch::default());
     c.fixed = true;
     let y = r - c.notch.depth + 0.45;
-    let sys = sys_of(40.0, &[(1.0, [0.0, y], [0.0, -0.05]), (1.0, [0.3, y + 1.2], [0.0, 0.0])], Some(c));
+    let sys = sys_of(
+        40.0,
+        &[
+            (1.0, [0.0, y], [0.0, -0.05]),
+            (1.0, [0.3, y + 1.2], [0.0, 0.0]),
+        ],
+        Some(c),
+    );
     let mut m = ModelParams::default();
     f(&mut m);
     sim_of(sys, m)
@@ -251,57 +303,128 @@ fn extreme_cases(s: &Settings) -> Vec<CaseOutcome> {
     // delta = 0 and a particle at the cruiser centre.
     {
         let c = cr([0.0, 0.0], [1.0, 0.0]);
-        let mut sys = sys_of(40.0, &[(1.0, [0.0, 0.0], [0.0; 2]), (1.4, [r - 1.0, 0.2], [0.0; 2]), (1.0, [r - 1.5, -0.6], [0.0; 2])], Some(c));
+        let mut sys = sys_of(
+            40.0,
+            &[
+                (1.0, [0.0, 0.0], [0.0; 2]),
+                (1.4, [r - 1.0, 0.2], [0.0; 2]),
+                (1.0, [r - 1.5, -0.6], [0.0; 2]),
+            ],
+            Some(c),
+        );
         let n = ejection::shift_pocketed(&mut sys, 0.0).len();
-        let mut sim = sim_of(sys, ModelParams { gravity: 0.0, ..Default::default() });
+        let mut sim = sim_of(
+            sys,
+            ModelParams {
+                gravity: 0.0,
+                ..Default::default()
+            },
+        );
         sim.positions_changed();
         v.push(run_case(&format!("shift delta = 0 ({n} pocketed discs land at u in [-2, 0]) + a disc exactly at the cruiser centre (g = 0)"), Expect::Complete, sim, long));
     }
     // Coincident centres.
     {
-        let sys = sys_of(10.0, &[(1.0, [0.5, 0.5], [0.0; 2]), (1.4, [0.5, 0.5], [0.0; 2])], None);
-        v.push(run_case("two discs (d = 1 and 1.4) with coincident centres", Expect::Complete, sim_of(sys, ModelParams::default()), long));
+        let sys = sys_of(
+            10.0,
+            &[(1.0, [0.5, 0.5], [0.0; 2]), (1.4, [0.5, 0.5], [0.0; 2])],
+            None,
+        );
+        v.push(run_case(
+            "two discs (d = 1 and 1.4) with coincident centres",
+            Expect::Complete,
+            sim_of(sys, ModelParams::default()),
+            long,
+        ));
     }
     // Notch corners.
     {
         let c = cr([0.0, 0.0], [1.0, 0.0]);
         let (u0, u1) = (r - 2.0, c.side_wall_end());
-        let sys = sys_of(40.0, &[(1.0, [u0, 1.0], [0.0; 2]), (1.0, [u1, -1.0], [0.0; 2]), (1.0, [u0, -0.2], [0.0; 2])], Some(c));
+        let sys = sys_of(
+            40.0,
+            &[
+                (1.0, [u0, 1.0], [0.0; 2]),
+                (1.0, [u1, -1.0], [0.0; 2]),
+                (1.0, [u0, -0.2], [0.0; 2]),
+            ],
+            Some(c),
+        );
         // g = 0: a free cruiser under gravity with nothing below it falls onto the floor.
         v.push(run_case("discs exactly at the notch bottom corner, at the mouth corner, and on the bottom wall (g = 0, free cruiser)", Expect::Complete, sim_of(sys, ModelParams { gravity: 0.0, ..Default::default() }), long));
     }
     // Box corner.
     {
-        let sys = sys_of(10.0, &[(1.0, [-5.0, -5.0], [0.0; 2]), (1.4, [-4.0, -4.7], [0.0; 2])], None);
+        let sys = sys_of(
+            10.0,
+            &[(1.0, [-5.0, -5.0], [0.0; 2]), (1.4, [-4.0, -4.7], [0.0; 2])],
+            None,
+        );
         v.push(run_case("a disc centred exactly on a box corner (relative wall overlap 1 at both walls), a large disc squeezed next to it", Expect::Complete, sim_of(sys, ModelParams::default()), long));
         let sys = sys_of(10.0, &[(1.4, [5.2, -5.1], [0.0; 2])], None);
-        v.push(run_case("a disc centre past a box corner (h = -0.2, -0.1)", Expect::Either, sim_of(sys, ModelParams::default()), long));
+        v.push(run_case(
+            "a disc centre past a box corner (h = -0.2, -0.1)",
+            Expect::Either,
+            sim_of(sys, ModelParams::default()),
+            long,
+        ));
     }
     // Stiffness contrast 100x.
     {
         let (sys, m) = lattice_model(|m| m.wall_stiffness_ratio = 200.0);
-        v.push(run_case("wall stiffness eps_W/eps raised 100x (200; wall limit dt = 0.1), 324-disc lattice", Expect::Complete, sim_of(sys, m), long / 5));
+        v.push(run_case(
+            "wall stiffness eps_W/eps raised 100x (200; wall limit dt = 0.1), 324-disc lattice",
+            Expect::Complete,
+            sim_of(sys, m),
+            long / 5,
+        ));
         let sim = notch_scene(|m| m.notch_damping_ratio = 5000.0);
-        v.push(run_case("notch damping b_C raised 100x (zeta = 625: damped limit dt = 8e-4 < 0.01)", Expect::Stop, sim, long));
+        v.push(run_case(
+            "notch damping b_C raised 100x (zeta = 625: damped limit dt = 8e-4 < 0.01)",
+            Expect::Stop,
+            sim,
+            long,
+        ));
     }
     // Gravity 100x.
     {
         let (sys, m) = lattice_model(|m| m.gravity = 0.1);
-        v.push(run_case("gravity 100x (g = 0.1), 324-disc lattice 18 rows high", Expect::Either, sim_of(sys, m), long));
+        v.push(run_case(
+            "gravity 100x (g = 0.1), 324-disc lattice 18 rows high",
+            Expect::Either,
+            sim_of(sys, m),
+            long,
+        ));
     }
     // dt above the limit.
     {
         let sim = notch_scene(|m| m.dt = 0.1);
         v.push(run_case("dt = 0.1 above the notch-wall limit 0.0795, disc pressed into the notch bottom (one-sided contact)", Expect::Either, sim, long));
         let (sys, m) = lattice_model(|m| m.dt = 1.5);
-        v.push(run_case("dt = 1.5 above the pair limits (1.0 small-small), 324-disc lattice", Expect::Stop, sim_of(sys, m), long));
+        v.push(run_case(
+            "dt = 1.5 above the pair limits (1.0 small-small), 324-disc lattice",
+            Expect::Stop,
+            sim_of(sys, m),
+            long,
+        ));
     }
     // Cruiser driven into a box wall.
     {
         let mut c = cr([0.0, 0.0], [1.0, 0.0]);
         c.vel = [0.5, 0.0];
         let sys = sys_of(30.0, &[(1.0, [-10.0, 0.0], [0.0; 2])], Some(c));
-        v.push(run_case("cruiser driven at v = 0.5 towards the right wall (box 30)", Expect::Stop, sim_of(sys, ModelParams { gravity: 0.0, ..Default::default() }), long));
+        v.push(run_case(
+            "cruiser driven at v = 0.5 towards the right wall (box 30)",
+            Expect::Stop,
+            sim_of(
+                sys,
+                ModelParams {
+                    gravity: 0.0,
+                    ..Default::default()
+                },
+            ),
+            long,
+        ));
     }
     // Empty pocket, no particles at all.
     {
@@ -352,7 +475,16 @@ fn empty_pocket(s: &Settings) -> CaseOutcome {
     let case = format!("{ejections} ejections of the study scene with the pocket cleared first ({}; grains may flow back in)", sc.name);
     let mut sys = match super::convergence::prepared(&sc, s) {
         Ok(p) => p,
-        Err(e) => return CaseOutcome { case, expect: Expect::Complete, stopped: Some(e), finite: false, energy: String::new(), detect: String::new() },
+        Err(e) => {
+            return CaseOutcome {
+                case,
+                expect: Expect::Complete,
+                stopped: Some(e),
+                finite: false,
+                energy: String::new(),
+                detect: String::new(),
+            }
+        }
     };
     let pocket = ejection::pocketed(&sys);
     sys.particles.retain(|i| !pocket.contains(&i));
@@ -389,7 +521,13 @@ fn empty_pocket(s: &Settings) -> CaseOutcome {
         expect: Expect::Complete,
         finite: dx.is_finite(),
         stopped,
-        energy: format!("E {} -> {}; ejected per ejection {:?}; net displacement {:.3e}", fmt_num(e0), fmt_num(e1), ns, dx),
+        energy: format!(
+            "E {} -> {}; ejected per ejection {:?}; net displacement {:.3e}",
+            fmt_num(e0),
+            fmt_num(e1),
+            ns,
+            dx
+        ),
         detect: String::new(),
     }
 }
@@ -404,9 +542,21 @@ fn channel_edge() -> (f64, f64, f64, String) {
     let (d, hw) = (1.0, 0.5 * c.notch.width);
     let v_body = |p: [f64; 2]| contact_laws::cruiser_body(p, d, r, c.heading, m.eps).v;
     let v_notch = |p: [f64; 2]| {
-        c.notch_segments().iter().map(|sg| {
-            contact_laws::notch_wall(sg.offset_to(p), sg.normal, [0.0; 2], d, m.eps_wall(), 0.0, m.wall_energy_factor()).v
-        }).sum::<f64>()
+        c.notch_segments()
+            .iter()
+            .map(|sg| {
+                contact_laws::notch_wall(
+                    sg.offset_to(p),
+                    sg.normal,
+                    [0.0; 2],
+                    d,
+                    m.eps_wall(),
+                    0.0,
+                    m.wall_energy_factor(),
+                )
+                .v
+            })
+            .sum::<f64>()
     };
     let (u1, u2) = (c.side_wall_end(), (r + 0.5 * d).powi(2) - hw * hw);
     let u2 = u2.sqrt();
@@ -422,7 +572,12 @@ fn channel_edge() -> (f64, f64, f64, String) {
     // Dynamic: undamped, g = 0, a disc sliding across the edge at u = (u1 + u2)/2.
     let u = 0.5 * (u1 + u2);
     let sys = sys_of(40.0, &[(d, [u, hw + 0.3], [0.0, -0.05])], Some(c.clone()));
-    let model = ModelParams { damping: 0.0, notch_damping_ratio: 0.0, gravity: 0.0, ..Default::default() };
+    let model = ModelParams {
+        damping: 0.0,
+        notch_damping_ratio: 0.0,
+        gravity: 0.0,
+        ..Default::default()
+    };
     let mut sim = sim_of(sys, model);
     let e0 = sim.energies().total();
     let mut crossed = None;
@@ -438,7 +593,9 @@ fn channel_edge() -> (f64, f64, f64, String) {
     }
     let e1 = sim.energies().total();
     let dyn_jump = (e1 - e0).abs();
-    let pred = crossed.map(|p| (v_body([p[0], hw]) - v_notch([p[0], hw - 1e-12])).abs()).unwrap_or(f64::NAN);
+    let pred = crossed
+        .map(|p| (v_body([p[0], hw]) - v_notch([p[0], hw - 1e-12])).abs())
+        .unwrap_or(f64::NAN);
     let text = format!(
         "Static scan along the channel edge w = +1 for u in [{u1:.3}, {u2:.3}] (between the mouth corner and the body's reach): \
          |V_body - V_notch| up to {} eps (at u = {at:.3}). One undamped crossing (b = b_C = g = 0, held cruiser, disc sliding at v = 0.05 \
@@ -457,16 +614,35 @@ pub fn run(s: &Settings) -> SectionResult {
         the observed limit is the bisected `dt` above which a 1e-7 perturbation grows 100x (staying below the static overlap, >= 1e-4) within max(4000 steps, 40 periods). \
         Prediction: `ContactTimescale` (`2/omega_0`, damped `(2/omega_0)(sqrt(1+zeta^2)-zeta)`; for velocity Verlet with the dashpot at the \
         half-step velocity the characteristic root `x_(n+2) = (2 - w - c) x_(n+1) - (1 - c) x_n` (w = omega^2 dt^2, c = 2 zeta omega dt) reaches -1 exactly there).\n");
-    let _ = writeln!(md, "| contact | k_eff | m_eff | zeta | 2/omega_0 | predicted (damped) | observed | obs/pred - 1 | margin at dt = 0.01 | setup |\n|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "| contact | omega_0^2 | zeta | 2/omega_0 | predicted (damped) | observed | obs/pred - 1 | margin at dt = 0.01 | setup |\n|---|---|---|---|---|---|---|---|---|");
     for o in oscillators() {
         let pred = o.ts.dt_crit_damped();
         let (obs, bracket) = bisect(&o, pred);
-        s.log(&format!("stability {}: predicted {pred:.5}, observed {obs:.5}", o.name));
+        s.log(&format!(
+            "stability {}: predicted {pred:.5}, observed {obs:.5}",
+            o.name
+        ));
         let k = o.ts.omega0 * o.ts.omega0;
         let rel = obs / pred - 1.0;
-        let _ = writeln!(md, "| {} | {} | - | {:.3} | {:.4} | {:.4} | {:.4} | {:+.2e} | {:.1}x | {} |",
-            o.name, fmt_num(k), o.ts.zeta, o.ts.dt_crit_undamped(), pred, obs, rel, obs / 0.01, o.note);
-        let tag = o.name.split_whitespace().next().unwrap_or("x").replace('-', "_");
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.3} | {:.4} | {:.4} | {:.4} | {:+.2e} | {:.1}x | {} |",
+            o.name,
+            fmt_num(k),
+            o.ts.zeta,
+            o.ts.dt_crit_undamped(),
+            pred,
+            obs,
+            rel,
+            obs / 0.01,
+            o.note
+        );
+        let tag = o
+            .name
+            .split_whitespace()
+            .next()
+            .unwrap_or("x")
+            .replace('-', "_");
         let tag = match o.name {
             n if n.starts_with("small-small") => "small_small".to_string(),
             n if n.starts_with("large-large") => "large_large".to_string(),
@@ -477,10 +653,15 @@ pub fn run(s: &Settings) -> SectionResult {
         };
         r.checks.push(Check::at_most(3, &format!("stability.dt_crit_rel_err.{tag}"), if bracket { rel.abs() } else { f64::NAN }, 0.02,
             &format!("{}: |observed / predicted - 1| of the critical dt (predicted {pred:.4}, observed {obs:.4})", o.name)));
-        r.checks.push(Check::at_least(3, &format!("stability.margin_at_0.01.{tag}"), obs / 0.01, 5.0,
-            &format!("{}: observed critical dt / 0.01", o.name)));
+        r.checks.push(Check::at_least(
+            3,
+            &format!("stability.margin_at_0.01.{tag}"),
+            obs / 0.01,
+            5.0,
+            &format!("{}: observed critical dt / 0.01", o.name),
+        ));
     }
-    let _ = writeln!(md, "\n(The `k_eff` column is omega_0^2 m_eff; the pair rows use m_eff = m/2. The smallest margin, the notch wall, sets the stability limit of the paper's scene: dt = 0.01 is {:.1}x below it.)\n",
+    let _ = writeln!(md, "\n(omega_0^2 = k/m_eff; the pair rows use m_eff = m/2, the others the disc's mass. The smallest margin, the notch wall, sets the stability limit of the paper's scene: dt = 0.01 is {:.1}x below it.)\n",
         ContactTimescale::new(4.0, 25.0, 1.0).dt_crit_damped() / 0.01);
 
     let _ = writeln!(md, "### (b) Extreme cases\n\nEach runs with the production health checks (every 50 steps here) to completion or to a `BlowUp` stop.\n");
@@ -496,11 +677,38 @@ pub fn run(s: &Settings) -> SectionResult {
             Expect::Either => ok,
         };
         all_ok &= ok;
-        let _ = writeln!(md, "| {} | {:?} | {} | {} | {} | {} |", c.case, c.expect,
-            c.stopped.as_ref().map(|m| format!("stopped: {}", m.replace('|', "/"))).unwrap_or_else(|| "completed".into()),
-            c.energy, c.detect, if c.finite { "yes" } else { "no (stopped before output)" });
-        r.checks.push(Check::holds(3, &format!("stability.extreme.{k:02}"), as_expected && ok,
-            &format!("{}: expected {:?}, {}", c.case, c.expect, if c.stopped.is_some() { "stopped with a BlowUp message" } else { "completed, finite" })));
+        let _ = writeln!(
+            md,
+            "| {} | {:?} | {} | {} | {} | {} |",
+            c.case,
+            c.expect,
+            c.stopped
+                .as_ref()
+                .map(|m| format!("stopped: {}", m.replace('|', "/")))
+                .unwrap_or_else(|| "completed".into()),
+            c.energy,
+            c.detect,
+            if c.finite {
+                "yes"
+            } else {
+                "no (stopped before output)"
+            }
+        );
+        r.checks.push(Check::holds(
+            3,
+            &format!("stability.extreme.{k:02}"),
+            as_expected && ok,
+            &format!(
+                "{}: expected {:?}, {}",
+                c.case,
+                c.expect,
+                if c.stopped.is_some() {
+                    "stopped with a BlowUp message"
+                } else {
+                    "completed, finite"
+                }
+            ),
+        ));
     }
     let _ = all_ok;
     let _ = writeln!(md, "\nNo case produced NaN output: every state is finite at the end or the run was stopped by a health check with the message shown.\n");
