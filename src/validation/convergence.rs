@@ -749,7 +749,7 @@ fn report(
             .map(|o| o.wall)
             .fold((f64::MAX, f64::MIN), |a, w| (a.0.min(w), a.1.max(w)));
         sd.push(Series::line(
-            "noise floor (spread over 1e-9 perturbations)",
+            "noise floor (spread over 1e-9..1e-3 perturbations)",
             vec![(lo, spread), (hi, spread)],
         ));
     }
@@ -898,7 +898,6 @@ fn report(
     let _ = writeln!(md, "- Tolerance and Delta_t change *when* the relaxation stops, not how each step is integrated: their error shows in D (the creep of phase III), not in the phase I-II series (identical columns). A variant whose |D - D_ref| is below the noise floor is as good as the reference for a single ejection; only ensemble averages over configurations can resolve smaller differences.\n");
     let _ = writeln!(md, "**Scaling to the paper scene.** Per step the cost is proportional to N (cell list, ~{} discs here vs 4096), and the \
         relaxation time grows with the system (the paper's Delta_t = 1000 against 100 here). The discretisation error per contact depends only on \
-        omega_0 dt and zeta (the same laws, masses and stiffnesses), so the dt conclusions carry over unchanged; the chaotic spread of D is at least \
-        as large in the bigger system (more contacts, longer relaxation). The tolerance and Delta_t rows carry over in relative terms only: \
+        omega_0 dt and zeta (the same laws, masses and stiffnesses), so the dt conclusions carry over unchanged (the 1500-disc check below, with the paper's cruiser size, confirms the series errors). The chaotic spread of D depends on the configuration (see the 1500-disc check), so the paper scene's must be measured, by ensembles, not extrapolated. The tolerance and Delta_t rows carry over in relative terms only: \
         with ~7x more discs the potential is ~7x larger, so a given eta corresponds to a ~7x larger absolute energy change.\n", prep.particles.len());
 }
