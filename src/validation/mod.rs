@@ -256,7 +256,7 @@ fn machine() -> String {
 pub const SCOPE: &str = "\
 - **Section 2 runs on a reduced scene** (`small-horizontal`: 600 discs before insertion, R = 0.22 L), not the paper's \
 4096 discs and R = 0.1 L: the full study (25 relaxations, down to dt = 0.00125 and tol = 1e-7, plus rapier every step, \
-which costs ~70x native) would take hours on the paper scene (~40 s per relaxation on native at dt = 0.01 and a \
+which costs 30-70x native in our runs) would take hours on the paper scene (~40 s per relaxation on native at dt = 0.01 and a \
 5-minute preparation). The scaling argument is in section 2. One prepared configuration and one ejection \
 (delta = 0.5) are studied; delta = 2 and 3.5 and later ejections are not. A smaller scale check (dt and the \
 noise floor only, no backend/tolerance/interval rows) runs on 1500 discs with the paper's cruiser size R = 7.56.\n\
