@@ -42,4 +42,5 @@ pub mod simulation;
 pub mod state_io;
 pub mod system;
 pub mod units;
+pub mod validation;
 pub mod walls;
