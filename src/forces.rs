@@ -48,12 +48,14 @@ pub struct Energies {
     pub notch: f64,
     /// `V_G`: gravity, measured from the floor.
     pub gravity: f64,
+    /// Tangential (friction) springs; 0 in frictionless scenes.
+    pub tangential: f64,
 }
 
 impl Energies {
-    /// All springs: `V_pair + V_wall + V_cruiser + V_notch`.
+    /// All springs: `V_pair + V_wall + V_cruiser + V_notch` (+ tangential springs).
     pub fn elastic(&self) -> f64 {
-        self.pair + self.wall + self.cruiser + self.notch
+        self.pair + self.wall + self.cruiser + self.notch + self.tangential
     }
     /// `V_tot = V_elastic + V_G`, the relaxation criterion's energy.
     pub fn potential(&self) -> f64 {

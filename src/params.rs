@@ -45,6 +45,10 @@ pub struct ModelParams {
     pub dt: f64,
     /// **(choice)** Wall potential convention; see [`WallEnergy`].
     pub wall_energy: WallEnergy,
+    /// Tangential friction per pair type (`[model.friction.pair]`, `.wall`,
+    /// `.cruiser`, `.notch`: `mu`, `kt_ratio`, `gt_ratio`; and `cruiser_rotates`).
+    /// Default: frictionless, the paper's model.
+    pub friction: crate::friction::FrictionModel,
 }
 
 impl Default for ModelParams {
@@ -57,6 +61,7 @@ impl Default for ModelParams {
             gravity: 1e-3,
             dt: 0.01,
             wall_energy: WallEnergy::Consistent,
+            friction: crate::friction::FrictionModel::default(),
         }
     }
 }
@@ -124,6 +129,7 @@ impl ModelParams {
         )?;
         check_range(&k("gravity"), self.gravity, 0.0, false, 10.0, false)?;
         check_range(&k("dt"), self.dt, 0.0, true, 1.0, false)?;
+        self.friction.validate(&k("friction."))?;
         Ok(())
     }
 

@@ -120,6 +120,10 @@ pub struct CruiserSpec {
     pub notch_depth: f64,
     /// **(choice)** Mass over `(2R)^2` (the full disc's area, notch ignored). Default 1.
     pub mass_factor: f64,
+    /// Let the cruiser rotate under frictional torques (moment of inertia
+    /// `m_C R^2 / 2`); its notch, pocket and shift then follow the current heading.
+    /// Default false: the paper's translating cruiser.
+    pub rotates: bool,
 }
 
 impl Default for CruiserSpec {
@@ -132,6 +136,7 @@ impl Default for CruiserSpec {
             notch_width: 2.0,
             notch_depth: 2.0,
             mass_factor: 1.0,
+            rotates: false,
         }
     }
 }

@@ -16,6 +16,7 @@ use crate::detection::Detector;
 use crate::forces::{
     accumulate, forces_only, Candidates, Energies, LawContext, PairTable, SumSink,
 };
+use crate::friction::FrictionState;
 use crate::params::ModelParams;
 use crate::system::System;
 
@@ -120,6 +121,8 @@ pub struct Simulation {
     pub sort_on_rebuild: bool,
     scratch_fx: Vec<f64>,
     scratch_fy: Vec<f64>,
+    /// Rotation and tangential history; `None` in frictionless scenes.
+    pub friction: Option<FrictionState>,
 }
 
 impl Simulation {
@@ -147,9 +150,17 @@ impl Simulation {
             sort_on_rebuild: false,
             scratch_fx: Vec::new(),
             scratch_fy: Vec::new(),
+            friction: None,
         };
+        if s.model.friction.is_on() {
+            s.friction = Some(FrictionState::new(s.model.friction, &s.sys));
+        }
         s.detector.update(&s.sys, &mut s.cand);
+        if let Some(f) = &mut s.friction {
+            f.remap(&s.sys, &s.cand);
+        }
         s.compute_forces::<true>();
+        s.add_friction(false);
         s
     }
 
@@ -158,6 +169,9 @@ impl Simulation {
     fn detect(&mut self) {
         if self.detector.update(&self.sys, &mut self.cand) {
             self.table_valid = false;
+            if let Some(f) = &mut self.friction {
+                f.remap(&self.sys, &self.cand);
+            }
             if self.sort_on_rebuild {
                 self.reorder();
             }
@@ -175,10 +189,16 @@ impl Simulation {
     pub fn sort_by_cell(&mut self) -> Vec<usize> {
         let order = cell_order(&self.sys);
         self.sys.particles.permute(&order);
+        if let Some(f) = &mut self.friction {
+            f.permute(&order);
+        }
         self.detector.invalidate();
         self.table_valid = false;
         if self.detector.update(&self.sys, &mut self.cand) {
             self.table_valid = false;
+            if let Some(f) = &mut self.friction {
+                f.remap(&self.sys, &self.cand);
+            }
         }
         order
     }
@@ -191,6 +211,10 @@ impl Simulation {
         self.sys.particles.permute(&order);
         self.detector.invalidate();
         self.detector.update(&self.sys, &mut self.cand);
+        if let Some(f) = &mut self.friction {
+            f.permute(&order);
+            f.remap(&self.sys, &self.cand);
+        }
     }
 
     /// The detection backend's name.
@@ -213,6 +237,7 @@ impl Simulation {
         self.detector.invalidate();
         self.detect();
         self.compute_forces::<true>();
+        self.add_friction(false);
     }
 
     /// Bodies were moved by a small step (e.g. a minimiser): let the detector
@@ -220,6 +245,7 @@ impl Simulation {
     pub fn refresh_forces(&mut self) {
         self.detect();
         self.compute_forces::<true>();
+        self.add_friction(false);
     }
 
     /// Replace the model (e.g. switch gravity on) and recompute forces.
@@ -228,6 +254,7 @@ impl Simulation {
         self.model = model;
         self.table_valid = false;
         self.compute_forces::<true>();
+        self.add_friction(false);
     }
 
     /// One velocity-Verlet step (see the module doc).
@@ -242,6 +269,7 @@ impl Simulation {
         } else {
             self.compute_forces::<false>();
         }
+        self.add_friction(true);
         self.half_kick(dt);
         self.sys.time += dt;
     }
@@ -258,6 +286,9 @@ impl Simulation {
     }
 
     fn half_kick(&mut self, dt: f64) {
+        if let Some(f) = &mut self.friction {
+            f.half_kick(dt);
+        }
         let h = 0.5 * dt;
         let p = &mut self.sys.particles;
         for i in 0..p.x.len() {
@@ -277,6 +308,10 @@ impl Simulation {
     /// Half kick then drift, in one pass over the particles (the same arithmetic as
     /// [`Simulation::half_kick`] followed by a drift).
     fn kick_drift(&mut self, dt: f64) {
+        if let Some(f) = &mut self.friction {
+            f.half_kick(dt);
+            f.drift(&mut self.sys, dt);
+        }
         let h = 0.5 * dt;
         let p = &mut self.sys.particles;
         let n = p.x.len();
@@ -356,6 +391,33 @@ impl Simulation {
         }
     }
 
+    /// Add the tangential forces and torques (frictional scenes only). `advance`:
+    /// this is the step's force evaluation, so the contact histories move on.
+    fn add_friction(&mut self, advance: bool) {
+        if let Some(f) = &mut self.friction {
+            let p = &mut self.sys.particles;
+            let mut fx = std::mem::take(&mut p.fx);
+            let mut fy = std::mem::take(&mut p.fy);
+            let mut fc = self.sys.cruiser.as_ref().map_or([0.0; 2], |c| c.force);
+            f.add_tangential(
+                &self.sys,
+                &self.cand,
+                &self.ctx,
+                self.model.dt,
+                advance,
+                &mut fx,
+                &mut fy,
+                &mut fc,
+            );
+            self.sys.particles.fx = fx;
+            self.sys.particles.fy = fy;
+            if let Some(c) = &mut self.sys.cruiser {
+                c.force = fc;
+            }
+            self.stats.energies.tangential = f.spring_energy;
+        }
+    }
+
     /// Energy terms at the current positions (kinetic from the current velocities).
     /// Uses scratch force arrays: observing never changes the trajectory.
     pub fn energies(&mut self) -> Energies {
@@ -369,6 +431,10 @@ impl Simulation {
         accumulate(&self.sys, &self.cand, &self.ctx, &mut sink);
         let mut e = sink.energies;
         e.kinetic = self.sys.kinetic_energy();
+        if let Some(f) = &self.friction {
+            e.kinetic += f.rotational_energy();
+            e.tangential = f.spring_energy;
+        }
         e
     }
 

@@ -44,7 +44,9 @@ pub enum ProtocolError {
 pub fn simulation(sc: &Scenario, sys: System) -> Result<Simulation, ProtocolError> {
     let det = crate::detection::for_scenario(sc.backend, &sc.detection, &sys)
         .map_err(ProtocolError::Setup)?;
-    let mut sim = Simulation::new(sys, sc.model.clone(), det);
+    let mut model = sc.model.clone();
+    model.friction.cruiser_rotates = sc.cruiser.rotates;
+    let mut sim = Simulation::new(sys, model, det);
     sim.check_every = sc.run.check_every;
     sim.max_overlap = sc.run.max_overlap;
     Ok(sim)

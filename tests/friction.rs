@@ -1,0 +1,213 @@
+//! The frictional extension: Cundall-Strack tangential contacts with rotation.
+
+use cruiser::detection::native::VerletList;
+use cruiser::friction::FrictionModel;
+use cruiser::params::ModelParams;
+use cruiser::particles::Particles;
+use cruiser::simulation::Simulation;
+use cruiser::system::System;
+use cruiser::walls::SimBox;
+
+fn system(side: f64, discs: &[(f64, [f64; 2], [f64; 2])]) -> System {
+    let mut p = Particles::default();
+    for (k, &(d, pos, vel)) in discs.iter().enumerate() {
+        p.push(k as u64 + 1, d, d * d, pos, vel);
+    }
+    System {
+        sim_box: SimBox::new(side),
+        particles: p,
+        cruiser: None,
+        time: 0.0,
+    }
+}
+
+fn sim(sys: System, model: ModelParams) -> Simulation {
+    Simulation::new(sys, model, Box::new(VerletList::new(0.3)))
+}
+
+/// A disc launched along the floor without spin slides with `a = -mu g`, then
+/// rolls without slipping at `v = v0 / (1 + I / (m h^2))` (angular momentum about
+/// the contact point is conserved; `h` is the lever arm, the centre height).
+#[test]
+fn sliding_disc_decelerates_at_mu_g_then_rolls_without_slipping() {
+    let (mu, g, v0, d) = (0.2, 1e-3, 0.05, 1.0);
+    let mut model = ModelParams {
+        gravity: g,
+        damping: 0.0,
+        ..Default::default()
+    };
+    model.friction = FrictionModel::uniform(mu);
+    let eps_w = model.eps_wall();
+    let delta = d * d * g * d * d / eps_w; // m g d^2 / eps_W, m = d^2 = 1
+    let h = 0.5 * (d - delta);
+    let side = 40.0;
+    let s = system(side, &[(d, [-15.0, -0.5 * side + h], [v0, 0.0])]);
+    let mut sim = sim(s, model);
+    // Sliding phase: check the deceleration at t = 10 (sliding ends at v0/(3 mu g) = 83).
+    sim.run(1000).unwrap();
+    let v = sim.sys.particles.vx[0];
+    let expect = v0 - mu * g * 10.0;
+    assert!(
+        (v - expect).abs() < 2e-3 * v0,
+        "sliding v = {v}, expected {expect}"
+    );
+    // Rolling: after several sliding times, averaged over the undamped tangential
+    // spring's oscillation.
+    sim.run(40_000).unwrap();
+    let inertia = d * d * d * d / 8.0;
+    let v_roll = v0 / (1.0 + inertia / (h * h));
+    let (mut v, mut w) = (0.0, 0.0);
+    for _ in 0..2000 {
+        sim.run(1).unwrap();
+        v += sim.sys.particles.vx[0] / 2000.0;
+        w += sim.friction.as_ref().unwrap().omega[0] / 2000.0;
+    }
+    assert!(
+        (v - v_roll).abs() < 2e-3 * v_roll,
+        "rolling v = {v}, expected {v_roll}"
+    );
+    // Rolling without slipping: contact-point velocity v + omega h ~ 0 (omega < 0 rolling right).
+    assert!(
+        (v + w * h).abs() < 2e-3 * v_roll,
+        "slip velocity {}",
+        v + w * h
+    );
+}
+
+fn total_angular_momentum(sim: &Simulation) -> f64 {
+    let p = &sim.sys.particles;
+    let f = sim.friction.as_ref().unwrap();
+    (0..p.len())
+        .map(|i| p.m[i] * (p.x[i] * p.vy[i] - p.y[i] * p.vx[i]) + f.inertia(i) * f.omega[i])
+        .sum()
+}
+
+/// Oblique impact of two discs away from walls: angular momentum (orbital plus
+/// spin) is conserved; with damping the energy only decreases; with both dashpots
+/// off it never exceeds its initial value (Coulomb sliding only dissipates).
+#[test]
+fn oblique_impact_conserves_angular_momentum_and_never_gains_energy() {
+    for (b, gt) in [(0.5, 0.5), (0.0, 0.0)] {
+        let mut model = ModelParams {
+            gravity: 0.0,
+            damping: b,
+            ..Default::default()
+        };
+        model.friction = FrictionModel::uniform(0.4);
+        model.friction.pair.gt_ratio = gt;
+        let s = system(
+            60.0,
+            &[
+                (1.0, [-2.0, 0.35], [0.3, 0.0]),
+                (1.4, [0.0, 0.0], [0.0, 0.0]),
+            ],
+        );
+        let mut sm = sim(s, model);
+        let l0 = total_angular_momentum(&sm);
+        let e0 = sm.energies().total();
+        let mut emax: f64 = e0;
+        let mut spun = 0.0f64;
+        for _ in 0..1500 {
+            sm.run(1).unwrap();
+            emax = emax.max(sm.energies().total());
+            spun = spun.max(sm.friction.as_ref().unwrap().omega[0].abs());
+        }
+        let l = total_angular_momentum(&sm);
+        let e = sm.energies().total();
+        assert!(
+            spun > 1e-3,
+            "friction must spin the discs (max |omega| = {spun})"
+        );
+        assert!(
+            (l - l0).abs() < 1e-12 * (1.0 + l0.abs()),
+            "angular momentum {l0} -> {l}"
+        );
+        assert!(
+            emax <= e0 * (1.0 + 1e-3),
+            "energy rose: {e0} -> max {emax} (b = {b})"
+        );
+        assert!(
+            e < e0,
+            "an oblique frictional impact dissipates ({e0} -> {e})"
+        );
+    }
+}
+
+/// Friction parameters with `mu = 0` build no tangential state and change no bit.
+#[test]
+fn mu_zero_reproduces_frictionless_results_bit_for_bit() {
+    let discs: Vec<(f64, [f64; 2], [f64; 2])> = (0..60)
+        .map(|k| {
+            let (i, j) = ((k % 10) as f64, (k / 10) as f64);
+            (
+                if k % 2 == 0 { 1.0 } else { 1.4 },
+                [-6.0 + 1.25 * i, -6.0 + 1.25 * j],
+                [0.01 * (k % 7) as f64, -0.02],
+            )
+        })
+        .collect();
+    let base = ModelParams::default();
+    let mut zero = base.clone();
+    zero.friction.pair.kt_ratio = 1.0;
+    zero.friction.wall.gt_ratio = 3.0;
+    let mut a = sim(system(16.0, &discs), base);
+    let mut b = sim(system(16.0, &discs), zero);
+    assert!(b.friction.is_none());
+    a.run(3000).unwrap();
+    b.run(3000).unwrap();
+    for i in 0..discs.len() {
+        assert_eq!(
+            a.sys.particles.x[i].to_bits(),
+            b.sys.particles.x[i].to_bits()
+        );
+        assert_eq!(
+            a.sys.particles.vy[i].to_bits(),
+            b.sys.particles.vy[i].to_bits()
+        );
+    }
+}
+
+/// A frictional pile settles and stays put: after settling, the largest particle
+/// displacement per 1e5-step window shrinks (settling) instead of staying steady
+/// (creep).
+#[test]
+fn frictional_pile_at_rest_does_not_creep() {
+    let mut discs = Vec::new();
+    for j in 0..8 {
+        for i in 0..10 {
+            let d = if (i + j) % 3 == 0 { 1.4 } else { 1.0 };
+            discs.push((
+                d,
+                [
+                    -7.0 + 1.45 * i as f64 + 0.3 * (j % 2) as f64,
+                    -8.3 + 1.45 * j as f64,
+                ],
+                [0.0, 0.0],
+            ));
+        }
+    }
+    let model = ModelParams {
+        friction: FrictionModel::uniform(0.5),
+        ..Default::default()
+    };
+    let mut sm = sim(system(18.0, &discs), model);
+    sm.run(100_000).unwrap(); // settle
+    let mut drifts = Vec::new();
+    for _ in 0..3 {
+        let before: Vec<[f64; 2]> = (0..discs.len())
+            .map(|i| [sm.sys.particles.x[i], sm.sys.particles.y[i]])
+            .collect();
+        sm.run(100_000).unwrap();
+        let p = &sm.sys.particles;
+        drifts.push(
+            (0..discs.len())
+                .map(|i| (p.x[i] - before[i][0]).hypot(p.y[i] - before[i][1]))
+                .fold(0.0, f64::max),
+        );
+    }
+    eprintln!("largest drift per 1e5-step window after settling: {drifts:?}");
+    assert!(
+        drifts[2] < 0.5 * drifts[0] || drifts[2] < 1e-4,
+        "creep: drifts per window {drifts:?}"
+    );
+}
