@@ -440,7 +440,7 @@ fn trajectories_agree_with_native() {
     // the order of the force sums, so positions agree to rounding, amplified by the
     // dynamics over the run. With the native lists sorted the same way, the
     // trajectories are bit-identical.
-    let steps = 3000;
+    let steps = 10_000;
     let sys = moving_scene(21, 400);
     let model = ModelParams::default();
     let mut nat = Simulation::new(sys.clone(), model.clone(), Box::new(VerletList::new(0.3)));
