@@ -496,3 +496,33 @@ fn trajectories_agree_with_native() {
     );
     assert!(worst_a < 1e-9 && worst_e < 1e-9);
 }
+
+/// A full preparation-settling plus one ejection relaxation of the small
+/// horizontal scene with the amortised rapier detector checked against brute force
+/// after every update: not one touching contact is ever missing. Heavy (O(N^2) per
+/// step over ~1e5 steps): `cargo test --release --test rapier_agreement -- --ignored`.
+#[test]
+#[ignore = "heavy: a full relaxation with an O(N^2) check at every step"]
+fn amortised_candidates_never_miss_over_a_full_horizontal_relaxation() {
+    use cruiser::protocol::{ejection, relax};
+    use cruiser::scenario::{Backend, Scenario};
+    let mut sc = Scenario::load(std::path::Path::new("scenarios/small-horizontal.toml")).unwrap();
+    sc.backend = Backend::Native;
+    let (mut sys, _) = cruiser::protocol::prepare(&sc, 0, &mut |_, _, _| {}).unwrap();
+    let n = ejection::shift_pocketed(&mut sys, 0.5).len();
+    assert!(n > 0, "the prepared packing should have a pocketed particle");
+    let mut det = RapierDetector::new(&sys, RapierMode::Amortised { skin: RapierDetector::TUNED_SKIN });
+    let stats = det.enable_verification();
+    let mut sim = Simulation::new(sys, sc.model.clone(), Box::new(det));
+    let rep = relax::relax(&mut sim, &cruiser::protocol::relax_settings(&sc), &mut |_, _| {}).unwrap();
+    println!(
+        "{} steps ({} converged), {} checks, {} detections, {} misses",
+        rep.steps,
+        rep.converged,
+        stats.checks(),
+        sim.detections(),
+        stats.misses()
+    );
+    assert!(stats.checks() as f64 >= rep.steps as f64);
+    assert_eq!(stats.misses(), 0, "{:?}", stats.first_miss.lock().unwrap());
+}
