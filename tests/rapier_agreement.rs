@@ -510,11 +510,24 @@ fn amortised_candidates_never_miss_over_a_full_horizontal_relaxation() {
     sc.backend = Backend::Native;
     let (mut sys, _) = cruiser::protocol::prepare(&sc, 0, &mut |_, _, _| {}).unwrap();
     let n = ejection::shift_pocketed(&mut sys, 0.5).len();
-    assert!(n > 0, "the prepared packing should have a pocketed particle");
-    let mut det = RapierDetector::new(&sys, RapierMode::Amortised { skin: RapierDetector::TUNED_SKIN });
+    assert!(
+        n > 0,
+        "the prepared packing should have a pocketed particle"
+    );
+    let mut det = RapierDetector::new(
+        &sys,
+        RapierMode::Amortised {
+            skin: RapierDetector::TUNED_SKIN,
+        },
+    );
     let stats = det.enable_verification();
     let mut sim = Simulation::new(sys, sc.model.clone(), Box::new(det));
-    let rep = relax::relax(&mut sim, &cruiser::protocol::relax_settings(&sc), &mut |_, _| {}).unwrap();
+    let rep = relax::relax(
+        &mut sim,
+        &cruiser::protocol::relax_settings(&sc),
+        &mut |_, _| {},
+    )
+    .unwrap();
     println!(
         "{} steps ({} converged), {} checks, {} detections, {} misses",
         rep.steps,
