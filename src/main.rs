@@ -225,6 +225,16 @@ fn real_main() -> Result<()> {
             }
             sc.validate()
                 .with_context(|| format!("{} (after command-line overrides)", path.display()))?;
+            let dt_crit = sc
+                .model
+                .critical_dt(sc.packing.d_small.min(sc.packing.d_large));
+            if sc.model.dt > 0.5 * dt_crit {
+                eprintln!(
+                    "warning: model.dt = {} is {:.0}% of the stability limit {dt_crit:.4} of the stiffest contact (the notch wall); results may be inaccurate or blow up",
+                    sc.model.dt,
+                    100.0 * sc.model.dt / dt_crit
+                );
+            }
             let out = output.unwrap_or_else(|| default_out(&sc));
             eprintln!(
                 "scene {} from {}: {} configuration(s) x deltas {:?} x {} ejections, backend {:?}, output {}",

@@ -155,6 +155,23 @@ impl ModelParams {
     }
 }
 
+impl ModelParams {
+    /// The stiffest contact's damped stability limit: the notch wall on a disc of
+    /// diameter `d_min` (effective stiffness `2 eps_W / d^2`, damping `b_C`),
+    /// against a small-small pair and the box wall. Velocity Verlet diverges above it.
+    pub fn critical_dt(&self, d_min: f64) -> f64 {
+        let m = d_min * d_min;
+        let k_wall = 2.0 * self.eps_wall() / (d_min * d_min);
+        let notch = ContactTimescale::new(k_wall, self.notch_damping(), m);
+        let wall = ContactTimescale::new(k_wall, 0.0, m);
+        let pair = ContactTimescale::new(self.eps / (d_min * d_min), self.damping, 0.5 * m);
+        notch
+            .dt_crit_damped()
+            .min(wall.dt_crit_damped())
+            .min(pair.dt_crit_damped())
+    }
+}
+
 /// Predicted critical time steps of one linear spring-dashpot contact.
 ///
 /// For `m_eff x'' + c x' + k x = 0` integrated by velocity Verlet, the undamped
@@ -252,5 +269,7 @@ mod tests {
         assert!((nw.zeta - 6.25).abs() < 1e-12);
         // (2/omega_0)(sqrt(1 + zeta^2) - zeta) = sqrt(40.0625) - 6.25 = 0.0795.
         assert!((nw.dt_crit_damped() - 0.0795).abs() < 1e-4);
+        // The model's limit is the notch wall's for the paper's parameters.
+        assert!((ModelParams::default().critical_dt(1.0) - nw.dt_crit_damped()).abs() < 1e-12);
     }
 }
