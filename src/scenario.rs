@@ -191,6 +191,14 @@ pub struct FireSpec {
     pub overlap_tolerance: f64,
     /// Give up after this many FIRE steps (reported).
     pub max_steps: u64,
+    /// **(choice)** What to do when the overlaps cannot all be removed within
+    /// `max_steps`: MODEL.md assumes the packing is below jamming, but with the
+    /// cruiser inserted some configurations jam (measured: horizontal scene,
+    /// configuration 0, largest relative overlap 1.7e-2 after 2e5 FIRE steps).
+    /// `false` (default): go on to the settling under gravity, which compacts
+    /// the packing anyway, and report `fire_converged = false`; `true`: stop
+    /// with an error.
+    pub stop_if_unconverged: bool,
 }
 
 impl Default for FireSpec {
@@ -204,6 +212,7 @@ impl Default for FireSpec {
             dt_max_factor: 10.0,
             overlap_tolerance: 1e-6,
             max_steps: 200_000,
+            stop_if_unconverged: false,
         }
     }
 }

@@ -96,6 +96,16 @@ fn fingerprint(sc: &Scenario) -> String {
     toml::to_string(&s).unwrap_or_default()
 }
 
+/// Print a line above the progress bars, or to stderr when they are hidden
+/// (`--quiet`, no terminal), so warnings are never swallowed.
+fn say(bar: &ProgressBar, msg: String) {
+    if bar.is_hidden() {
+        eprintln!("{msg}");
+    } else {
+        bar.println(msg);
+    }
+}
+
 /// Path of a prepared configuration.
 pub fn prepared_path(out: &Path, configuration: u32) -> PathBuf {
     out.join("prepared")
@@ -121,12 +131,13 @@ pub fn prepared(
     })?;
     state_io::write(&sys, &path).map_err(|e| ProtocolError::Io(e.to_string()))?;
     let report = format!(
-        "configuration,particles,removed,fire_steps,fire_max_overlap,relax_steps,relax_time,relax_converged,relax_eta,wall_seconds\n{},{},{},{},{},{},{},{},{},{:.2}\n",
+        "configuration,particles,removed,fire_steps,fire_max_overlap,fire_converged,relax_steps,relax_time,relax_converged,relax_eta,wall_seconds\n{},{},{},{},{},{},{},{},{},{},{:.2}\n",
         configuration,
         sys.particles.len(),
         rep.removed,
         rep.fire.steps,
         rep.fire.max_overlap,
+        rep.fire.converged,
         rep.relax.steps,
         rep.relax.time,
         rep.relax.converged,
@@ -138,7 +149,13 @@ pub fn prepared(
         .join(format!("config_{configuration:03}.report.csv"));
     atomic_write(&rp, report.as_bytes())
         .map_err(|e| ProtocolError::Io(format!("{}: {e}", rp.display())))?;
-    bar.println(format!(
+    if !rep.fire.converged {
+        say(bar, format!(
+            "WARNING config {configuration}: FIRE left a relative overlap of {:.2e} after {} steps (jammed); continuing with the settling under gravity (fire.stop_if_unconverged = true stops instead)",
+            rep.fire.max_overlap, rep.fire.steps
+        ));
+    }
+    say(bar, format!(
         "config {configuration}: removed {} particles, FIRE {} steps, settled in {} steps ({}converged), {:.1} s",
         rep.removed,
         rep.fire.steps,
@@ -241,14 +258,17 @@ pub fn run_campaign(
                 })?;
                 bar.finish_and_clear();
                 if let Some(last) = rows.last() {
-                    total.println(format!(
+                    say(
+                        &total,
+                        format!(
                     "config {} delta {}: {} ejections, displacement {:.3} d_s, {} not converged",
                     r.configuration,
                     r.delta,
                     rows.len(),
                     last.displacement,
                     rows.iter().filter(|s| !s.converged).count()
-                ));
+                ),
+                    );
                 }
                 total.inc(1);
                 results.lock().expect("results lock").extend(rows);

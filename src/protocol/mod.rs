@@ -101,7 +101,7 @@ pub fn prepare(
     let mut sim = simulation(&fire_scene, sys)?;
     progress("overlap removal", 0, sc.fire.max_steps);
     let fire = fire::minimise(&mut sim, &sc.fire);
-    if !fire.converged {
+    if !fire.converged && sc.fire.stop_if_unconverged {
         return Err(ProtocolError::Setup(format!(
             "overlap removal did not converge in {} FIRE steps (largest overlap {:.3e} > fire.overlap_tolerance {:.1e}); the packing may be above jamming: lower packing.packing_fraction or raise fire.max_steps",
             fire.steps, fire.max_overlap, sc.fire.overlap_tolerance
