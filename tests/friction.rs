@@ -211,3 +211,30 @@ fn frictional_pile_at_rest_does_not_creep() {
         "creep: drifts per window {drifts:?}"
     );
 }
+
+/// The cruiser (about 10 grain diameters across here) resting in a settled
+/// frictional packing does not creep: its displacement per 1e5-step window after
+/// the protocol's settling shrinks instead of staying steady (velocity-Verlet
+/// half-step velocities are known to give spurious creep of large bodies under
+/// static friction).
+#[test]
+fn cruiser_at_rest_in_a_frictional_packing_does_not_creep() {
+    use cruiser::scenario::{Backend, Scenario};
+    let mut sc = Scenario::load(std::path::Path::new("validation/friction/mu0.5.toml")).unwrap();
+    sc.backend = Backend::Native;
+    let (sys, rep) = cruiser::protocol::prepare(&sc, 0, &mut |_, _, _| {}).unwrap();
+    assert!(rep.relax.converged);
+    let mut sm = cruiser::protocol::simulation(&sc, sys).unwrap();
+    let mut drifts = Vec::new();
+    for _ in 0..3 {
+        let c0 = sm.sys.cruiser.as_ref().unwrap().pos;
+        sm.run(100_000).unwrap();
+        let c1 = sm.sys.cruiser.as_ref().unwrap().pos;
+        drifts.push((c1[0] - c0[0]).hypot(c1[1] - c0[1]));
+    }
+    eprintln!("cruiser drift per 1e5-step window at rest: {drifts:?}");
+    assert!(
+        drifts[2] < 0.5 * drifts[0] || drifts[2] < 1e-4,
+        "cruiser creep: drifts per window {drifts:?}"
+    );
+}
