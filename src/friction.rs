@@ -607,3 +607,83 @@ impl FrictionState {
         e
     }
 }
+
+impl FrictionState {
+    /// The spins and tangential histories as CSV (`kind,a,b,x,y`), keyed by ids,
+    /// so a run can carry them across ejections and resume from disk with the
+    /// same result. Floats round-trip bit for bit.
+    pub fn to_csv(&self, sys: &System) -> String {
+        use std::fmt::Write as _;
+        let mut s = String::from("# friction-state 1\nkind,a,b,x,y\n");
+        for (i, w) in self.omega.iter().enumerate() {
+            let _ = writeln!(s, "omega,{},0,{w},0", sys.particles.id[i]);
+        }
+        let _ = writeln!(s, "cruiser_omega,0,0,{},0", self.cruiser_omega);
+        for (kind, h) in [
+            ("pair", &self.pairs),
+            ("wall", &self.walls),
+            ("cruiser", &self.cruiser),
+        ] {
+            for (k, xi) in h.keys.iter().zip(&h.xi) {
+                if xi[0] != 0.0 || xi[1] != 0.0 {
+                    let _ = writeln!(s, "{kind},{},{},{},{}", k.0, k.1, xi[0], xi[1]);
+                }
+            }
+        }
+        s
+    }
+
+    /// Restore what [`FrictionState::to_csv`] wrote onto the current particles
+    /// (matched by id) and candidates (matched by contact key).
+    pub fn load_csv(&mut self, text: &str, sys: &System, cand: &Candidates) -> Result<(), String> {
+        let slot: std::collections::HashMap<u64, usize> = sys
+            .particles
+            .id
+            .iter()
+            .enumerate()
+            .map(|(i, &id)| (id, i))
+            .collect();
+        let mut saved: [History; 3] = Default::default();
+        for (ln, line) in text.lines().enumerate() {
+            if line.starts_with('#') || line.starts_with("kind,") || line.trim().is_empty() {
+                continue;
+            }
+            let f: Vec<&str> = line.split(',').collect();
+            let bad = || format!("friction state line {}: `{line}`", ln + 1);
+            if f.len() != 5 {
+                return Err(bad());
+            }
+            let a: u64 = f[1].parse().map_err(|_| bad())?;
+            let b: u64 = f[2].parse().map_err(|_| bad())?;
+            let x: f64 = f[3].parse().map_err(|_| bad())?;
+            let y: f64 = f[4].parse().map_err(|_| bad())?;
+            if !(x.is_finite() && y.is_finite()) {
+                return Err(bad());
+            }
+            match f[0] {
+                "omega" => {
+                    if let Some(&i) = slot.get(&a) {
+                        self.omega[i] = x;
+                    }
+                }
+                "cruiser_omega" => self.cruiser_omega = x,
+                "pair" | "wall" | "cruiser" => {
+                    let h = &mut saved[match f[0] {
+                        "pair" => 0,
+                        "wall" => 1,
+                        _ => 2,
+                    }];
+                    h.keys.push((a, b));
+                    h.xi.push([x, y]);
+                }
+                _ => return Err(bad()),
+            }
+        }
+        let [p, w, c] = saved;
+        self.pairs = p;
+        self.walls = w;
+        self.cruiser = c;
+        self.remap(sys, cand);
+        Ok(())
+    }
+}

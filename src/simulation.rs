@@ -418,6 +418,23 @@ impl Simulation {
         }
     }
 
+    /// The friction state (spins, tangential histories) as CSV; `None` when
+    /// frictionless.
+    pub fn friction_csv(&self) -> Option<String> {
+        self.friction.as_ref().map(|f| f.to_csv(&self.sys))
+    }
+
+    /// Restore a friction state written by [`Simulation::friction_csv`] and
+    /// recompute the forces with it. A no-op in a frictionless simulation.
+    pub fn restore_friction(&mut self, text: &str) -> Result<(), String> {
+        if let Some(f) = &mut self.friction {
+            f.load_csv(text, &self.sys, &self.cand)?;
+            self.compute_forces::<true>();
+            self.add_friction(false);
+        }
+        Ok(())
+    }
+
     /// Energy terms at the current positions (kinetic from the current velocities).
     /// Uses scratch force arrays: observing never changes the trajectory.
     pub fn energies(&mut self) -> Energies {

@@ -238,3 +238,98 @@ fn cruiser_at_rest_in_a_frictional_packing_does_not_creep() {
         "cruiser creep: drifts per window {drifts:?}"
     );
 }
+
+/// A frictional run carries spins and tangential histories from one ejection to
+/// the next (`friction_NNN.csv` beside the state), and a run stopped after one
+/// ejection and resumed gives byte-identical results to an uninterrupted one.
+#[test]
+fn frictional_run_carries_its_state_and_resumes_identically() {
+    use cruiser::protocol::campaign::{run_campaign, CampaignOptions};
+    use cruiser::scenario::{Backend, Scenario};
+    let mut sc = Scenario::load(std::path::Path::new("validation/friction/mu0.5.toml")).unwrap();
+    sc.backend = Backend::Native;
+    sc.protocol.configurations = 1;
+    sc.protocol.ejections = 3;
+    sc.protocol.check_interval = 50.0;
+    let opt = |d: &std::path::Path| CampaignOptions {
+        out: d.to_path_buf(),
+        threads: 1,
+        shard: None,
+        progress: false,
+    };
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    run_campaign(&sc, &opt(a.path())).unwrap();
+    let run = a.path().join("runs/c000_d0.5");
+    let fr = std::fs::read_to_string(run.join("friction_003.csv")).unwrap();
+    assert!(
+        fr.lines().any(|l| l.starts_with("pair,")),
+        "tangential histories are saved"
+    );
+    assert!(
+        fr.lines()
+            .filter(|l| l.starts_with("omega,"))
+            .any(|l| l.split(',').nth(3) != Some("0")),
+        "spins are saved"
+    );
+    // The same campaign, stopped after one ejection, then resumed.
+    let mut one = sc.clone();
+    one.protocol.ejections = 1;
+    run_campaign(&one, &opt(b.path())).unwrap();
+    run_campaign(&sc, &opt(b.path())).unwrap();
+    for n in 1..=3 {
+        let f = format!("runs/c000_d0.5/ejection_{n:03}.csv");
+        assert_eq!(
+            std::fs::read_to_string(a.path().join(&f)).unwrap(),
+            std::fs::read_to_string(b.path().join(&f)).unwrap(),
+            "{f}"
+        );
+    }
+}
+
+/// The saved friction state restores: a fresh simulation of the same state with
+/// the saved spins and histories writes the same text back, and follows the
+/// original far more closely than one that dropped them.
+#[test]
+fn friction_state_round_trips_through_its_text() {
+    let discs: Vec<(f64, [f64; 2], [f64; 2])> = (0..40)
+        .map(|k| {
+            let (i, j) = ((k % 8) as f64, (k / 8) as f64);
+            (
+                1.0 + 0.4 * (k % 2) as f64,
+                [-5.0 + 1.2 * i, -6.5 + 1.2 * j],
+                [0.02 * ((k % 5) as f64 - 2.0), 0.0],
+            )
+        })
+        .collect();
+    let model = ModelParams {
+        friction: FrictionModel::uniform(0.5),
+        ..Default::default()
+    };
+    let mut a = sim(system(14.0, &discs), model.clone());
+    a.run(20_000).unwrap(); // fall into a pile: many sticking contacts
+    let text = a.friction_csv().unwrap();
+    assert!(text.lines().filter(|l| l.starts_with("pair,")).count() > 5);
+    let mut b = sim(a.sys.clone(), model.clone());
+    b.restore_friction(&text).unwrap();
+    assert_eq!(b.friction_csv().unwrap(), text);
+    // Control: the same state with the friction state dropped.
+    let mut c = sim(a.sys.clone(), model);
+    a.run(500).unwrap();
+    b.run(500).unwrap();
+    c.run(500).unwrap();
+    let gap = |u: &Simulation, v: &Simulation| {
+        (0..discs.len())
+            .map(|i| {
+                (u.sys.particles.x[i] - v.sys.particles.x[i])
+                    .hypot(u.sys.particles.y[i] - v.sys.particles.y[i])
+            })
+            .fold(0.0, f64::max)
+    };
+    let (restored, dropped) = (gap(&a, &b), gap(&a, &c));
+    eprintln!("after 500 steps: restored state {restored:e}, dropped state {dropped:e}");
+    // Restarting a simulation recomputes the forces with full-step instead of
+    // half-step damping velocities and re-detects in another order, so the two
+    // agree closely but not bitwise (measured: 4e-6 against 0.13 when dropped).
+    assert!(restored < 1e-3 * dropped, "{restored} vs {dropped}");
+}

@@ -250,6 +250,11 @@ pub fn run(
             state_io::read(&f).map_err(|e| ProtocolError::Io(e.to_string()))?
         }
     };
+    // Spins and tangential histories of a frictional run, carried from one
+    // ejection to the next through the same text that is saved for resuming.
+    let mut friction: Option<String> = done.last().and_then(|s| {
+        std::fs::read_to_string(dir.join(format!("friction_{:03}.csv", s.ejection))).ok()
+    });
     let mut settings = super::relax_settings(sc);
     // Trajectory output (issue 9): observe often enough for both strides.
     settings.stride = crate::dump::EjectionTrajectory::observer_stride(
@@ -271,6 +276,9 @@ pub fn run(
             .filter(|&i| ids.contains(&sys.particles.id[i]))
             .collect();
         let mut sim = simulation(sc, sys)?;
+        if let Some(text) = &friction {
+            sim.restore_friction(text).map_err(ProtocolError::Io)?;
+        }
         let t0 = sim.sys.time;
         let mut series = String::with_capacity(1 << 16);
         series.push_str(SERIES_HEADER);
@@ -303,6 +311,7 @@ pub fn run(
                 });
             }
         };
+        let sim_friction = sim.friction_csv();
         sys = sim.sys;
         let disp = along(sys.cruiser.as_ref().map(|c| c.pos).unwrap_or(x0));
         let ph = phases::detect(&samples, sc.output.phase_rule)
@@ -330,6 +339,11 @@ pub fn run(
         }
         let sf = dir.join(format!("series_{n:03}.csv"));
         atomic_write(&sf, series.as_bytes()).map_err(|e| io_err(&sf, e))?;
+        friction = sim_friction;
+        if let Some(text) = &friction {
+            let ff = dir.join(format!("friction_{n:03}.csv"));
+            atomic_write(&ff, text.as_bytes()).map_err(|e| io_err(&ff, e))?;
+        }
         let st = dir.join(format!("state_{n:03}.csv"));
         state_io::write(&sys, &st).map_err(|e| ProtocolError::Io(e.to_string()))?;
         let ef = dir.join(format!("ejection_{n:03}.csv"));
@@ -341,6 +355,7 @@ pub fn run(
         // Only the latest state is needed to resume.
         if n > 1 {
             let _ = std::fs::remove_file(dir.join(format!("state_{:03}.csv", n - 1)));
+            let _ = std::fs::remove_file(dir.join(format!("friction_{:03}.csv", n - 1)));
         }
         done.push(summary);
     }
