@@ -260,6 +260,10 @@ fn frictional_run_carries_its_state_and_resumes_identically() {
     let a = tempfile::tempdir().unwrap();
     let b = tempfile::tempdir().unwrap();
     run_campaign(&sc, &opt(a.path())).unwrap();
+    assert!(
+        a.path().join("prepared/config_000.friction.csv").exists(),
+        "the settled packing's friction state is saved for the first ejection"
+    );
     let run = a.path().join("runs/c000_d0.5");
     let fr = std::fs::read_to_string(run.join("friction_003.csv")).unwrap();
     assert!(

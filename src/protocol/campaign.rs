@@ -112,6 +112,12 @@ pub fn prepared_path(out: &Path, configuration: u32) -> PathBuf {
         .join(format!("config_{configuration:03}.csv"))
 }
 
+/// Path of a prepared configuration's friction state (frictional scenes only).
+pub fn prepared_friction_path(out: &Path, configuration: u32) -> PathBuf {
+    out.join("prepared")
+        .join(format!("config_{configuration:03}.friction.csv"))
+}
+
 /// Load a prepared configuration, or prepare and save it.
 pub fn prepared(
     sc: &Scenario,
@@ -129,6 +135,12 @@ pub fn prepared(
         bar.set_position(k);
         bar.set_message(format!("config {configuration}: {stage}"));
     })?;
+    if let Some(text) = &rep.friction {
+        let fp = prepared_friction_path(out, configuration);
+        atomic_write(&fp, text.as_bytes())
+            .map_err(|e| ProtocolError::Io(format!("{}: {e}", fp.display())))?;
+    }
+    // The state last: its presence marks the preparation done.
     state_io::write(&sys, &path).map_err(|e| ProtocolError::Io(e.to_string()))?;
     let report = format!(
         "configuration,particles,removed,fire_steps,fire_max_overlap,fire_converged,relax_steps,relax_time,relax_converged,relax_eta,wall_seconds\n{},{},{},{},{},{},{},{},{},{},{:.2}\n",

@@ -71,6 +71,9 @@ pub struct PrepReport {
     pub fire: fire::FireReport,
     /// Relaxation under gravity.
     pub relax: relax::RelaxReport,
+    /// Friction state (spins, tangential histories) of the settled packing, as
+    /// text; `None` when frictionless.
+    pub friction: Option<String>,
 }
 
 /// The seeded random stream of configuration `config`.
@@ -123,6 +126,7 @@ pub fn prepare(
         stage: format!("configuration {config}: settling under gravity"),
         cause,
     })?;
+    let friction = sim.friction_csv();
     let mut sys = sim.sys;
     sys.time = 0.0;
     Ok((
@@ -131,6 +135,7 @@ pub fn prepare(
             removed,
             fire,
             relax,
+            friction,
         },
     ))
 }

@@ -252,9 +252,11 @@ pub fn run(
     };
     // Spins and tangential histories of a frictional run, carried from one
     // ejection to the next through the same text that is saved for resuming.
-    let mut friction: Option<String> = done.last().and_then(|s| {
-        std::fs::read_to_string(dir.join(format!("friction_{:03}.csv", s.ejection))).ok()
-    });
+    let friction_file = match done.last() {
+        Some(s) => dir.join(format!("friction_{:03}.csv", s.ejection)),
+        None => super::campaign::prepared_friction_path(out, configuration),
+    };
+    let mut friction: Option<String> = std::fs::read_to_string(friction_file).ok();
     let mut settings = super::relax_settings(sc);
     // Trajectory output (issue 9): observe often enough for both strides.
     settings.stride = crate::dump::EjectionTrajectory::observer_stride(
