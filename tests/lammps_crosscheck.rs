@@ -11,64 +11,13 @@
 use cruiser::cruiser::{Cruiser, Notch};
 use cruiser::lammps::{self, Comparison, DumpSchedule};
 use cruiser::params::ModelParams;
-use cruiser::particles::Particles;
 use cruiser::system::System;
-use cruiser::units::{disc_mass, D_LARGE, D_SMALL};
-use cruiser::walls::SimBox;
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 
-/// Bidisperse discs on a jittered square lattice of pitch `a`, `nx x nx` sites,
-/// in a box of side `nx a`: with `a = 1.2` every small-large and large-large
-/// neighbour pair overlaps, the outer large discs touch the walls. Random types
-/// (half small, half large), velocities uniform in `[-v, v]`.
-fn lattice(nx: usize, a: f64, jitter: f64, v: f64, seed: u64) -> System {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let side = nx as f64 * a;
-    let mut p = Particles::default();
-    let mut id = 0;
-    for iy in 0..nx {
-        for ix in 0..nx {
-            let d = if rng.random::<bool>() {
-                D_SMALL
-            } else {
-                D_LARGE
-            };
-            let x = -0.5 * side + (ix as f64 + 0.5) * a + jitter * rng.random_range(-1.0..1.0);
-            let y = -0.5 * side + (iy as f64 + 0.5) * a + jitter * rng.random_range(-1.0..1.0);
-            let vel = [
-                v * rng.random_range(-1.0..1.0),
-                v * rng.random_range(-1.0..1.0),
-            ];
-            p.push(id, d, disc_mass(d), [x, y], vel);
-            id += 1;
-        }
-    }
-    System {
-        sim_box: SimBox::new(side),
-        particles: p,
-        cruiser: None,
-        time: 0.0,
-    }
-}
-
-/// A cruiser of radius `r` at the origin heading +x, pressed into the lattice
-/// (discs closer than `r + 0.3` removed, so the next ring overlaps the body), with
-/// an empty sector in front of the notch (`u > 0`, `|w| < 3`, `|x| < r + 4`) so no
-/// disc comes near the notch in a short run.
-fn with_cruiser(mut sys: System, r: f64) -> System {
-    let c = Cruiser::new([0.0, 0.0], r, [1.0, 0.0], Notch::default());
-    let (xs, ys) = (sys.particles.x.clone(), sys.particles.y.clone());
-    sys.particles.retain(|i| {
-        let (x, y) = (xs[i], ys[i]);
-        let dist = x.hypot(y);
-        let (u, w) = c.frame([x, y]);
-        let in_hole = u > 0.0 && w.abs() < 3.0 && dist < r + 4.0;
-        dist >= r + 0.3 && !in_hole
-    });
-    sys.cruiser = Some(c);
-    sys
-}
+// The test states: bidisperse discs on a jittered lattice (with `a = 1.2` every
+// small-large and large-large neighbour pair overlaps, the outer large discs touch
+// the walls), and a cruiser pressed into it with an empty sector in front of the
+// notch. Shared with `cruiser validate`.
+use cruiser::validation::lammps_check::{lattice, with_cruiser};
 
 fn compare_or_fail(sys: &System, model: &ModelParams, steps: u64, s: DumpSchedule) -> Comparison {
     lammps::compare(sys, model, steps, s).unwrap_or_else(|e| panic!("LAMMPS cross-check: {e}"))

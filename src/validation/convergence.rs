@@ -779,38 +779,39 @@ fn report(
             .map(|(k, x)| (k as f64 * SAMPLE, *x))
             .collect()
     };
-    let mut ov = vec![Series::line("reference", tser(reference, &|o| &o.force))];
-    for o in outs
-        .iter()
-        .filter(|o| o.variant.group == "dt" && [0.02, 0.01].contains(&o.variant.dt))
-    {
-        ov.push(Series::line(&o.variant.label, tser(o, &|o| &o.force)));
+    type Pick = fn(&Outcome) -> &Vec<f64>;
+    let overlays: [(Pick, &str, &str, &str); 2] = [
+        (
+            |o| &o.force,
+            "convergence_series.svg",
+            "total force on the cruiser along e after the ejection",
+            "F_e",
+        ),
+        (
+            |o| &o.velocity,
+            "convergence_velocity.svg",
+            "cruiser velocity along e after the ejection",
+            "v_e",
+        ),
+    ];
+    for (pick, file, title, ylabel) in overlays {
+        let mut ov = vec![Series::line("reference", tser(reference, &pick))];
+        for o in outs
+            .iter()
+            .filter(|o| o.variant.group == "dt" && [0.02, 0.01].contains(&o.variant.dt))
+        {
+            ov.push(Series::line(&o.variant.label, tser(o, &pick)));
+        }
+        let _ = chart(
+            &s.out_dir.join(file),
+            title,
+            "t since the ejection",
+            ylabel,
+            &ov,
+            false,
+            false,
+        );
     }
-    let _ = chart(
-        &s.out_dir.join("convergence_series.svg"),
-        "total force on the cruiser along e after the ejection",
-        "t since the ejection",
-        "F_e",
-        &ov,
-        false,
-        false,
-    );
-    let mut ov = vec![Series::line("reference", tser(reference, &|o| &o.velocity))];
-    for o in outs
-        .iter()
-        .filter(|o| o.variant.group == "dt" && [0.02, 0.01].contains(&o.variant.dt))
-    {
-        ov.push(Series::line(&o.variant.label, tser(o, &|o| &o.velocity)));
-    }
-    let _ = chart(
-        &s.out_dir.join("convergence_velocity.svg"),
-        "cruiser velocity along e after the ejection",
-        "t since the ejection",
-        "v_e",
-        &ov,
-        false,
-        false,
-    );
     let mut dv = Vec::new();
     for o in outs
         .iter()
