@@ -21,5 +21,9 @@ fn unconverged_fire_continues_and_is_reported_or_stops_when_asked() {
     assert!(rep.fire.max_overlap > 1e-6);
     assert!(rep.relax.steps > 0, "the settling under gravity still ran");
     let err = cruiser::protocol::prepare(&scene(true), 0, &mut |_, _, _| {}).unwrap_err();
-    assert!(err.to_string().contains("did not converge in 20 FIRE steps"), "{err}");
+    assert!(
+        err.to_string()
+            .contains("did not converge in 20 FIRE steps"),
+        "{err}"
+    );
 }
