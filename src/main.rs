@@ -253,13 +253,20 @@ fn real_main() -> Result<()> {
                 shard,
                 progress: !quiet,
             };
-            campaign::run_campaign(&sc, &opt)?;
+            let outcome = campaign::run_campaign(&sc, &opt)?;
             let text = finish(&sc, &out)?;
             eprintln!(
                 "{text}wall time {:.1} s; results in {}",
                 t.elapsed().as_secs_f64(),
                 out.display()
             );
+            if !outcome.failures.is_empty() {
+                bail!(
+                    "{} configuration(s) or run(s) failed; the others finished and their results are in {} (the reasons are listed above)",
+                    outcome.failures.len(),
+                    out.display()
+                );
+            }
         }
         Command::Summarize { dir } => {
             let sc = Scenario::load(&dir.join("scenario.toml")).with_context(|| {

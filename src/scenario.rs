@@ -17,12 +17,14 @@ pub const VERSION: u32 = 1;
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
     /// The file could not be read.
-    #[error("{file}: cannot read: {source}")]
+    // The causes are shown in the message, so they are not `#[source]`s
+    // (anyhow's `{:#}` would print them twice).
+    #[error("{file}: cannot read: {cause}")]
     Io {
         /// The file.
         file: PathBuf,
         /// The cause.
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// TOML syntax error, unknown key or wrong type (the message names the key).
     #[error("{file}: {message}")]
@@ -33,12 +35,12 @@ pub enum ScenarioError {
         message: String,
     },
     /// A value out of its range.
-    #[error("{file}: {source}")]
+    #[error("{file}: {range}")]
     Range {
         /// The file.
         file: PathBuf,
         /// Key, value and allowed range.
-        source: RangeError,
+        range: RangeError,
     },
 }
 
@@ -233,6 +235,15 @@ pub struct ProtocolSpec {
     pub tolerance: f64,
     /// Longest relaxation (time units); reaching it is reported as not converged.
     pub max_time: f64,
+    /// **(option, not in MODEL.md)** Also require static force balance before a
+    /// relaxation counts as converged: the net external force on the system
+    /// (walls plus gravity, `|sum F| / W` with `W` the total weight), sampled every
+    /// 10 steps, must stay below this value over a whole check interval. Absent
+    /// (default): MODEL.md's `eta` criterion alone. The `eta` criterion can stop
+    /// while a slowly damped collective oscillation on the undamped walls is left
+    /// (a 1e-3 floor-force balance is reached 3000-5000 time units later).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub force_balance_tolerance: Option<f64>,
 }
 
 impl Default for ProtocolSpec {
@@ -244,6 +255,7 @@ impl Default for ProtocolSpec {
             check_interval: 1000.0,
             tolerance: 1e-5,
             max_time: 50_000.0,
+            force_balance_tolerance: None,
         }
     }
 }
@@ -367,9 +379,9 @@ impl Default for Scenario {
 impl Scenario {
     /// Read and validate a scenario file.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+        let text = std::fs::read_to_string(path).map_err(|cause| ScenarioError::Io {
             file: path.to_path_buf(),
-            source,
+            cause,
         })?;
         let mut s = Self::parse(&text, path)?;
         if s.name.is_empty() {
@@ -387,9 +399,9 @@ impl Scenario {
             file: file.to_path_buf(),
             message: e.to_string().trim_end().to_string(),
         })?;
-        s.validate().map_err(|source| ScenarioError::Range {
+        s.validate().map_err(|range| ScenarioError::Range {
             file: file.to_path_buf(),
-            source,
+            range,
         })?;
         Ok(s)
     }
@@ -543,6 +555,16 @@ impl Scenario {
             1e9,
             false,
         )?;
+        if let Some(t) = pr.force_balance_tolerance {
+            check_range("protocol.force_balance_tolerance", t, 0.0, true, 1.0, true)?;
+            if self.model.gravity <= 0.0 {
+                return Err(range_err(
+                    "protocol.force_balance_tolerance",
+                    format!("{t} with model.gravity = {}", self.model.gravity),
+                    "only with model.gravity > 0 (it is relative to the weight)",
+                ));
+            }
+        }
 
         if self.run.check_every == 0 {
             return Err(range_err("run.check_every", "0".into(), "check_every >= 1"));

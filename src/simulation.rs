@@ -455,6 +455,33 @@ impl Simulation {
         e
     }
 
+    /// Net external force on the system over its weight, `|sum F| / W`: the
+    /// contact forces cancel pairwise, so `sum F` is the wall forces plus gravity
+    /// (plus the holding force of a fixed cruiser, which is left out of the sum).
+    /// NaN without gravity.
+    pub fn force_imbalance(&self) -> f64 {
+        let p = &self.sys.particles;
+        let (mut fx, mut fy) = (0.0, 0.0);
+        let mut m: f64 = p.m.iter().sum();
+        for i in 0..p.len() {
+            fx += p.fx[i];
+            fy += p.fy[i];
+        }
+        if let Some(c) = &self.sys.cruiser {
+            if !c.fixed {
+                fx += c.force[0];
+                fy += c.force[1];
+                m += c.mass;
+            }
+        }
+        let w = self.model.gravity * m;
+        if w > 0.0 {
+            fx.hypot(fy) / w
+        } else {
+            f64::NAN
+        }
+    }
+
     /// The checks that stop a run: non-finite values, runaway overlap, cruiser at a wall.
     pub fn health(&self) -> Result<(), BlowUp> {
         let (time, step, dt) = (self.sys.time, self.steps, self.model.dt);

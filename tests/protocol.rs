@@ -13,7 +13,7 @@ use common_protocol::*;
 use cruiser::detection::{BruteForce, Detector};
 use cruiser::forces::{accumulate, Breakdown, Candidates, LawContext};
 use cruiser::protocol::campaign::{self, RunId, Shard};
-use cruiser::protocol::{config_rng, fire, placement, run as runmod, simulation};
+use cruiser::protocol::{config_rng, fire, placement, prepare, run as runmod, simulation};
 use cruiser::scenario::Scenario;
 use cruiser::state_io;
 use cruiser::system::System;
@@ -215,21 +215,43 @@ fn prepared_state(c: u32) -> System {
 }
 
 #[test]
-#[ignore = "fails by physics, not code: the eta < 1e-5 criterion stops while a slowly damped collective oscillation is left (walls and cruiser body are undamped); at the stop the floor force is off the weight by 0.4-3.3% (check_interval 50) and 0.1-0.5% (check_interval 1000)"]
 fn settled_packing_is_in_instantaneous_force_balance() {
-    // At the end of the relaxation: floor force on the particles = total weight
-    // within 1e-3 relative, side walls cancel, ceiling carries nothing.
-    let sc = scene();
-    for c in 0..CACHED_CONFIGS {
-        let sys = prepared_state(c);
+    // MODEL.md's eta criterion alone stops while a slowly damped collective
+    // oscillation is left on the undamped walls: the floor force is then off the
+    // weight by 0.1-0.5 % (see `settled_packing_floor_carries_the_weight_on_average`
+    // for the time average). With `protocol.force_balance_tolerance = 2e-4` the
+    // settling goes on until |sum F| / W < 2e-4 over a whole check interval; then
+    // the floor force on the particles (computed directly from the image law) is
+    // the total weight within 1e-3, the side walls cancel and the ceiling carries
+    // nothing.
+    let mut sc = scene();
+    sc.protocol.force_balance_tolerance = Some(2e-4);
+    sc.protocol.max_time = 20_000.0;
+    sc.validate().unwrap();
+    for c in 0..2 {
+        let (sys, rep) = prepare(&sc, c, &mut |_, _, _| {}).unwrap();
+        assert!(rep.relax.converged, "config {c}: {:?}", rep.relax);
+        assert!(rep.relax.imbalance < 1e-3, "config {c}: {:?}", rep.relax);
         let (floor, ceiling, sides) = wall_forces(&sys, sc.model.eps_wall());
         let w = weight(&sys, sc.model.gravity);
         let err = (floor - w).abs() / w;
-        eprintln!("config {c}: floor {floor:.6}, weight {w:.6}, relative error {err:.2e}, sides {sides:.2e}");
+        eprintln!(
+            "config {c}: settled in {} steps; floor {floor:.6}, weight {w:.6}, relative error {err:.2e}, sides {sides:.2e}",
+            rep.relax.steps
+        );
         assert!(err < 1e-3, "config {c}: floor {floor} vs weight {w}");
         assert!(sides.abs() < 1e-3 * w);
         assert_eq!(ceiling, 0.0);
     }
+    // The criterion can fail: an unreachable tolerance hits the time limit and is
+    // reported as not converged (eta alone would have converged, see the cache).
+    let mut strict = scene();
+    strict.protocol.force_balance_tolerance = Some(1e-12);
+    strict.protocol.max_time = 4.0 * strict.protocol.check_interval;
+    strict.validate().unwrap();
+    let (_, rep) = prepare(&strict, 0, &mut |_, _, _| {}).unwrap();
+    assert!(!rep.relax.converged, "{:?}", rep.relax);
+    assert!(rep.relax.imbalance > 1e-12);
 }
 
 #[test]
@@ -589,4 +611,89 @@ fn cli_scenario_writes_results_and_names_bad_keys() {
         .unwrap();
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("no-such-scene.toml"));
+}
+
+// ------------------------------------------------------------ failed runs
+
+#[test]
+fn a_failed_configuration_does_not_stop_the_others() {
+    // Configuration 1's prepared state is tampered with: its cruiser is moved so
+    // that it overlaps the floor, which the model has no law for. Both of its
+    // runs must stop with that reason recorded, while configuration 0 finishes;
+    // a rerun skips the recorded failures and changes nothing.
+    let mut sc = scene();
+    sc.protocol.configurations = 2;
+    sc.protocol.ejections = 1;
+    sc.validate().unwrap();
+    let t = dir_with_cache();
+    let p1 = t.path().join("prepared/config_001.csv");
+    let mut sys = state_io::read(&p1).unwrap();
+    let half = 0.5 * sys.sim_box.side;
+    let c = sys.cruiser.as_mut().unwrap();
+    c.pos = [0.0, -half + 0.99 * c.radius];
+    state_io::write(&sys, &p1).unwrap();
+
+    let opt = campaign::CampaignOptions {
+        out: t.path().to_path_buf(),
+        threads: 2,
+        shard: None,
+        progress: false,
+    };
+    let outcome = campaign::run_campaign(&sc, &opt).unwrap();
+    assert_eq!(outcome.failures.len(), 2, "{:?}", outcome.failures);
+    for f in &outcome.failures {
+        assert_eq!(f.configuration, 1);
+        assert!(f.reason.contains("touches the box wall"), "{f}");
+        let file = campaign::run_failure_path(t.path(), 1, f.delta.unwrap());
+        assert!(std::fs::read_to_string(file)
+            .unwrap()
+            .contains("touches the box wall"));
+    }
+    assert_eq!(outcome.rows.len(), sc.protocol.deltas.len());
+    assert!(outcome.rows.iter().all(|r| r.configuration == 0));
+    let agg = aggregate_files(&sc, t.path());
+    assert_eq!(agg.failures, outcome.failures);
+    let text = campaign::summary_text(&sc, &agg);
+    assert!(
+        text.contains("FAILED") && text.contains("config 1 delta 0.5"),
+        "{text}"
+    );
+
+    let before = files(t.path(), "runs");
+    let again = campaign::run_campaign(&sc, &opt).unwrap();
+    assert_eq!(again.failures, outcome.failures);
+    assert_eq!(again.rows.len(), outcome.rows.len());
+    assert_same_files(&before, &files(t.path(), "runs"), "rerun after failures");
+}
+
+#[test]
+fn a_failed_preparation_is_recorded_and_skipped() {
+    // FIRE limited to 10 steps with `stop_if_unconverged`: every preparation fails
+    // by setting, not by a file error, so the campaign reports them and returns.
+    let mut sc = scene();
+    sc.protocol.configurations = 2;
+    sc.fire.max_steps = 10;
+    sc.fire.stop_if_unconverged = true;
+    sc.validate().unwrap();
+    let t = tempfile::tempdir().unwrap();
+    let rows = campaign::run_campaign(
+        &sc,
+        &campaign::CampaignOptions {
+            out: t.path().to_path_buf(),
+            threads: 1,
+            shard: None,
+            progress: false,
+        },
+    )
+    .unwrap();
+    assert!(rows.rows.is_empty());
+    assert_eq!(rows.failures.len(), 2);
+    for (c, f) in rows.failures.iter().enumerate() {
+        assert_eq!((f.configuration, f.delta), (c as u32, None));
+        assert!(f.reason.contains("overlap removal did not converge"), "{f}");
+        assert!(campaign::prepared_failure_path(t.path(), c as u32).exists());
+        assert!(!campaign::prepared_path(t.path(), c as u32).exists());
+    }
+    let agg = campaign::aggregate(&sc, t.path());
+    assert_eq!(agg.failures, rows.failures);
 }

@@ -28,7 +28,9 @@ fn small_campaign_shows_the_papers_phases_and_forward_motion() {
         shard: None,
         progress: false,
     };
-    let rows = campaign::run_campaign(&sc, &opt).unwrap();
+    let outcome = campaign::run_campaign(&sc, &opt).unwrap();
+    assert!(outcome.failures.is_empty(), "{:?}", outcome.failures);
+    let rows = outcome.rows;
     assert_eq!(rows.len(), 3 * 2 * 3);
     let with_n: Vec<_> = rows.iter().filter(|r| r.ejected > 0).collect();
     assert!(

@@ -58,8 +58,17 @@ fn bad_scenario_corpus_gives_the_expected_errors() {
             .unwrap_or_else(|| panic!("{}: no `# expect:` line", p.display()));
         let err = match Scenario::load(&p) {
             Ok(_) => panic!("{} loaded but should fail with: {expect}", p.display()),
-            Err(e) => e.to_string(),
+            // As the CLI prints it (anyhow's `{:#}` adds the source chain).
+            Err(e) => format!("{:#}", anyhow::Error::new(e)),
         };
+        // The cause is said once, not repeated by the error chain.
+        let first = err.split(": ").nth(1).unwrap_or_default().to_string();
+        assert_eq!(
+            err.matches(&*first).count(),
+            1,
+            "{}: the message repeats itself: {err}",
+            p.display()
+        );
         assert!(
             err.contains(&*p.to_string_lossy()),
             "{}: error does not name the file: {err}",

@@ -4,6 +4,13 @@
 //! so results do not depend on the thread count or the shard split. A prepared
 //! configuration is saved once (`prepared/config_KKK.csv`) and every `delta` of it
 //! starts from that same state, as in the paper.
+//!
+//! A configuration or run that fails by physics (a blow-up, the cruiser reaching
+//! a wall, a FIRE stop) does not stop the others: its reason is written to
+//! `prepared/config_KKK.failed.txt` or `runs/cKKK_dDELTA/failed.txt`, the
+//! campaign goes on, and the failures are listed at the end. A rerun skips a
+//! recorded failure (the run is deterministic, it would fail again); delete the
+//! file to retry. File errors still stop the campaign.
 
 use super::run::{self, EjectionSummary, SUMMARY_HEADER};
 use super::{prepare, ProtocolError};
@@ -118,6 +125,62 @@ pub fn prepared_friction_path(out: &Path, configuration: u32) -> PathBuf {
         .join(format!("config_{configuration:03}.friction.csv"))
 }
 
+/// Where a configuration's preparation failure is recorded.
+pub fn prepared_failure_path(out: &Path, configuration: u32) -> PathBuf {
+    out.join("prepared")
+        .join(format!("config_{configuration:03}.failed.txt"))
+}
+
+/// Where a run's failure is recorded.
+pub fn run_failure_path(out: &Path, configuration: u32, delta: f64) -> PathBuf {
+    run::run_dir(out, configuration, delta).join("failed.txt")
+}
+
+/// A failure of one configuration or run, as recorded on disk.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Failure {
+    /// The configuration.
+    pub configuration: u32,
+    /// The run's delta (`None`: the preparation failed).
+    pub delta: Option<f64>,
+    /// What happened and what to change.
+    pub reason: String,
+}
+
+impl std::fmt::Display for Failure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.delta {
+            None => write!(
+                f,
+                "config {} (preparation): {}",
+                self.configuration, self.reason
+            ),
+            Some(d) => write!(
+                f,
+                "config {} delta {d}: {}",
+                self.configuration, self.reason
+            ),
+        }
+    }
+}
+
+/// Whether an error belongs to one configuration or run (physics, settings) and
+/// so should not stop the others, unlike a file error.
+fn isolated(e: &ProtocolError) -> bool {
+    !matches!(e, ProtocolError::Io(_))
+}
+
+fn record_failure(path: &Path, reason: &str) -> Result<(), ProtocolError> {
+    atomic_write(path, format!("{reason}\n").as_bytes())
+        .map_err(|e| ProtocolError::Io(format!("{}: {e}", path.display())))
+}
+
+fn read_failure(path: &Path) -> Option<String> {
+    std::fs::read_to_string(path)
+        .ok()
+        .map(|t| t.trim_end().to_string())
+}
+
 /// Load a prepared configuration, or prepare and save it.
 pub fn prepared(
     sc: &Scenario,
@@ -142,8 +205,18 @@ pub fn prepared(
     }
     // The state last: its presence marks the preparation done.
     state_io::write(&sys, &path).map_err(|e| ProtocolError::Io(e.to_string()))?;
+    // Where the settling left the cruiser: it is denser than the loose packing
+    // and sinks (`cruiser_sink`: distance fallen below its start point, in d_s).
+    let (cx, cy, sink) = match &sys.cruiser {
+        Some(c) => (
+            c.pos[0],
+            c.pos[1],
+            sc.cruiser.start[1] * sys.sim_box.side - c.pos[1],
+        ),
+        None => (f64::NAN, f64::NAN, f64::NAN),
+    };
     let report = format!(
-        "configuration,particles,removed,fire_steps,fire_max_overlap,fire_converged,relax_steps,relax_time,relax_converged,relax_eta,wall_seconds\n{},{},{},{},{},{},{},{},{},{},{:.2}\n",
+        "configuration,particles,removed,fire_steps,fire_max_overlap,fire_converged,relax_steps,relax_time,relax_converged,relax_eta,force_imbalance,cruiser_x,cruiser_y,cruiser_sink,wall_seconds\n{},{},{},{},{},{},{},{},{},{},{:e},{},{},{},{:.2}\n",
         configuration,
         sys.particles.len(),
         rep.removed,
@@ -154,6 +227,10 @@ pub fn prepared(
         rep.relax.time,
         rep.relax.converged,
         rep.relax.eta,
+        rep.relax.imbalance,
+        cx,
+        cy,
+        sink,
         t.elapsed().as_secs_f64()
     );
     let rp = out
@@ -178,11 +255,17 @@ pub fn prepared(
     Ok(sys)
 }
 
+/// What a campaign (or shard) produced.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    /// Every ejection row of the runs, sorted.
+    pub rows: Vec<EjectionSummary>,
+    /// Configurations and runs that failed (this time or, recorded, before).
+    pub failures: Vec<Failure>,
+}
+
 /// Run the campaign (or its shard), resuming whatever is already done.
-pub fn run_campaign(
-    sc: &Scenario,
-    opt: &CampaignOptions,
-) -> Result<Vec<EjectionSummary>, ProtocolError> {
+pub fn run_campaign(sc: &Scenario, opt: &CampaignOptions) -> Result<Outcome, ProtocolError> {
     crate::output::ensure_writable_dir(&opt.out).map_err(|e| {
         ProtocolError::Io(format!(
             "output directory {} is not writable: {e}",
@@ -234,17 +317,54 @@ pub fn run_campaign(
     // Prepare each configuration needed, in parallel.
     let mut configs: Vec<u32> = runs.iter().map(|r| r.configuration).collect();
     configs.dedup();
+    let failures = Mutex::new(Vec::new());
+    let fail = |f: Failure, path: &Path| -> Result<(), ProtocolError> {
+        record_failure(path, &f.reason)?;
+        say(&total, format!("FAILED {f}"));
+        failures.lock().expect("failures lock").push(f);
+        Ok(())
+    };
     let prepared_states: Vec<(u32, System)> = pool.install(|| {
         configs
             .par_iter()
-            .map(|&c| {
+            .map(|&c| -> Result<Option<(u32, System)>, ProtocolError> {
+                let fp = prepared_failure_path(&opt.out, c);
+                if let Some(reason) = read_failure(&fp) {
+                    let f = Failure {
+                        configuration: c,
+                        delta: None,
+                        reason,
+                    };
+                    say(
+                        &total,
+                        format!(
+                            "skipping {f} (recorded in {}; delete it to retry)",
+                            fp.display()
+                        ),
+                    );
+                    failures.lock().expect("failures lock").push(f);
+                    return Ok(None);
+                }
                 let bar = mp.add(ProgressBar::new(1));
                 bar.set_style(style.clone());
                 bar.set_prefix(format!("prepare {c}"));
                 let s = prepared(sc, c, &opt.out, &bar);
                 bar.finish_and_clear();
-                s.map(|s| (c, s))
+                match s {
+                    Ok(s) => Ok(Some((c, s))),
+                    Err(e) if isolated(&e) => {
+                        let f = Failure {
+                            configuration: c,
+                            delta: None,
+                            reason: e.to_string(),
+                        };
+                        fail(f, &fp)?;
+                        Ok(None)
+                    }
+                    Err(e) => Err(e),
+                }
             })
+            .filter_map(Result::transpose)
             .collect::<Result<_, _>>()
     })?;
 
@@ -252,23 +372,68 @@ pub fn run_campaign(
     pool.install(|| {
         runs.par_iter()
             .try_for_each(|r| -> Result<(), ProtocolError> {
-                let prep = &prepared_states
-                    .iter()
-                    .find(|(c, _)| *c == r.configuration)
-                    .expect("prepared")
-                    .1;
+                let Some((_, prep)) = prepared_states.iter().find(|(c, _)| *c == r.configuration)
+                else {
+                    // Its preparation failed (already reported).
+                    total.inc(1);
+                    return Ok(());
+                };
+                let fp = run_failure_path(&opt.out, r.configuration, r.delta);
+                if let Some(reason) = read_failure(&fp) {
+                    let f = Failure {
+                        configuration: r.configuration,
+                        delta: Some(r.delta),
+                        reason,
+                    };
+                    say(
+                        &total,
+                        format!(
+                            "skipping {f} (recorded in {}; delete it to retry)",
+                            fp.display()
+                        ),
+                    );
+                    failures.lock().expect("failures lock").push(f);
+                    results
+                        .lock()
+                        .expect("results lock")
+                        .extend(run::completed(&run::run_dir(
+                            &opt.out,
+                            r.configuration,
+                            r.delta,
+                        )));
+                    total.inc(1);
+                    return Ok(());
+                }
                 let bar = mp.add(ProgressBar::new(sc.protocol.ejections as u64));
                 bar.set_style(style.clone());
                 bar.set_prefix(format!("c{} d{}", r.configuration, r.delta));
                 let max_steps = super::relax_settings(sc).max_steps;
-                let rows = run::run(sc, prep, r.configuration, r.delta, &opt.out, &mut |n, k| {
+                let res = run::run(sc, prep, r.configuration, r.delta, &opt.out, &mut |n, k| {
                     bar.set_position(n as u64 - 1);
                     bar.set_message(format!(
                         "ejection {n}/{}, relaxation step {k} (limit {max_steps})",
                         sc.protocol.ejections
                     ));
-                })?;
+                });
                 bar.finish_and_clear();
+                let rows = match res {
+                    Ok(rows) => rows,
+                    Err(e) if isolated(&e) => {
+                        let f = Failure {
+                            configuration: r.configuration,
+                            delta: Some(r.delta),
+                            reason: e.to_string(),
+                        };
+                        fail(f, &fp)?;
+                        // The ejections finished before the failure stay.
+                        results.lock().expect("results lock").extend(run::completed(
+                            &run::run_dir(&opt.out, r.configuration, r.delta),
+                        ));
+                        total.inc(1);
+                        return Ok(());
+                    }
+                    Err(e) => return Err(e),
+                };
                 if let Some(last) = rows.last() {
                     say(
                         &total,
@@ -290,7 +455,17 @@ pub fn run_campaign(
     total.finish_and_clear();
     let mut rows = results.into_inner().expect("results lock");
     sort_rows(&mut rows);
-    Ok(rows)
+    let mut failures = failures.into_inner().expect("failures lock");
+    sort_failures(&mut failures);
+    Ok(Outcome { rows, failures })
+}
+
+fn sort_failures(f: &mut [Failure]) {
+    f.sort_by(|a, b| {
+        (a.configuration, a.delta.unwrap_or(f64::NEG_INFINITY))
+            .partial_cmp(&(b.configuration, b.delta.unwrap_or(f64::NEG_INFINITY)))
+            .expect("finite deltas")
+    });
 }
 
 fn sort_rows(rows: &mut [EjectionSummary]) {
@@ -308,6 +483,8 @@ pub struct Aggregate {
     pub rows: Vec<EjectionSummary>,
     /// Runs of the scenario with fewer than `ejections` rows (and how many they have).
     pub incomplete: Vec<(RunId, usize)>,
+    /// Recorded failures (preparations and runs).
+    pub failures: Vec<Failure>,
     /// Per `(delta, N)`: mean and standard deviation of the displacement, mean `n`,
     /// number of configurations.
     pub stats: Vec<NStats>,
@@ -347,7 +524,24 @@ fn mean_std(v: &[f64]) -> (f64, f64) {
 pub fn aggregate(sc: &Scenario, out: &Path) -> Aggregate {
     let mut rows = Vec::new();
     let mut incomplete = Vec::new();
+    let mut failures = Vec::new();
+    for c in 0..sc.protocol.configurations {
+        if let Some(reason) = read_failure(&prepared_failure_path(out, c)) {
+            failures.push(Failure {
+                configuration: c,
+                delta: None,
+                reason,
+            });
+        }
+    }
     for r in all_runs(sc) {
+        if let Some(reason) = read_failure(&run_failure_path(out, r.configuration, r.delta)) {
+            failures.push(Failure {
+                configuration: r.configuration,
+                delta: Some(r.delta),
+                reason,
+            });
+        }
         let done = run::completed(&run::run_dir(out, r.configuration, r.delta));
         if done.len() < sc.protocol.ejections as usize {
             incomplete.push((r, done.len()));
@@ -378,9 +572,11 @@ pub fn aggregate(sc: &Scenario, out: &Path) -> Aggregate {
             });
         }
     }
+    sort_failures(&mut failures);
     Aggregate {
         rows,
         incomplete,
+        failures,
         stats,
     }
 }
@@ -435,6 +631,12 @@ pub fn summary_text(sc: &Scenario, agg: &Aggregate) -> String {
                 "  delta {d}: after N = {} ejections displacement {:.3} +- {:.3} d_s over {} configuration(s); mean n = {:.2} per ejection; {} relaxation(s) hit the time limit",
                 t.ejection, t.mean_displacement, t.std_displacement, t.count, mean_n, nc
             );
+        }
+    }
+    if !agg.failures.is_empty() {
+        let _ = writeln!(s, "  FAILED (delete the failed.txt file to retry):");
+        for f in &agg.failures {
+            let _ = writeln!(s, "    {f}");
         }
     }
     if !agg.incomplete.is_empty() {

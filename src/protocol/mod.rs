@@ -59,6 +59,7 @@ pub fn relax_settings(sc: &Scenario) -> relax::RelaxSettings {
         tolerance: sc.protocol.tolerance,
         max_steps: (sc.protocol.max_time / sc.model.dt).round() as u64,
         stride: sc.output.series_stride,
+        force_tolerance: sc.protocol.force_balance_tolerance,
     }
 }
 

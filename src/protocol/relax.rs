@@ -4,6 +4,10 @@
 //! `V = V_elastic + V_G` is compared with its value one interval earlier:
 //! `eta = |V(t) - V(t - Delta_t)| / |V(t - Delta_t)|`; the relaxation stops at the
 //! first `eta < tolerance`, or at the time limit (reported as not converged).
+//!
+//! Optional (not in MODEL.md): with a force-balance tolerance, a check only
+//! counts as converged if also the net external force `|sum F| / W` stayed below
+//! it at every sample (each [`FORCE_SAMPLE`] steps) of the interval just ended.
 
 use crate::simulation::{BlowUp, Simulation};
 
@@ -56,7 +60,13 @@ pub struct RelaxReport {
     pub converged: bool,
     /// The last `eta` (infinite if none was computed).
     pub eta: f64,
+    /// Net external force over the weight, `|sum F| / W`, at the stop (NaN when
+    /// the scene has no gravity).
+    pub imbalance: f64,
 }
+
+/// Steps between force-balance samples when that criterion is on.
+pub const FORCE_SAMPLE: u64 = 10;
 
 /// Relaxation settings in steps.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -69,6 +79,8 @@ pub struct RelaxSettings {
     pub max_steps: u64,
     /// Observer stride in steps.
     pub stride: u64,
+    /// Optional force-balance tolerance on `|sum F| / W` (see the module doc).
+    pub force_tolerance: Option<f64>,
 }
 
 /// Run `sim` until `eta < tolerance` or the step limit. `observe(sim, k)` is called
@@ -83,29 +95,43 @@ pub fn relax(
     let t0 = sim.sys.time;
     let mut eta = f64::INFINITY;
     let mut k = 0u64;
+    // Largest imbalance seen in the current check interval.
+    let mut worst = 0.0f64;
+    let sample = if s.force_tolerance.is_some() {
+        FORCE_SAMPLE
+    } else {
+        u64::MAX
+    };
     observe(sim, 0);
     while k < s.max_steps {
-        // Run to the next observation or check, whichever comes first.
+        // Run to the next observation, check or sample, whichever comes first.
         let next_obs = (k / s.stride + 1) * s.stride;
         let next_chk = (k / s.steps_per_check + 1) * s.steps_per_check;
-        let target = next_obs.min(next_chk).min(s.max_steps);
+        let next_smp = (k / sample).saturating_add(1).saturating_mul(sample);
+        let target = next_obs.min(next_chk).min(next_smp).min(s.max_steps);
         sim.run(target - k)?;
         k = target;
+        if k.is_multiple_of(sample) {
+            worst = worst.max(sim.force_imbalance());
+        }
         if k.is_multiple_of(s.stride) {
             observe(sim, k);
         }
         if k.is_multiple_of(s.steps_per_check) {
             if let Some(e) = crit.push(sim.energies().potential()) {
                 eta = e;
-                if crit.met(e) {
+                let balanced = s.force_tolerance.is_none_or(|tol| worst < tol);
+                if crit.met(e) && balanced {
                     return Ok(RelaxReport {
                         steps: k,
                         time: sim.sys.time - t0,
                         converged: true,
                         eta,
+                        imbalance: sim.force_imbalance(),
                     });
                 }
             }
+            worst = 0.0;
         }
     }
     Ok(RelaxReport {
@@ -113,6 +139,7 @@ pub fn relax(
         time: sim.sys.time - t0,
         converged: false,
         eta,
+        imbalance: sim.force_imbalance(),
     })
 }
 

@@ -102,14 +102,15 @@ pub fn copy_tree(from: &Path, to: &Path) {
     }
 }
 
-/// Run a campaign of `sc` in `out` (no progress bars).
+/// Run a campaign of `sc` in `out` (no progress bars); its rows. Any failed
+/// configuration or run fails the test.
 pub fn run(
     sc: &Scenario,
     out: &Path,
     threads: usize,
     shard: Option<Shard>,
 ) -> Result<Vec<EjectionSummary>, ProtocolError> {
-    campaign::run_campaign(
+    let outcome = campaign::run_campaign(
         sc,
         &CampaignOptions {
             out: out.to_path_buf(),
@@ -117,7 +118,9 @@ pub fn run(
             shard,
             progress: false,
         },
-    )
+    )?;
+    assert!(outcome.failures.is_empty(), "{:?}", outcome.failures);
+    Ok(outcome.rows)
 }
 
 /// The reference campaign: [`scene`] run to completion with 2 threads, in a
