@@ -135,6 +135,19 @@ pub fn notch_wall(
     out
 }
 
+/// Gravity tilted by `theta` from `-y` towards `+x` (`sc = [sin, cos]`):
+/// `F = m g (sin, -cos)`, `V = m g (cos (y + L/2) - sin x)`.
+#[inline]
+pub fn gravity_tilted(m: f64, x: f64, y: f64, g: f64, sc: [f64; 2], half_side: f64) -> LawOut {
+    let mg = m * g;
+    LawOut {
+        f: [mg * sc[0], -(mg * sc[1])],
+        v: mg * (sc[1] * (y + half_side) - sc[0] * x),
+        overlap: 0.0,
+        scale: 0.0,
+    }
+}
+
 /// Gravity on a body of mass `m` at height `y`: `F = -m g y_hat`,
 /// **(choice)** `V = m g (y + L/2)`, measured from the floor.
 #[inline(always)]
@@ -263,5 +276,23 @@ mod tests {
         let dv =
             (gravity(2.0, 1.0 + H, 1e-3, 10.0).v - gravity(2.0, 1.0 - H, 1e-3, 10.0).v) / (2.0 * H);
         assert!(close(gravity(2.0, 1.0, 1e-3, 10.0).f[1], -dv, 1e-7));
+    }
+
+    #[test]
+    fn tilted_gravity_is_minus_the_gradient_of_its_potential() {
+        let t = 25f64.to_radians();
+        let sc = [t.sin(), t.cos()];
+        let (m, g, half) = (1.96, 1e-3, 10.0);
+        let o = gravity_tilted(m, 2.0, 1.0, g, sc, half);
+        let dvx = (gravity_tilted(m, 2.0 + H, 1.0, g, sc, half).v
+            - gravity_tilted(m, 2.0 - H, 1.0, g, sc, half).v)
+            / (2.0 * H);
+        let dvy = (gravity_tilted(m, 2.0, 1.0 + H, g, sc, half).v
+            - gravity_tilted(m, 2.0, 1.0 - H, g, sc, half).v)
+            / (2.0 * H);
+        assert!(close(o.f[0], -dvx, 1e-7) && close(o.f[1], -dvy, 1e-7));
+        // Magnitude m g, pointing down the incline (+x, -y).
+        assert!(close(o.f[0].hypot(o.f[1]), m * g, 1e-14));
+        assert!(o.f[0] > 0.0 && o.f[1] < 0.0);
     }
 }

@@ -80,6 +80,8 @@ pub struct LawContext {
     pub b_notch: f64,
     /// `g` (0 means no gravity term at all).
     pub g: f64,
+    /// `(sin, cos)` of a tilted gravity (`None`: along `-y`).
+    pub tilt: Option<[f64; 2]>,
     /// Wall potential factor (1/4 or 1/2).
     pub wall_energy_factor: f64,
 }
@@ -93,6 +95,7 @@ impl LawContext {
             b: model.damping,
             b_notch: model.notch_damping(),
             g: model.gravity,
+            tilt: model.gravity_tilt_sin_cos(),
             wall_energy_factor: model.wall_energy_factor(),
         }
     }
@@ -125,11 +128,26 @@ pub fn accumulate<S: ForceSink>(sys: &System, cand: &Candidates, ctx: &LawContex
     let half = sys.sim_box.half();
 
     if ctx.g != 0.0 {
-        for (i, (&m, &yi)) in p.m.iter().zip(y).enumerate() {
-            sink.gravity(i, &contact_laws::gravity(m, yi, ctx.g, half));
-        }
-        if let Some(c) = &sys.cruiser {
-            sink.cruiser_gravity(&contact_laws::gravity(c.mass, c.pos[1], ctx.g, half));
+        match ctx.tilt {
+            None => {
+                for (i, (&m, &yi)) in p.m.iter().zip(y).enumerate() {
+                    sink.gravity(i, &contact_laws::gravity(m, yi, ctx.g, half));
+                }
+                if let Some(c) = &sys.cruiser {
+                    sink.cruiser_gravity(&contact_laws::gravity(c.mass, c.pos[1], ctx.g, half));
+                }
+            }
+            Some(sc) => {
+                for i in 0..p.len() {
+                    let o = contact_laws::gravity_tilted(p.m[i], x[i], y[i], ctx.g, sc, half);
+                    sink.gravity(i, &o);
+                }
+                if let Some(c) = &sys.cruiser {
+                    let o =
+                        contact_laws::gravity_tilted(c.mass, c.pos[0], c.pos[1], ctx.g, sc, half);
+                    sink.cruiser_gravity(&o);
+                }
+            }
         }
     }
 
@@ -283,7 +301,19 @@ pub fn forces_only(
     let g = ctx.g;
     let mut fc = [0.0; 2];
     fx.fill(0.0);
-    if g != 0.0 {
+    if let (true, Some([s, c])) = (g != 0.0, ctx.tilt) {
+        // Tilted gravity: the terms of `contact_laws::gravity_tilted`.
+        for i in 0..n {
+            let mg = p.m[i] * g;
+            fx[i] = 0.0 + mg * s;
+            fy[i] = 0.0 + -(mg * c);
+        }
+        if let Some(cr) = &sys.cruiser {
+            let mg = cr.mass * g;
+            fc[0] += mg * s;
+            fc[1] += -(mg * c);
+        }
+    } else if g != 0.0 {
         // `0.0 + (-m g)`: exactly the zeroed array plus the gravity term.
         for (f, &m) in fy.iter_mut().zip(&p.m) {
             *f = 0.0 + -m * g;
@@ -721,6 +751,8 @@ impl<const E: bool> ForceSink for SumSink<'_, E> {
     }
     #[inline(always)]
     fn gravity(&mut self, i: usize, o: &LawOut) {
+        // `o.f[0]` is an exact 0.0 unless gravity is tilted.
+        self.fx[i] += o.f[0];
         self.fy[i] += o.f[1];
         if E {
             self.energies.gravity += o.v;
@@ -728,6 +760,7 @@ impl<const E: bool> ForceSink for SumSink<'_, E> {
     }
     #[inline(always)]
     fn cruiser_gravity(&mut self, o: &LawOut) {
+        self.fc[0] += o.f[0];
         self.fc[1] += o.f[1];
         if E {
             self.energies.gravity += o.v;

@@ -41,6 +41,11 @@ pub struct ModelParams {
     /// Gravitational acceleration `g` along `-y` (length / time^2). Default 1e-3.
     /// At exactly 0 no gravity term is evaluated at all.
     pub gravity: f64,
+    /// **(option, not in the paper)** Tilt of gravity from `-y` towards `+x`, in
+    /// degrees: `g (sin theta, -cos theta)`, i.e. the floor becomes an incline of
+    /// angle `theta`. Default 0 (the paper's gravity along `-y`, computed exactly
+    /// as without this option). `V_G = m g (cos theta (y + L/2) - sin theta x)`.
+    pub gravity_tilt: f64,
     /// Time step `dt` (time). Default 0.01.
     pub dt: f64,
     /// **(choice)** Wall potential convention; see [`WallEnergy`].
@@ -59,6 +64,7 @@ impl Default for ModelParams {
             damping: 0.5,
             notch_damping_ratio: 50.0,
             gravity: 1e-3,
+            gravity_tilt: 0.0,
             dt: 0.01,
             wall_energy: WallEnergy::Consistent,
             friction: crate::friction::FrictionModel::default(),
@@ -128,9 +134,33 @@ impl ModelParams {
             false,
         )?;
         check_range(&k("gravity"), self.gravity, 0.0, false, 10.0, false)?;
+        check_range(
+            &k("gravity_tilt"),
+            self.gravity_tilt,
+            -90.0,
+            true,
+            90.0,
+            true,
+        )?;
         check_range(&k("dt"), self.dt, 0.0, true, 1.0, false)?;
         self.friction.validate(&k("friction."))?;
         Ok(())
+    }
+
+    /// `(sin theta, cos theta)` of a tilted gravity; `None` at `gravity_tilt = 0`.
+    pub fn gravity_tilt_sin_cos(&self) -> Option<[f64; 2]> {
+        (self.gravity_tilt != 0.0).then(|| {
+            let t = self.gravity_tilt.to_radians();
+            [t.sin(), t.cos()]
+        })
+    }
+
+    /// The gravitational acceleration vector: `[0, -g]` exactly without tilt.
+    pub fn gravity_vector(&self) -> [f64; 2] {
+        match self.gravity_tilt_sin_cos() {
+            None => [0.0, -self.gravity],
+            Some([s, c]) => [self.gravity * s, -(self.gravity * c)],
+        }
     }
 
     /// Wall stiffness `eps_W = ratio * eps`.
@@ -227,6 +257,15 @@ mod tests {
         assert_eq!(p.notch_damping(), 25.0);
         assert_eq!(p.eps_wall(), 2.0);
         assert_eq!(p.gravity, 1e-3);
+        // No tilt: gravity is exactly (0, -g), and no tilt is built.
+        assert_eq!(p.gravity_tilt_sin_cos(), None);
+        assert_eq!(p.gravity_vector(), [0.0, -1e-3]);
+        let tilted = ModelParams {
+            gravity_tilt: 30.0,
+            ..Default::default()
+        };
+        let [gx, gy] = tilted.gravity_vector();
+        assert!((gx - 0.5e-3).abs() < 1e-18 && (gy + 0.75f64.sqrt() * 1e-3).abs() < 1e-18);
         assert_eq!(p.dt, 0.01);
         p.validate("model.").unwrap();
     }

@@ -74,6 +74,91 @@ fn sliding_disc_decelerates_at_mu_g_then_rolls_without_slipping() {
     );
 }
 
+/// A disc released at rest on the floor with gravity tilted by `theta`
+/// (`model.gravity_tilt`: the floor is an incline). With `tan(theta) <= 3 mu` it
+/// sticks and rolls: `a = g sin(theta) / (1 + I / (m h^2))`, which is
+/// `(2/3) g sin(theta)` for `h = d/2`, and the contact point does not slip;
+/// otherwise it slips with `a = g (sin(theta) - mu cos(theta))` and the slip
+/// velocity grows. Cases on both sides of the boundary `tan(theta) = 3 mu`.
+#[test]
+fn disc_on_an_incline_rolls_or_slips_as_coulomb_says() {
+    let (g, d) = (1e-3, 1.0);
+    let theta_deg = 30.0f64;
+    let theta = theta_deg.to_radians();
+    let (sin, cos) = (theta.sin(), theta.cos());
+    // tan(30) = 0.577: mu = 0.5 and 0.25 stick (3 mu = 1.5, 0.75), mu = 0.15 and
+    // 0.1 slip (3 mu = 0.45, 0.3).
+    for (mu, rolls) in [(0.5, true), (0.25, true), (0.15, false), (0.1, false)] {
+        let mut model = ModelParams {
+            gravity: g,
+            gravity_tilt: theta_deg,
+            damping: 0.0,
+            ..Default::default()
+        };
+        model.friction = FrictionModel::uniform(mu);
+        let eps_w = model.eps_wall();
+        // Static overlap on the floor under the normal load m g cos(theta).
+        let delta = d * d * g * cos * d * d / eps_w;
+        let h = 0.5 * (d - delta);
+        let side = 60.0;
+        let s = system(side, &[(d, [-25.0, -0.5 * side + h], [0.0, 0.0])]);
+        let mut sim = sim(s, model);
+        // Least-squares slope (with intercept) of v(t) and of the slip velocity
+        // v + omega h over 300 time units (many periods of the undamped
+        // tangential spring, whose start-up oscillation rides on top).
+        let steps = 30_000u64;
+        let (mut st, mut sv, mut ss, mut stv, mut sts, mut stt) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        for _ in 0..steps {
+            sim.run(1).unwrap();
+            let t = sim.sys.time;
+            let v = sim.sys.particles.vx[0];
+            let w = sim.friction.as_ref().unwrap().omega[0];
+            st += t;
+            sv += v;
+            ss += v + w * h;
+            stv += t * v;
+            sts += t * (v + w * h);
+            stt += t * t;
+        }
+        let k = steps as f64;
+        let var = stt - st * st / k;
+        let (a, a_slip) = ((stv - st * sv / k) / var, (sts - st * ss / k) / var);
+        let inertia = d * d * d * d / 8.0;
+        let a_roll = g * sin / (1.0 + inertia / (h * h));
+        let a_slide = g * (sin - mu * cos);
+        eprintln!(
+            "mu {mu}: a = {a:.6e} (rolling {a_roll:.6e}, 2/3 g sin {:.6e}, sliding {a_slide:.6e}), slip acceleration {a_slip:.3e}",
+            2.0 / 3.0 * g * sin
+        );
+        // It stays on the floor: no bounce, no lift-off.
+        let y = sim.sys.particles.y[0];
+        assert!((y - (-0.5 * side + h)).abs() < 1e-3 * d, "y = {y}");
+        if rolls {
+            assert!(
+                (a - a_roll).abs() < 1e-3 * a_roll,
+                "mu {mu}: a = {a}, rolling {a_roll}"
+            );
+            assert!((a - 2.0 / 3.0 * g * sin).abs() < 5e-3 * a_roll);
+            assert!(
+                a_slip.abs() < 3e-3 * a_roll,
+                "mu {mu}: slipping at {a_slip}"
+            );
+        } else {
+            assert!(
+                (a - a_slide).abs() < 1e-3 * a_slide,
+                "mu {mu}: a = {a}, sliding {a_slide}"
+            );
+            // The contact point accelerates: a - alpha h = g (sin - 3 mu cos) for
+            // a disc with I = m h^2 / 2.
+            let slip = a_slide - (mu * g * cos) * h * h / inertia;
+            assert!(
+                a_slip > 0.0 && (a_slip - slip).abs() < 1e-2 * slip,
+                "mu {mu}: slip acceleration {a_slip}, expected {slip}"
+            );
+        }
+    }
+}
+
 fn total_angular_momentum(sim: &Simulation) -> f64 {
     let p = &sim.sys.particles;
     let f = sim.friction.as_ref().unwrap();

@@ -152,7 +152,8 @@ fn series_row(
     let (h, t) = (c.heading, c.tangent());
     let along = |v: [f64; 2]| v[0] * h[0] + v[1] * h[1];
     let across = |v: [f64; 2]| v[0] * t[0] + v[1] * t[1];
-    let grav = [0.0, -c.mass * sim.model.gravity];
+    let gv = sim.model.gravity_vector();
+    let grav = [c.mass * gv[0], c.mass * gv[1]];
     let contact = [c.force[0] - grav[0], c.force[1] - grav[1]];
     let disp = [c.pos[0] - x0[0], c.pos[1] - x0[1]];
     let touching = (0..sys.particles.len())
