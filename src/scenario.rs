@@ -244,6 +244,14 @@ pub struct ProtocolSpec {
     /// (a 1e-3 floor-force balance is reached 3000-5000 time units later).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub force_balance_tolerance: Option<f64>,
+    /// **(option, not in MODEL.md)** Hold the cruiser at its start point while the
+    /// packing settles under gravity (step 4), releasing it for the ejections.
+    /// Default `false`: MODEL.md's step 4 with the cruiser free. The cruiser is
+    /// denser than the loose FIRE packing and sinks while it compacts: 12-17 d_s
+    /// in the paper-size scenes, down to the floor in some upward configurations,
+    /// which the paper does not report.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub hold_cruiser_while_settling: bool,
 }
 
 impl Default for ProtocolSpec {
@@ -256,6 +264,7 @@ impl Default for ProtocolSpec {
             tolerance: 1e-5,
             max_time: 50_000.0,
             force_balance_tolerance: None,
+            hold_cruiser_while_settling: false,
         }
     }
 }

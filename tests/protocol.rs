@@ -697,3 +697,28 @@ fn a_failed_preparation_is_recorded_and_skipped() {
     let agg = campaign::aggregate(&sc, t.path());
     assert_eq!(agg.failures, rows.failures);
 }
+
+#[test]
+fn held_cruiser_settles_at_its_start_point_and_is_released() {
+    // `protocol.hold_cruiser_while_settling`: the packing settles around the
+    // cruiser, which stays exactly at its start point and is handed to the
+    // ejections free and at rest. Without it (MODEL.md) the cruiser, denser than
+    // the loose packing, sinks during the settling.
+    let mut sc = scene();
+    sc.protocol.hold_cruiser_while_settling = true;
+    sc.validate().unwrap();
+    let (sys, rep) = prepare(&sc, 0, &mut |_, _, _| {}).unwrap();
+    assert!(rep.relax.converged);
+    let c = sys.cruiser.as_ref().unwrap();
+    let start = sc.cruiser.build(sys.sim_box.side).pos;
+    assert_eq!(c.pos, start);
+    assert_eq!(c.vel, [0.0, 0.0]);
+    assert!(!c.fixed);
+    let free = prepared_state(0);
+    let cf = free.cruiser.as_ref().unwrap();
+    eprintln!(
+        "free cruiser sank {:.3} d_s during the settling",
+        start[1] - cf.pos[1]
+    );
+    assert!(start[1] - cf.pos[1] > 0.1, "{:?} vs {start:?}", cf.pos);
+}

@@ -111,11 +111,12 @@ pub fn prepare(
             fire.steps, fire.max_overlap, sc.fire.overlap_tolerance
         )));
     }
-    // Step 4: gravity on, cruiser free.
+    // Step 4: gravity on, cruiser free (or held, as an option).
+    let hold = sc.protocol.hold_cruiser_while_settling;
     let mut sys = sim.sys;
     sys.time = 0.0;
     if let Some(c) = &mut sys.cruiser {
-        c.fixed = false;
+        c.fixed = hold;
     }
     let mut sim = simulation(sc, sys)?;
     let rs = relax_settings(sc);
@@ -130,6 +131,10 @@ pub fn prepare(
     let friction = sim.friction_csv();
     let mut sys = sim.sys;
     sys.time = 0.0;
+    // A held cruiser is released at rest (its velocity was never integrated).
+    if let Some(c) = &mut sys.cruiser {
+        c.fixed = false;
+    }
     Ok((
         sys,
         PrepReport {
