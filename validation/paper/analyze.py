@@ -2,21 +2,55 @@
 """Measure the paper's claims (MODEL.md, last section) from campaign outputs.
 
 Usage: analyze.py DIR_HORIZONTAL DIR_UPWARD DIR_DOWNWARD
-Each DIR is a `cruiser scenario` output directory (summary.csv). Prints a
-Markdown table of measured figures; nothing here is fitted or tuned.
+Each DIR is a `cruiser scenario` output directory (summary.csv, prepared/,
+scenario.toml). Prints Markdown with the measured figures; nothing here is
+fitted or tuned. A scene whose directory has no summary.csv is skipped.
 """
-import csv, statistics as st, sys
+import csv, glob, math, os, re, statistics as st, sys
+
+START = {"horizontal": (-0.2, 0.0), "upward": (0.0, -0.2), "downward": (0.0, 0.2)}
 
 def rows(d):
     with open(f"{d}/summary.csv") as f:
         return [{k: (v if k == "converged" else float(v)) for k, v in r.items()} for r in csv.DictReader(f)]
 
 def ms(v):
-    return (st.mean(v), st.stdev(v) if len(v) > 1 else 0.0)
+    return (st.mean(v), st.stdev(v) if len(v) > 1 else 0.0) if v else (float("nan"), float("nan"))
 
-scenes = dict(zip(["horizontal", "upward", "downward"], map(rows, sys.argv[1:4])))
+def settled_cruisers(d):
+    """(configuration, x, y, box side) of the cruiser in each prepared state."""
+    out = []
+    for p in sorted(glob.glob(f"{d}/prepared/config_*.csv")):
+        m = re.search(r"config_(\d+)\.csv$", p)
+        if not m:
+            continue
+        side = None
+        with open(p) as f:
+            for line in f:
+                if line.startswith("# box_side"):
+                    side = float(line.split("=")[1])
+                elif line.startswith("cruiser"):
+                    c = line.split(",")
+                    out.append((int(m.group(1)), float(c[4]), float(c[5]), side))
+                    break
+    return out
+
+def failures(d):
+    fs = []
+    for p in sorted(glob.glob(f"{d}/prepared/*.failed.txt")) + sorted(glob.glob(f"{d}/runs/*/failed.txt")):
+        with open(p) as f:
+            fs.append((os.path.relpath(p, d), f.read().strip()))
+    return fs
+
 out = []
-for name, R in scenes.items():
+for name, d in zip(["horizontal", "upward", "downward"], sys.argv[1:4]):
+    if not os.path.exists(f"{d}/summary.csv"):
+        out.append(f"### {name}: no results in {d}\n")
+        continue
+    R = rows(d)
+    if not R:
+        out.append(f"### {name}: no ejection rows in {d}\n")
+        continue
     nmax = max(r["ejection"] for r in R)
     deltas = sorted({r["delta"] for r in R})
     configs = sorted({r["configuration"] for r in R})
@@ -25,21 +59,41 @@ for name, R in scenes.items():
     frac_fwd = sum(1 for r in R if r["step_displacement"] > 0) / len(R)
     frac_iii_back = sum(1 for r in ph2 if r["gained_iii"] < 0) / max(1, len(ph2))
     order_ok = all(r["phase_i_end"] <= r["phase_ii_end"] for r in R)
+    nconv = sum(1 for r in R if r["converged"] != "true")
     out.append(f"### {name}: {len(configs)} configurations, N = 1..{int(nmax)}, {len(R)} ejections")
     out.append(f"- phase II gives the largest displacement gain in {frac_ii:.0%} of ejections with n > 0; phase III loses ground in {frac_iii_back:.0%}; phase I ends before phase II in every ejection: {order_ok}")
-    out.append(f"- a single ejection moves the cruiser forward in {frac_fwd:.0%} of ejections")
+    out.append(f"- a single ejection moves the cruiser forward in {frac_fwd:.0%} of ejections; relaxations that hit the time limit: {nconv}")
+    cr = settled_cruisers(d)
+    if cr:
+        sx, sy = START[name]
+        sink = [sy * side - y for (_, _, y, side) in cr]
+        gap = [y - (-0.5 * side) - 0.1 * side for (_, _, y, side) in cr]
+        out.append(f"- the cruiser sank {st.mean(sink):.1f} d_s on average (range {min(sink):.1f}-{max(sink):.1f}) while the packing settled ({len(cr)} prepared configurations); its edge ended {min(gap):.1f}-{max(gap):.1f} d_s above the floor")
+    fs = failures(d)
+    if fs:
+        out.append(f"- **{len(fs)} failed** preparations or runs:")
+        for p, why in fs:
+            out.append(f"  - `{p}`: {why.split(': ')[-2] if ': ' in why else why}")
     out.append("")
-    out.append("| delta | D(N=%d) mean | spread (std over configs) | mean n per ejection | mean peak speed along e | D per ejected particle |" % nmax)
-    out.append("|---|---|---|---|---|---|")
-    for d in deltas:
-        last = [r["displacement"] for r in R if r["delta"] == d and r["ejection"] == nmax]
-        n = [r["ejected"] for r in R if r["delta"] == d]
-        pk = [r["peak_velocity"] for r in R if r["delta"] == d]
+    out.append("| delta | runs | D(N=%d) mean | std over configs | std error | mean n per ejection | mean peak speed along e | D per ejected particle |" % nmax)
+    out.append("|---|---|---|---|---|---|---|---|")
+    means = {}
+    for dl in deltas:
+        last = [r["displacement"] for r in R if r["delta"] == dl and r["ejection"] == nmax]
+        n = [r["ejected"] for r in R if r["delta"] == dl]
+        pk = [r["peak_velocity"] for r in R if r["delta"] == dl]
         m, s = ms(last)
-        eff = m / (sum(n) / len(configs)) if sum(n) else float("nan")
-        out.append(f"| {d} | {m:.3f} | {s:.3f} | {st.mean(n):.2f} | {st.mean(pk):.4f} | {eff:.3f} |")
-    means = [st.mean([r["displacement"] for r in R if r["delta"] == d and r["ejection"] == nmax]) for d in deltas]
+        se = s / math.sqrt(len(last)) if last else float("nan")
+        means[dl] = (m, se)
+        runs = len({r["configuration"] for r in R if r["delta"] == dl})
+        eff = m / (sum(n) / runs) if sum(n) else float("nan")
+        out.append(f"| {dl} | {len(last)} | {m:.3f} | {s:.3f} | {se:.3f} | {st.mean(n):.2f} | {st.mean(pk):.4f} | {eff:.3f} |")
+    mv = [v[0] for v in means.values()]
     out.append("")
-    out.append(f"- separation of the delta curves at N = {int(nmax)}: max - min of the means = {max(means) - min(means):.3f} d_s ({(max(means) - min(means)) / st.mean(means):.0%} of their mean)")
+    out.append(f"- separation of the delta curves at N = {int(nmax)}: max - min of the means = {max(mv) - min(mv):.3f} d_s ({(max(mv) - min(mv)) / st.mean(mv):.0%} of their mean)")
+    if 0.5 in means and 3.5 in means:
+        (a, sa), (b, sb) = means[0.5], means[3.5]
+        z = (a - b) / math.hypot(sa, sb) if math.hypot(sa, sb) > 0 else float("nan")
+        out.append(f"- D(N={int(nmax)}) for delta 0.5 minus delta 3.5: {a - b:+.3f} d_s, {z:+.1f} standard errors")
     out.append("")
 print("\n".join(out))
