@@ -12,6 +12,20 @@
 //!
 //! This is LAMMPS's `tangential linear_history` convention, so the cross-check can
 //! compare like with like.
+//!
+//! Two details differ from LAMMPS (29 Sep 2021, `pair granular`, `fix wall/gran
+//! granular`); [`Convention::Lammps`] adopts LAMMPS's instead (for the
+//! cross-check, see validation/lammps/README.md):
+//! - lever arms: ours are the centre-to-contact distances for both the contact
+//!   velocity and the torque (`d_i/2 - delta/2` in a pair, `h` at a wall, the image
+//!   disc's contact point), so a sticking contact does no work; LAMMPS takes the
+//!   radius `d_i/2` for the velocity, and for the torque `d_i/2 - delta/2` in a pair
+//!   but `d_i/2` at a wall;
+//! - an evaluation that does not advance the history (the force at a state, e.g.
+//!   the first one of a run, or after restoring a friction state): ours rotates and
+//!   accumulates as a step would, without storing; LAMMPS (its `setup`) uses the
+//!   stored history as it is, and gives no tangential force at all when the stored
+//!   history is zero and the dashpot alone exceeds the cap.
 
 use serde::{Deserialize, Serialize};
 
@@ -107,6 +121,61 @@ pub fn cundall_strack(
     Tangential { f, xi: x, sliding }
 }
 
+/// The tangential force from the stored history `xi` without advancing it (no
+/// rotation, no accumulation): LAMMPS's `setup` evaluation, used by
+/// [`Convention::Lammps`] for a force at a state. `F_t = -k_t xi - gamma_t v_t`,
+/// capped at `mu |F_n|` with the spring rescaled as in [`cundall_strack`]; a zero
+/// history over the cap gives no force (LAMMPS's `shrmag == 0` branch).
+#[inline]
+pub fn stored_history_force(
+    xi: [f64; 2],
+    c: &NormalContact,
+    v_t: [f64; 2],
+    p: &FrictionParams,
+) -> Tangential {
+    let k_t = p.kt_ratio * c.k_n;
+    let g_t = p.gt_ratio * c.gamma_n;
+    let mut x = xi;
+    let mut f = [-k_t * x[0] - g_t * v_t[0], -k_t * x[1] - g_t * v_t[1]];
+    let fm = (f[0] * f[0] + f[1] * f[1]).sqrt();
+    let cap = p.mu * c.f_n.abs();
+    let sliding = fm > cap;
+    if sliding {
+        if x[0] == 0.0 && x[1] == 0.0 {
+            f = [0.0; 2];
+        } else {
+            let s = cap / fm;
+            f = [f[0] * s, f[1] * s];
+            if k_t > 0.0 {
+                x = [-(f[0] + g_t * v_t[0]) / k_t, -(f[1] + g_t * v_t[1]) / k_t];
+            }
+        }
+    }
+    Tangential { f, xi: x, sliding }
+}
+
+/// Contacts of one kind at the last advancing evaluation.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ContactCount {
+    /// Touching contacts.
+    pub touching: usize,
+    /// Of those, contacts at the Coulomb cap.
+    pub sliding: usize,
+}
+
+/// [`ContactCount`] per pair type.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ContactCounts {
+    /// Particle-particle.
+    pub pair: ContactCount,
+    /// Particle-box wall.
+    pub wall: ContactCount,
+    /// Particle-cruiser body.
+    pub cruiser: ContactCount,
+    /// Particle-notch wall.
+    pub notch: ContactCount,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -181,11 +250,48 @@ mod tests {
     }
 
     #[test]
+    fn stored_history_force_neither_rotates_nor_accumulates() {
+        let c = NormalContact {
+            n: [1.0, 0.0],
+            k_n: 1.0,
+            gamma_n: 0.5,
+            f_n: 1.0,
+        };
+        let kt = 2.0 / 7.0;
+        let t = stored_history_force([0.1, 0.2], &c, [0.0, 0.1], &P);
+        assert!(!t.sliding);
+        assert_eq!(t.xi, [0.1, 0.2]);
+        assert!((t.f[1] - (-kt * 0.2 - 0.25 * 0.1)).abs() < 1e-15);
+        assert!((t.f[0] - (-kt * 0.1)).abs() < 1e-15);
+        // Over the cap: rescaled as in a step; a zero history gives nothing.
+        let t = stored_history_force([0.0, 10.0], &c, [0.0, 0.0], &P);
+        assert!(t.sliding && (t.f[1] + 0.5).abs() < 1e-15);
+        let t = stored_history_force([0.0, 0.0], &c, [0.0, 10.0], &P);
+        assert!(t.sliding && t.f == [0.0, 0.0]);
+    }
+
+    #[test]
     fn frictionless_gives_nothing() {
         let p = FrictionParams { mu: 0.0, ..P };
         let t = cs([0.0, 0.1], [1.0, 0.0], [0.0, 1.0], 1.0, 0.5, 1.0, 0.01, &p);
         assert_eq!(t.f, [0.0, 0.0]);
     }
+}
+
+/// Conventions of the tangential law where ours and LAMMPS's differ (see the module
+/// doc). TOML: `[model.friction] convention = "contact"` (default) or `"lammps"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Convention {
+    /// Ours: contact-point lever arms for velocity and torque; a non-advancing
+    /// evaluation rotates and accumulates the history as a step would.
+    #[default]
+    Contact,
+    /// LAMMPS 29 Sep 2021: radius lever arm for the contact velocity, contact
+    /// distance (pair, cruiser body) or radius (wall) for the torque; a
+    /// non-advancing evaluation uses the stored history as it is (a zero history
+    /// over the cap gives no force). The notch, which LAMMPS lacks, keeps ours.
+    Lammps,
 }
 
 /// Friction parameters per pair type. All `mu = 0` (the default) is the paper's
@@ -202,6 +308,9 @@ pub struct FrictionModel {
     pub cruiser: FrictionParams,
     /// Particle-notch wall contacts.
     pub notch: FrictionParams,
+    /// Lever-arm and evaluation conventions (ours by default; LAMMPS's for the
+    /// cross-check).
+    pub convention: Convention,
     /// Let the cruiser rotate (its notch, pocket and shift turn with it). Set from
     /// the scenario's `cruiser.rotates`.
     #[serde(skip)]
@@ -227,6 +336,7 @@ impl FrictionModel {
             wall: p,
             cruiser: p,
             notch: p,
+            convention: Convention::Contact,
             cruiser_rotates: false,
         }
     }
@@ -298,6 +408,9 @@ pub struct FrictionState {
     cruiser: History,
     /// Tangential spring energy `sum k_t |xi|^2 / 2` at the last evaluation.
     pub spring_energy: f64,
+    /// Touching and sliding contacts at the last advancing evaluation (the last
+    /// step's force pass).
+    pub counts: ContactCounts,
 }
 
 impl FrictionState {
@@ -393,18 +506,27 @@ impl FrictionState {
         self.cruiser_torque = 0.0;
         let mut energy = 0.0;
         let model = self.model;
+        let lammps = model.convention == Convention::Lammps;
         let omega = &self.omega;
         let torque = &mut self.torque;
+        let mut counts = ContactCounts::default();
         // Apply one tangential evaluation: returns the force on i.
         let mut apply = |hist: &mut [f64; 2],
                          c: NormalContact,
                          v_t: [f64; 2],
-                         fp: &FrictionParams|
+                         fp: &FrictionParams,
+                         count: &mut ContactCount|
          -> [f64; 2] {
-            let t = cundall_strack(*hist, &c, v_t, dt, fp);
+            let t = if advance || !lammps {
+                cundall_strack(*hist, &c, v_t, dt, fp)
+            } else {
+                stored_history_force(*hist, &c, v_t, fp)
+            };
             energy += 0.5 * fp.kt_ratio * c.k_n * (t.xi[0] * t.xi[0] + t.xi[1] * t.xi[1]);
             if advance {
                 *hist = t.xi;
+                count.touching += 1;
+                count.sliding += usize::from(t.sliding);
             }
             t.f
         };
@@ -430,9 +552,16 @@ impl FrictionState {
                 } else {
                     [1.0, 0.0]
                 };
+                // Torque arms: centre to contact. Velocity arms: the same, or
+                // LAMMPS's radii.
                 let (ai, aj) = (0.5 * d[i] - 0.5 * delta, 0.5 * d[j] - 0.5 * delta);
+                let (vi, vj) = if lammps {
+                    (0.5 * d[i], 0.5 * d[j])
+                } else {
+                    (ai, aj)
+                };
                 let t_hat = [-n[1], n[0]];
-                let w = ai * omega[i] + aj * omega[j];
+                let w = vi * omega[i] + vj * omega[j];
                 let v = [vx[i] - vx[j] - w * t_hat[0], vy[i] - vy[j] - w * t_hat[1]];
                 let (v_t, vn) = tangential(v, n);
                 let k_n = ctx.eps / (dij * dij);
@@ -447,6 +576,7 @@ impl FrictionState {
                     },
                     v_t,
                     &model.pair,
+                    &mut counts.pair,
                 );
                 fx[i] += f[0];
                 fy[i] += f[1];
@@ -468,7 +598,9 @@ impl FrictionState {
                     continue;
                 }
                 let n = wall.inward_normal();
-                let a = h.max(0.0);
+                // Lever arm (velocity and torque): centre to the wall, or LAMMPS's
+                // radius.
+                let a = if lammps { 0.5 * d[i] } else { h.max(0.0) };
                 let t_hat = [-n[1], n[0]];
                 let v = [
                     vx[i] - a * omega[i] * t_hat[0],
@@ -487,6 +619,7 @@ impl FrictionState {
                     },
                     v_t,
                     &model.wall,
+                    &mut counts.wall,
                 );
                 fx[i] += f[0];
                 fy[i] += f[1];
@@ -518,8 +651,13 @@ impl FrictionState {
                             [-c.heading[0], -c.heading[1]]
                         };
                         let (ai, ac) = (0.5 * d[i] - 0.5 * delta, c.radius - 0.5 * delta);
+                        let (vi, vc) = if lammps {
+                            (0.5 * d[i], c.radius)
+                        } else {
+                            (ai, ac)
+                        };
                         let t_hat = [-n[1], n[0]];
-                        let w = ai * omega[i] + ac * wc;
+                        let w = vi * omega[i] + vc * wc;
                         let v = [
                             vx[i] - c.vel[0] - w * t_hat[0],
                             vy[i] - c.vel[1] - w * t_hat[1],
@@ -536,6 +674,7 @@ impl FrictionState {
                             },
                             v_t,
                             &model.cruiser,
+                            &mut counts.cruiser,
                         );
                         fx[i] += f[0];
                         fy[i] += f[1];
@@ -581,6 +720,7 @@ impl FrictionState {
                             },
                             v_t,
                             &model.notch,
+                            &mut counts.notch,
                         );
                         fx[i] += f[0];
                         fy[i] += f[1];
@@ -593,6 +733,9 @@ impl FrictionState {
             }
         }
         self.spring_energy = energy;
+        if advance {
+            self.counts = counts;
+        }
     }
 
     /// Rotational kinetic energy of particles and cruiser.

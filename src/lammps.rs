@@ -54,6 +54,7 @@ use crate::cruiser::Cruiser;
 use crate::detection::native::VerletList;
 use crate::detection::{BruteForce, Detector};
 use crate::forces::{accumulate, Breakdown, Candidates, Energies, LawContext};
+use crate::friction::{ContactCounts, Convention};
 use crate::params::ModelParams;
 use crate::simulation::{BlowUp, Simulation};
 use crate::system::System;
@@ -157,6 +158,10 @@ pub struct Export {
     pub ids: Vec<u64>,
     /// The cruiser had a notch, exported as a plain disc.
     pub notch_dropped: bool,
+    /// The model is frictional but uses our lever-arm convention
+    /// ([`Convention::Contact`]), which LAMMPS cannot express: LAMMPS runs its
+    /// own, so the trajectories differ beyond round-off (see the README).
+    pub convention_differs: bool,
 }
 
 /// File names inside the run directory.
@@ -177,9 +182,21 @@ fn num(v: f64) -> String {
 }
 
 /// Write `sys` and `model` as a LAMMPS data file and input script that run
-/// `steps` steps, dumping on `schedule`.
+/// `steps` steps, dumping on `schedule`. Particles start without spin.
 pub fn export(
     sys: &System,
+    model: &ModelParams,
+    steps: u64,
+    schedule: DumpSchedule,
+) -> Result<Export, LammpsError> {
+    export_state(sys, None, model, steps, schedule)
+}
+
+/// As [`export`], with the particles' initial angular velocities `omega` (by
+/// storage index, as [`crate::friction::FrictionState::omega`]).
+pub fn export_state(
+    sys: &System,
+    omega: Option<&[f64]>,
     model: &ModelParams,
     steps: u64,
     schedule: DumpSchedule,
@@ -191,6 +208,17 @@ pub fn export(
     if p.is_empty() {
         return Err(LammpsError::Unsupported("no particles".into()));
     }
+    if let Some(w) = omega {
+        if w.len() != p.len() || w.iter().any(|v| !v.is_finite()) {
+            return Err(LammpsError::Unsupported(format!(
+                "{} angular velocities for {} particles (or not finite)",
+                w.len(),
+                p.len()
+            )));
+        }
+    }
+    let fr = &model.friction;
+    let friction = fr.is_on();
     // Types: one per distinct (diameter, mass), in ascending order.
     let mut keys: BTreeMap<(u64, u64), usize> = BTreeMap::new();
     for i in 0..p.len() {
@@ -268,7 +296,15 @@ pub fn export(
     }
     let _ = writeln!(data, "\nVelocities\n");
     for (k, &i) in order.iter().enumerate() {
-        let _ = writeln!(data, "{} {} {} 0 0 0 0", k + 1, num(p.vx[i]), num(p.vy[i]));
+        let w = omega.map_or(0.0, |w| w[i]);
+        let _ = writeln!(
+            data,
+            "{} {} {} 0 0 0 {}",
+            k + 1,
+            num(p.vx[i]),
+            num(p.vy[i]),
+            num(w)
+        );
     }
     if let Some(c) = &sys.cruiser {
         if c.fixed {
@@ -312,14 +348,25 @@ pub fn export(
             let dij = 0.5 * a.d + 0.5 * b.d;
             let k = eps / (dij * dij);
             // Particle-cruiser body: undamped (MODEL.md). Cruiser-cruiser: one atom.
-            let damp = if a.cruiser || b.cruiser {
-                0.0
+            let body = a.cruiser || b.cruiser;
+            let damp = if body { 0.0 } else { model.damping };
+            // Friction: `linear_history k_t x_gammat mu` with `k_t = kt_ratio k_n`
+            // absolute and `x_gammat = gt_ratio` relative to the normal damping
+            // prefactor (`gamma_t = x_gammat eta_n0` under `damping velocity`).
+            let fp = if body { fr.cruiser } else { fr.pair };
+            let tangential = if fp.mu > 0.0 {
+                format!(
+                    "linear_history {} {} {}",
+                    num(fp.kt_ratio * k),
+                    num(fp.gt_ratio),
+                    num(fp.mu)
+                )
             } else {
-                model.damping
+                "linear_nohistory 0.0 0.0".to_string()
             };
             let _ = writeln!(
                 s,
-                "pair_coeff {} {} hooke {} {} tangential linear_nohistory 0.0 0.0 damping velocity",
+                "pair_coeff {} {} hooke {} {} tangential {tangential} damping velocity",
                 i + 1,
                 j + 1,
                 num(k),
@@ -336,10 +383,22 @@ pub fn export(
         let t = t + 1;
         let k = 2.0 * model.eps_wall() / (ty.d * ty.d);
         let _ = writeln!(s, "group t{t} type {t}");
+        // Wall friction: `k_t = kt_ratio k` on the same (LAMMPS) overlap scale as
+        // the normal `k`: the tangential displacement is the same in both codes.
+        let tangential = if fr.wall.mu > 0.0 {
+            format!(
+                "linear_history {} {} {}",
+                num(fr.wall.kt_ratio * k),
+                num(fr.wall.gt_ratio),
+                num(fr.wall.mu)
+            )
+        } else {
+            "linear_nohistory 0.0 0.0".to_string()
+        };
         for plane in ["xplane", "yplane"] {
             let _ = writeln!(
                 s,
-                "fix wall_{t}_{plane} t{t} wall/gran granular hooke {} 0.0 tangential linear_nohistory 0.0 0.0 damping velocity {plane} {wlo} {whi}",
+                "fix wall_{t}_{plane} t{t} wall/gran granular hooke {} 0.0 tangential {tangential} damping velocity {plane} {wlo} {whi}",
                 num(k)
             );
         }
@@ -351,7 +410,15 @@ pub fn export(
             num(model.gravity)
         );
     }
-    let _ = writeln!(s, "fix nve all nve/sphere disc\nfix e2d all enforce2d");
+    if friction && sys.cruiser.is_some() && !fr.cruiser_rotates {
+        // A cruiser that does not turn: translation only (`fix nve` leaves omega 0).
+        let _ = writeln!(
+            s,
+            "group discs type 1:{n_ptypes}\ngroup body type {ntypes}\nfix nve discs nve/sphere disc\nfix nve_body body nve\nfix e2d all enforce2d"
+        );
+    } else {
+        let _ = writeln!(s, "fix nve all nve/sphere disc\nfix e2d all enforce2d");
+    }
     let _ = writeln!(s, "timestep {}", num(model.dt));
     let _ = writeln!(
         s,
@@ -362,14 +429,14 @@ pub fn export(
         DumpSchedule::Every(n) => {
             let _ = writeln!(
                 s,
-                "dump d all custom {} {DUMP_FILE} id x y vx vy fx fy\ndump_modify d format float %.17g sort id",
+                "dump d all custom {} {DUMP_FILE} id x y vx vy fx fy omegaz tqz\ndump_modify d format float %.17g sort id",
                 n.max(1)
             );
         }
         DumpSchedule::Log => {
             let _ = writeln!(
                 s,
-                "variable dstep equal logfreq(1,9,10)\ndump d all custom 1 {DUMP_FILE} id x y vx vy fx fy\ndump_modify d first yes every v_dstep format float %.17g sort id"
+                "variable dstep equal logfreq(1,9,10)\ndump d all custom 1 {DUMP_FILE} id x y vx vy fx fy omegaz tqz\ndump_modify d first yes every v_dstep format float %.17g sort id"
             );
         }
     }
@@ -380,6 +447,7 @@ pub fn export(
         types,
         ids,
         notch_dropped,
+        convention_differs: friction && fr.convention == Convention::Contact,
     })
 }
 
@@ -426,9 +494,13 @@ pub struct Frame {
     pub fx: Vec<f64>,
     /// Force y.
     pub fy: Vec<f64>,
+    /// Angular velocity (z), 0 in a dump without it.
+    pub omega: Vec<f64>,
+    /// Torque (z), 0 in a dump without it.
+    pub torque: Vec<f64>,
 }
 
-/// Read a `dump custom id x y vx vy fx fy` file.
+/// Read a `dump custom id x y vx vy fx fy [omegaz tqz]` file.
 pub fn parse_dump(text: &str) -> Result<Vec<Frame>, LammpsError> {
     let bad = |m: String| LammpsError::Parse(m);
     let mut frames = Vec::new();
@@ -445,6 +517,7 @@ pub fn parse_dump(text: &str) -> Result<Vec<Frame>, LammpsError> {
             .and_then(|s| s.trim().parse().ok())
             .ok_or_else(|| bad("bad timestep".into()))?;
         let mut n = 0usize;
+        let spin;
         loop {
             let l = lines
                 .next()
@@ -456,9 +529,14 @@ pub fn parse_dump(text: &str) -> Result<Vec<Frame>, LammpsError> {
                     .ok_or_else(|| bad("bad atom count".into()))?;
             } else if let Some(cols) = l.strip_prefix("ITEM: ATOMS") {
                 let cols: Vec<&str> = cols.split_whitespace().collect();
-                if cols != ["id", "x", "y", "vx", "vy", "fx", "fy"] {
+                let base = ["id", "x", "y", "vx", "vy", "fx", "fy"];
+                spin = if cols == base {
+                    false
+                } else if cols[..] == [&base[..], &["omegaz", "tqz"]].concat()[..] {
+                    true
+                } else {
                     return Err(bad(format!("unexpected columns {cols:?}")));
-                }
+                };
                 break;
             }
         }
@@ -470,6 +548,8 @@ pub fn parse_dump(text: &str) -> Result<Vec<Frame>, LammpsError> {
             vy: vec![f64::NAN; n],
             fx: vec![f64::NAN; n],
             fy: vec![f64::NAN; n],
+            omega: vec![0.0; n],
+            torque: vec![0.0; n],
         };
         for _ in 0..n {
             let l = lines
@@ -483,8 +563,8 @@ pub fn parse_dump(text: &str) -> Result<Vec<Frame>, LammpsError> {
             if id == 0 || id > n {
                 return Err(bad(format!("atom id {id} out of 1..={n}")));
             }
-            let mut v = [0.0; 6];
-            for slot in &mut v {
+            let mut v = [0.0; 8];
+            for slot in &mut v[..if spin { 8 } else { 6 }] {
                 *slot = it
                     .next()
                     .and_then(|s| s.parse().ok())
@@ -493,6 +573,7 @@ pub fn parse_dump(text: &str) -> Result<Vec<Frame>, LammpsError> {
             let k = id - 1;
             (f.x[k], f.y[k], f.vx[k], f.vy[k], f.fx[k], f.fy[k]) =
                 (v[0], v[1], v[2], v[3], v[4], v[5]);
+            (f.omega[k], f.torque[k]) = (v[6], v[7]);
         }
         frames.push(f);
     }
@@ -543,8 +624,20 @@ pub fn run(
     steps: u64,
     schedule: DumpSchedule,
 ) -> Result<LammpsRun, LammpsError> {
+    run_state(sys, None, model, steps, schedule)
+}
+
+/// As [`run`], with the particles' initial angular velocities (see
+/// [`export_state`]).
+pub fn run_state(
+    sys: &System,
+    omega: Option<&[f64]>,
+    model: &ModelParams,
+    steps: u64,
+    schedule: DumpSchedule,
+) -> Result<LammpsRun, LammpsError> {
     let lmp = find_lmp()?;
-    let export = export(sys, model, steps, schedule)?;
+    let export = export_state(sys, omega, model, steps, schedule)?;
     let dir = unique_dir();
     let io = |dir: &Path| {
         let d = dir.to_path_buf();
@@ -720,11 +813,16 @@ pub struct CompareRow {
     pub max_dx: f64,
     /// Largest particle velocity difference.
     pub max_dv: f64,
+    /// Largest particle angular velocity difference (0 when frictionless).
+    pub max_dw: f64,
     /// Cruiser position difference (0 without a cruiser).
     pub cruiser_dx: f64,
     /// Our energy terms.
     pub ours: Energies,
-    /// Energy terms of the LAMMPS state (evaluated with our laws).
+    /// Energy terms of the LAMMPS state (evaluated with our laws). In a frictional
+    /// comparison the kinetic energy includes the dumped spins' (`I = m d^2 / 8`),
+    /// but the tangential spring energy is missing (LAMMPS's contact histories are
+    /// not dumped), while ours includes it.
     pub lammps: Energies,
     /// Whether the notch could act on some particle in our state at this step.
     pub notch_active: bool,
@@ -741,6 +839,13 @@ pub struct Comparison {
     pub notch_dropped: bool,
     /// Time step.
     pub dt: f64,
+    /// Our contact counts summed over every step (contact-steps; frictional
+    /// models only): how many touching contacts stuck and slid.
+    pub contact_steps: ContactCounts,
+    /// Steps in which at least one contact slid (frictional models only).
+    pub steps_with_sliding: u64,
+    /// See [`Export::convention_differs`].
+    pub convention_differs: bool,
 }
 
 /// Run our [`Simulation`] (native [`VerletList`] detector, skin 0.3) and LAMMPS
@@ -765,19 +870,59 @@ pub fn compare_with(
     steps: u64,
     schedule: DumpSchedule,
 ) -> Result<Comparison, LammpsError> {
-    let lr = run(sys, lammps_model, steps, schedule)?;
+    compare_state(sys, None, model, lammps_model, steps, schedule)
+}
+
+/// As [`compare_with`], from a state whose particles spin at `omega` (by storage
+/// index; needs a frictional `model`, else the spins are ignored by us).
+pub fn compare_state(
+    sys: &System,
+    omega: Option<&[f64]>,
+    model: &ModelParams,
+    lammps_model: &ModelParams,
+    steps: u64,
+    schedule: DumpSchedule,
+) -> Result<Comparison, LammpsError> {
+    let lr = run_state(sys, omega, lammps_model, steps, schedule)?;
     let initial_forces = force_agreement(&lr, sys, model, &lr.frames[0]);
     let mut sim = Simulation::new(sys.clone(), model.clone(), Box::new(VerletList::new(0.3)));
+    if let (Some(w), Some(f)) = (omega, &mut sim.friction) {
+        f.omega.copy_from_slice(w);
+        sim.refresh_forces();
+    }
     let order = sys.particles.order_by_id();
     let mut rows = Vec::with_capacity(lr.frames.len());
+    let mut contact_steps = ContactCounts::default();
+    let mut steps_with_sliding = 0;
     for f in &lr.frames {
-        sim.run(f.step - sim.steps)?;
+        if sim.friction.is_some() {
+            while sim.steps < f.step {
+                sim.run(1)?;
+                let c = sim.friction.as_ref().map(|s| s.counts).unwrap_or_default();
+                let mut slid = false;
+                for (sum, one) in [
+                    (&mut contact_steps.pair, c.pair),
+                    (&mut contact_steps.wall, c.wall),
+                    (&mut contact_steps.cruiser, c.cruiser),
+                    (&mut contact_steps.notch, c.notch),
+                ] {
+                    sum.touching += one.touching;
+                    sum.sliding += one.sliding;
+                    slid |= one.sliding > 0;
+                }
+                steps_with_sliding += u64::from(slid);
+            }
+        } else {
+            sim.run(f.step - sim.steps)?;
+        }
         let s = &sim.sys;
         let p = &s.particles;
-        let (mut max_dx, mut max_dv): (f64, f64) = (0.0, 0.0);
+        let (mut max_dx, mut max_dv, mut max_dw): (f64, f64, f64) = (0.0, 0.0, 0.0);
+        let spin = sim.friction.as_ref().map(|s| &s.omega);
         for (k, &i) in order.iter().enumerate() {
             max_dx = max_dx.max((p.x[i] - f.x[k]).hypot(p.y[i] - f.y[k]));
             max_dv = max_dv.max((p.vx[i] - f.vx[k]).hypot(p.vy[i] - f.vy[k]));
+            max_dw = max_dw.max((spin.map_or(0.0, |w| w[i]) - f.omega[k]).abs());
         }
         let n = order.len();
         let cruiser_dx = s
@@ -786,12 +931,23 @@ pub fn compare_with(
             .map_or(0.0, |c| (c.pos[0] - f.x[n]).hypot(c.pos[1] - f.y[n]));
         let notch_active = notch_would_matter(s);
         let ours = sim.energies();
-        let lammps = our_energies(&lr.state_at(sys, f), model);
+        let mut lammps = our_energies(&lr.state_at(sys, f), model);
+        if sim.friction.is_some() {
+            lammps.kinetic += order
+                .iter()
+                .enumerate()
+                .map(|(k, &i)| {
+                    let q = &sys.particles;
+                    q.m[i] * q.d[i] * q.d[i] / 16.0 * f.omega[k] * f.omega[k]
+                })
+                .sum::<f64>();
+        }
         rows.push(CompareRow {
             step: f.step,
             time: f.step as f64 * model.dt,
             max_dx,
             max_dv,
+            max_dw,
             cruiser_dx,
             ours,
             lammps,
@@ -803,6 +959,9 @@ pub fn compare_with(
         initial_forces,
         notch_dropped: lr.export.notch_dropped,
         dt: model.dt,
+        contact_steps,
+        steps_with_sliding,
+        convention_differs: lr.export.convention_differs,
     })
 }
 
