@@ -759,9 +759,15 @@ pub struct ForceAgreement {
     pub max_force: f64,
     /// Difference of the total force on the cruiser, if any.
     pub cruiser_abs: f64,
+    /// Largest particle torque difference (frictional comparisons; 0 otherwise).
+    pub torque_abs: f64,
+    /// Largest `|torque_ours|`.
+    pub max_torque: f64,
 }
 
-/// Compare LAMMPS's forces in `frame` with ours evaluated at the same positions.
+/// Compare LAMMPS's forces in `frame` with ours evaluated at the same positions
+/// (frictionless forces: a frictional force needs the contact histories, see
+/// [`compare_state`] for step 0).
 pub fn force_agreement(
     run: &LammpsRun,
     base: &System,
@@ -771,19 +777,40 @@ pub fn force_agreement(
     let s = run.state_at(base, frame);
     let b = our_breakdown(&s, model);
     let order = s.particles.order_by_id();
+    agreement(
+        &order,
+        &|i| b.total(i),
+        None,
+        s.cruiser.as_ref().map(|_| b.cruiser_force),
+        frame,
+    )
+}
+
+/// Force (and torque) agreement of our per-particle values with `frame`.
+fn agreement(
+    order: &[usize],
+    force: &dyn Fn(usize) -> [f64; 2],
+    torque: Option<&[f64]>,
+    cruiser: Option<[f64; 2]>,
+    frame: &Frame,
+) -> ForceAgreement {
     let mut max_force: f64 = 0.0;
+    let (mut torque_abs, mut max_torque): (f64, f64) = (0.0, 0.0);
     let mut diffs = Vec::with_capacity(order.len());
     for (k, &i) in order.iter().enumerate() {
-        let f = b.total(i);
+        let f = force(i);
         let m = f[0].hypot(f[1]);
         let d = (frame.fx[k] - f[0]).hypot(frame.fy[k] - f[1]);
         max_force = max_force.max(m);
         diffs.push((d, m));
+        if let Some(t) = torque {
+            torque_abs = torque_abs.max((frame.torque[k] - t[i]).abs());
+            max_torque = max_torque.max(t[i].abs());
+        }
     }
     let mut cruiser_abs = 0.0;
-    if s.cruiser.is_some() {
+    if let Some(f) = cruiser {
         let n = order.len();
-        let f = b.cruiser_force;
         max_force = max_force.max(f[0].hypot(f[1]));
         cruiser_abs = (frame.fx[n] - f[0]).hypot(frame.fy[n] - f[1]);
     }
@@ -799,6 +826,8 @@ pub fn force_agreement(
         max_rel,
         max_force,
         cruiser_abs,
+        torque_abs,
+        max_torque,
     }
 }
 
@@ -844,7 +873,8 @@ pub struct Comparison {
     pub contact_steps: ContactCounts,
     /// Steps in which at least one contact slid (frictional models only).
     pub steps_with_sliding: u64,
-    /// See [`Export::convention_differs`].
+    /// Our model is frictional in our own convention, which LAMMPS cannot
+    /// express (see [`Export::convention_differs`]): agreement is not expected.
     pub convention_differs: bool,
 }
 
@@ -884,13 +914,27 @@ pub fn compare_state(
     schedule: DumpSchedule,
 ) -> Result<Comparison, LammpsError> {
     let lr = run_state(sys, omega, lammps_model, steps, schedule)?;
-    let initial_forces = force_agreement(&lr, sys, model, &lr.frames[0]);
     let mut sim = Simulation::new(sys.clone(), model.clone(), Box::new(VerletList::new(0.3)));
     if let (Some(w), Some(f)) = (omega, &mut sim.friction) {
         f.omega.copy_from_slice(w);
         sim.refresh_forces();
     }
     let order = sys.particles.order_by_id();
+    // Step 0: frictionless, our force breakdown at LAMMPS's positions; frictional,
+    // the simulation's own first forces and torques (every history is zero in both).
+    let initial_forces = match &sim.friction {
+        None => force_agreement(&lr, sys, model, &lr.frames[0]),
+        Some(fs) => {
+            let p = &sim.sys.particles;
+            agreement(
+                &order,
+                &|i| [p.fx[i], p.fy[i]],
+                Some(&fs.torque),
+                sim.sys.cruiser.as_ref().map(|c| c.force),
+                &lr.frames[0],
+            )
+        }
+    };
     let mut rows = Vec::with_capacity(lr.frames.len());
     let mut contact_steps = ContactCounts::default();
     let mut steps_with_sliding = 0;
@@ -961,7 +1005,8 @@ pub fn compare_state(
         dt: model.dt,
         contact_steps,
         steps_with_sliding,
-        convention_differs: lr.export.convention_differs,
+        convention_differs: model.friction.is_on()
+            && model.friction.convention == Convention::Contact,
     })
 }
 
