@@ -30,7 +30,7 @@
 //! Frames are streamed through a `BufWriter`: writing costs a formatted line per
 //! atom per frame and no allocation per frame. [`read_frames`] parses any LAMMPS
 //! text dump (any columns); `crate::lammps::parse_dump` only reads the fixed
-//! `id x y vx vy fx fy` columns of the LAMMPS cross-check, so it is not reused here.
+//! `id x y vx vy fx fy [omegaz tqz]` columns of the LAMMPS cross-check, so it is not reused here.
 
 use crate::system::System;
 use std::fs::File;

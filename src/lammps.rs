@@ -30,8 +30,24 @@
 //!   half-step velocities as ours;
 //! - neighbours: `neighbor 0.3 bin`, `neigh_modify delay 0 every 1 check yes` (a
 //!   rebuild as soon as any atom has moved half the skin: no contact is missed);
-//! - output: `dump custom ... id x y vx vy fx fy`, `format float %.17g`,
-//!   `sort id`: positions read back bit for bit.
+//! - output: `dump custom ... id x y vx vy fx fy omegaz tqz`, `format float %.17g`,
+//!   `sort id`: positions read back bit for bit;
+//! - friction ([`crate::friction`], when some `mu > 0`): `tangential linear_history
+//!   k_t x_gammat mu` on every pair coefficient and box wall, `k_t = kt_ratio k_n`
+//!   (LAMMPS wants it absolute, per type pair; at a wall on LAMMPS's overlap scale,
+//!   `kt_ratio 2 eps_W / d_i^2`, so the tangential displacement is the same),
+//!   `x_gammat = gt_ratio` (LAMMPS multiplies it by the normal damping prefactor,
+//!   which under `damping velocity` is `eta_n0 = b`: `gamma_t = gt_ratio b`, 0 at
+//!   walls and the cruiser body), `mu`; `linear_nohistory 0 0` where `mu = 0`.
+//!   Initial spins go to the data file's `Velocities` (`wz`); `nve/sphere disc` has
+//!   `I = m r^2 / 2 = m d^2 / 8` as ours; a cruiser that does not rotate is
+//!   integrated by `fix nve` (its omega stays 0). Both codes cap at `mu` times the
+//!   total normal force (spring plus dashpot, no `limit_damping`), both rotate the
+//!   history into the tangent plane keeping its length and rescale it on sliding.
+//!   LAMMPS's lever arms and first (`setup`) evaluation are not ours: our law
+//!   adopts them with `convention = "lammps"`
+//!   ([`crate::friction::Convention::Lammps`]); in our default convention the
+//!   trajectories differ beyond round-off ([`Export::convention_differs`]).
 //!
 //! Convention differences that remain (none acts in a well-posed scene):
 //! - a centre that crosses a box wall: LAMMPS's `wall/gran` takes `|h|` and pushes
@@ -846,6 +862,10 @@ pub struct CompareRow {
     pub max_dw: f64,
     /// Cruiser position difference (0 without a cruiser).
     pub cruiser_dx: f64,
+    /// Our cruiser's angular velocity (0 unless it rotates).
+    pub cruiser_omega: f64,
+    /// Cruiser angular velocity difference.
+    pub cruiser_dw: f64,
     /// Our energy terms.
     pub ours: Energies,
     /// Energy terms of the LAMMPS state (evaluated with our laws). In a frictional
@@ -973,6 +993,12 @@ pub fn compare_state(
             .cruiser
             .as_ref()
             .map_or(0.0, |c| (c.pos[0] - f.x[n]).hypot(c.pos[1] - f.y[n]));
+        let cruiser_omega = sim.friction.as_ref().map_or(0.0, |s| s.cruiser_omega);
+        let cruiser_dw = if s.cruiser.is_some() {
+            (cruiser_omega - f.omega[n]).abs()
+        } else {
+            0.0
+        };
         let notch_active = notch_would_matter(s);
         let ours = sim.energies();
         let mut lammps = our_energies(&lr.state_at(sys, f), model);
@@ -993,6 +1019,8 @@ pub fn compare_state(
             max_dv,
             max_dw,
             cruiser_dx,
+            cruiser_omega,
+            cruiser_dw,
             ours,
             lammps,
             notch_active,

@@ -28,10 +28,13 @@ const STEPS: u64 = 2000;
 /// at their defaults (`kt_ratio = 2/7`, `gt_ratio = 1/2`), gravity on, in the
 /// given convention.
 fn frictional(convention: Convention) -> ModelParams {
-    let mut model = ModelParams::default();
-    model.friction = FrictionModel::uniform(0.5);
-    model.friction.convention = convention;
-    model
+    ModelParams {
+        friction: FrictionModel {
+            convention,
+            ..FrictionModel::uniform(0.5)
+        },
+        ..Default::default()
+    }
 }
 
 /// 256 bidisperse discs on a jittered 16 x 16 lattice of pitch `a` with random
@@ -98,7 +101,10 @@ fn frictional_trajectory_matches_lammps_to_roundoff_growth() {
         assert!(!c.convention_differs);
         let f = c.initial_forces;
         assert!(f.rel_to_max <= 1e-12, "{name}: {f:?}");
-        assert!(f.torque_abs <= 1e-12 * f.max_force.max(1e-300), "{name}: {f:?}");
+        assert!(
+            f.torque_abs <= 1e-12 * f.max_force.max(1e-300),
+            "{name}: {f:?}"
+        );
         for (what, get) in [
             ("dx", (|r| r.max_dx) as fn(&lammps::CompareRow) -> f64),
             ("dv", |r| r.max_dv),
@@ -106,11 +112,15 @@ fn frictional_trajectory_matches_lammps_to_roundoff_growth() {
         ] {
             let (early, late) = (max_until(&c, 100, get), max_until(&c, STEPS, get));
             assert!(early < 1e-12, "{name}: max |{what}| to step 100: {early:e}");
-            assert!(late < 1e-9, "{name}: max |{what}| to step {STEPS}: {late:e}");
+            assert!(
+                late < 1e-9,
+                "{name}: max |{what}| to step {STEPS}: {late:e}"
+            );
         }
-        // The spins are not trivially equal: they are of order 0.1 and change.
-        let last = c.rows.last().unwrap();
-        assert!(last.lammps.kinetic > 0.0);
+        if a < 1.5 {
+            // Dense: friction acts from step 0 (torques of the first forces).
+            assert!(f.max_torque > 1e-3, "{name}: {f:?}");
+        }
         // Both regimes of the tangential law are exercised, at pairs and walls.
         let cs = c.contact_steps;
         for (kind, n) in [("pair", cs.pair), ("wall", cs.wall)] {
@@ -218,4 +228,48 @@ fn export_writes_friction_coefficients() {
     let e = lammps::export(&sys, &ModelParams::default(), 10, DumpSchedule::Every(5)).unwrap();
     assert!(!e.input.contains("linear_history"));
     assert!(!e.convention_differs);
+}
+
+/// The cruiser body (a plain disc for LAMMPS, its notch out of reach) with
+/// friction `mu = 0.5` on its contacts too, held without rotation (`fix nve` in
+/// LAMMPS) and free to rotate (`nve/sphere disc`, `I = m_C R^2 / 2`): the
+/// particles and the cruiser agree with LAMMPS to round-off.
+#[test]
+fn frictional_cruiser_body_matches_lammps() {
+    use cruiser::validation::lammps_check::with_cruiser;
+    for rotates in [false, true] {
+        let mut model = frictional(Convention::Lammps);
+        model.friction.cruiser_rotates = rotates;
+        let sys = with_cruiser(lattice(26, 1.2, 0.05, 0.05, 2), 4.0);
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let omega: Vec<f64> = (0..sys.particles.len())
+            .map(|_| 0.1 * rng.random_range(-1.0..1.0))
+            .collect();
+        let e =
+            lammps::export_state(&sys, Some(&omega), &model, 10, DumpSchedule::Every(5)).unwrap();
+        assert_eq!(e.input.contains("fix nve_body body nve"), !rotates);
+        let c = compare(&sys, &omega, &model, &model, DumpSchedule::Log);
+        println!("cruiser rotates: {rotates}");
+        print_rows(&c);
+        assert!(c.notch_dropped);
+        assert!(c
+            .rows
+            .iter()
+            .all(|r| !r.notch_active && r.ours.notch == 0.0));
+        let body = c.contact_steps.cruiser;
+        assert!(body.touching >= 1000 && body.sliding >= 10, "{body:?}");
+        let cdx = c.rows.iter().map(|r| r.cruiser_dx).fold(0.0, f64::max);
+        let cdw = c.rows.iter().map(|r| r.cruiser_dw).fold(0.0, f64::max);
+        let spin = c.rows.last().unwrap().cruiser_omega;
+        println!("cruiser max |dx| {cdx:e}, max |dw| {cdw:e}, final omega_C {spin:e}");
+        assert_eq!(spin != 0.0, rotates, "omega_C = {spin}");
+        for (what, v) in [
+            ("dx", c.max_dx_until(STEPS)),
+            ("dw", max_until(&c, STEPS, |r| r.max_dw)),
+            ("cruiser dx", cdx),
+            ("cruiser dw", cdw),
+        ] {
+            assert!(v < 1e-9, "rotates {rotates}: max |{what}| {v:e}");
+        }
+    }
 }
