@@ -271,6 +271,17 @@ mod tests {
     }
 
     #[test]
+    fn convention_is_read_from_toml_and_defaults_to_ours() {
+        let m: FrictionModel =
+            toml::from_str("convention = \"lammps\"\n[pair]\nmu = 0.5\n").unwrap();
+        assert_eq!(m.convention, Convention::Lammps);
+        assert_eq!(m.pair.mu, 0.5);
+        let m: FrictionModel = toml::from_str("[pair]\nmu = 0.5\n").unwrap();
+        assert_eq!(m.convention, Convention::Contact);
+        assert!(toml::from_str::<FrictionModel>("convention = \"other\"\n").is_err());
+    }
+
+    #[test]
     fn frictionless_gives_nothing() {
         let p = FrictionParams { mu: 0.0, ..P };
         let t = cs([0.0, 0.1], [1.0, 0.0], [0.0, 1.0], 1.0, 0.5, 1.0, 0.01, &p);
