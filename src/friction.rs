@@ -18,9 +18,11 @@
 //! cross-check, see validation/lammps/README.md):
 //! - lever arms: ours are the centre-to-contact distances for both the contact
 //!   velocity and the torque (`d_i/2 - delta/2` in a pair, `h` at a wall, the image
-//!   disc's contact point), so a sticking contact does no work; LAMMPS takes the
-//!   radius `d_i/2` for the velocity, and for the torque `d_i/2 - delta/2` in a pair
-//!   but `d_i/2` at a wall;
+//!   disc's contact point), so the power of the tangential force and its torques
+//!   is exactly `F_t . v_t`, what the spring stores and the dashpot and sliding
+//!   dissipate; LAMMPS takes the radius `d_i/2` for the velocity, and for the
+//!   torque `d_i/2 - delta/2` in a pair (so that balance holds only to
+//!   `O(delta / d)`) but `d_i/2` at a wall;
 //! - an evaluation that does not advance the history (the force at a state, e.g.
 //!   the first one of a run, or after restoring a friction state): ours rotates and
 //!   accumulates as a step would, without storing; LAMMPS (its `setup`) uses the
