@@ -24,10 +24,15 @@
 //!   torque `d_i/2 - delta/2` in a pair (so that balance holds only to
 //!   `O(delta / d)`) but `d_i/2` at a wall;
 //! - an evaluation that does not advance the history (the force at a state, e.g.
-//!   the first one of a run, or after restoring a friction state): ours rotates and
-//!   accumulates as a step would, without storing; LAMMPS (its `setup`) uses the
-//!   stored history as it is, and gives no tangential force at all when the stored
-//!   history is zero and the dashpot alone exceeds the cap.
+//!   the first one of a run, or after restoring a friction state): both use the
+//!   stored history as it is, so a restored state gets the force the uninterrupted
+//!   run had; but where the stored history is zero and the dashpot alone exceeds
+//!   the cap, LAMMPS (its `setup`) gives no tangential force at all, ours the
+//!   capped dashpot force.
+//!
+//! (Until 2026-12-13 our non-advancing evaluation rotated and accumulated the
+//! history as a step would, which gave a restored state a force off by about
+//! `k_t v_t dt` per contact; frictionless results never depended on it.)
 
 use serde::{Deserialize, Serialize};
 
@@ -134,6 +139,7 @@ pub fn stored_history_force(
     c: &NormalContact,
     v_t: [f64; 2],
     p: &FrictionParams,
+    lammps_zero_history: bool,
 ) -> Tangential {
     let k_t = p.kt_ratio * c.k_n;
     let g_t = p.gt_ratio * c.gamma_n;
@@ -143,7 +149,7 @@ pub fn stored_history_force(
     let cap = p.mu * c.f_n.abs();
     let sliding = fm > cap;
     if sliding {
-        if x[0] == 0.0 && x[1] == 0.0 {
+        if lammps_zero_history && x[0] == 0.0 && x[1] == 0.0 {
             f = [0.0; 2];
         } else {
             let s = cap / fm;
@@ -260,16 +266,19 @@ mod tests {
             f_n: 1.0,
         };
         let kt = 2.0 / 7.0;
-        let t = stored_history_force([0.1, 0.2], &c, [0.0, 0.1], &P);
+        let t = stored_history_force([0.1, 0.2], &c, [0.0, 0.1], &P, false);
         assert!(!t.sliding);
         assert_eq!(t.xi, [0.1, 0.2]);
         assert!((t.f[1] - (-kt * 0.2 - 0.25 * 0.1)).abs() < 1e-15);
         assert!((t.f[0] - (-kt * 0.1)).abs() < 1e-15);
         // Over the cap: rescaled as in a step; a zero history gives nothing.
-        let t = stored_history_force([0.0, 10.0], &c, [0.0, 0.0], &P);
+        let t = stored_history_force([0.0, 10.0], &c, [0.0, 0.0], &P, false);
         assert!(t.sliding && (t.f[1] + 0.5).abs() < 1e-15);
-        let t = stored_history_force([0.0, 0.0], &c, [0.0, 10.0], &P);
+        // A zero history over the cap: LAMMPS gives nothing, ours the capped dashpot.
+        let t = stored_history_force([0.0, 0.0], &c, [0.0, 10.0], &P, true);
         assert!(t.sliding && t.f == [0.0, 0.0]);
+        let t = stored_history_force([0.0, 0.0], &c, [0.0, 10.0], &P, false);
+        assert!(t.sliding && (t.f[1] + 0.5).abs() < 1e-15 && t.f[0] == 0.0);
     }
 
     #[test]
@@ -297,13 +306,14 @@ mod tests {
 #[serde(rename_all = "snake_case")]
 pub enum Convention {
     /// Ours: contact-point lever arms for velocity and torque; a non-advancing
-    /// evaluation rotates and accumulates the history as a step would.
+    /// evaluation uses the stored history (a zero one over the cap gives the capped
+    /// dashpot force).
     #[default]
     Contact,
     /// LAMMPS 29 Sep 2021: radius lever arm for the contact velocity, contact
     /// distance (pair, cruiser body) or radius (wall) for the torque; a
-    /// non-advancing evaluation uses the stored history as it is (a zero history
-    /// over the cap gives no force). The notch, which LAMMPS lacks, keeps ours.
+    /// non-advancing evaluation uses the stored history as it is, and a zero
+    /// history over the cap gives no force. The notch, which LAMMPS lacks, keeps ours.
     Lammps,
 }
 
@@ -530,10 +540,10 @@ impl FrictionState {
                          fp: &FrictionParams,
                          count: &mut ContactCount|
          -> [f64; 2] {
-            let t = if advance || !lammps {
+            let t = if advance {
                 cundall_strack(*hist, &c, v_t, dt, fp)
             } else {
-                stored_history_force(*hist, &c, v_t, fp)
+                stored_history_force(*hist, &c, v_t, fp, lammps)
             };
             energy += 0.5 * fp.kt_ratio * c.k_n * (t.xi[0] * t.xi[0] + t.xi[1] * t.xi[1]);
             if advance {

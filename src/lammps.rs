@@ -420,10 +420,16 @@ pub fn export_state(
         }
     }
     if model.gravity != 0.0 {
+        // A tilted gravity (`model.gravity_tilt`) points along (sin, -cos).
+        let [sx, sy] = model
+            .gravity_tilt_sin_cos()
+            .map_or([0.0, -1.0], |[sn, cs]| [sn, -cs]);
         let _ = writeln!(
             s,
-            "fix gravity all gravity {} vector 0 -1 0",
-            num(model.gravity)
+            "fix gravity all gravity {} vector {} {} 0",
+            num(model.gravity),
+            num(sx),
+            num(sy)
         );
     }
     if friction && sys.cruiser.is_some() && !fr.cruiser_rotates {

@@ -401,7 +401,13 @@ fn friction_state_round_trips_through_its_text() {
     assert!(text.lines().filter(|l| l.starts_with("pair,")).count() > 5);
     let mut b = sim(a.sys.clone(), model.clone());
     b.restore_friction(&text).unwrap();
-    assert_eq!(b.friction_csv().unwrap(), text);
+    // The same lines; their order follows each simulation's candidate list.
+    let sorted = |t: &str| {
+        let mut v: Vec<String> = t.lines().map(str::to_string).collect();
+        v.sort();
+        v
+    };
+    assert_eq!(sorted(&b.friction_csv().unwrap()), sorted(&text));
     // Control: the same state with the friction state dropped.
     let mut c = sim(a.sys.clone(), model);
     a.run(500).unwrap();
@@ -417,8 +423,10 @@ fn friction_state_round_trips_through_its_text() {
     };
     let (restored, dropped) = (gap(&a, &b), gap(&a, &c));
     eprintln!("after 500 steps: restored state {restored:e}, dropped state {dropped:e}");
-    // Restarting a simulation recomputes the forces with full-step instead of
-    // half-step damping velocities and re-detects in another order, so the two
-    // agree closely but not bitwise (measured: 4e-6 against 0.13 when dropped).
-    assert!(restored < 1e-3 * dropped, "{restored} vs {dropped}");
+    // Restarting a simulation recomputes the forces (with the stored histories)
+    // with full-step instead of half-step damping velocities and re-detects in
+    // another order, so the two agree closely but not bitwise (measured: 3.0e-7
+    // against 0.12 when dropped; 4e-6 when the restart still advanced the
+    // histories once more).
+    assert!(restored < 1e-5 * dropped, "{restored} vs {dropped}");
 }

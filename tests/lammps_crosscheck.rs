@@ -93,6 +93,25 @@ fn trajectory_matches_lammps_to_roundoff_growth() {
     assert!(rel < 1e-9, "energy differs by {rel:e}");
 }
 
+/// A tilted gravity (`model.gravity_tilt`, the floor as an incline) is exported
+/// as LAMMPS's gravity vector and the trajectories agree as without tilt.
+#[test]
+fn tilted_gravity_trajectory_matches_lammps() {
+    let model = ModelParams {
+        gravity_tilt: 25.0,
+        ..Default::default()
+    };
+    let sys = lattice(18, 1.2, 0.05, 0.05, 1);
+    let c = compare_or_fail(&sys, &model, 2000, DumpSchedule::Log);
+    print_rows(&c);
+    assert!(c.max_dx_until(100) < 1e-12, "{}", c.max_dx_until(100));
+    assert!(c.max_dx_until(2000) < 1e-9, "{}", c.max_dx_until(2000));
+    // The tilt matters: the same run without it is far off.
+    let flat = compare_or_fail(&sys, &ModelParams::default(), 2000, DumpSchedule::Log);
+    let (a, b) = (&c.rows.last().unwrap().ours, &flat.rows.last().unwrap().ours);
+    assert!((a.total() - b.total()).abs() > 1e-6 * a.total().abs());
+}
+
 /// The tolerance of the trajectory tests has teeth: LAMMPS run with the damping
 /// `b` off by one part in 10^6 leaves a trajectory difference far above 1e-9
 /// after the same 2000 steps.
@@ -163,7 +182,7 @@ fn export_writes_model_coefficients() {
         .contains(&format!("wall/gran granular hooke {k_w:e} 0.0")));
     assert!(e
         .input
-        .contains("fix gravity all gravity 1e-3 vector 0 -1 0"));
+        .contains("fix gravity all gravity 1e-3 vector 0e0 -1e0 0"));
     assert!(e.input.contains("set type 3 mass 6.4e1"));
     let no_g = ModelParams {
         gravity: 0.0,
