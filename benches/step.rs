@@ -35,7 +35,7 @@ fn force_pass(c: &mut Criterion) {
     let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
     let mut g = c.benchmark_group("force_pass");
     g.bench_function("fast", |b| {
-        b.iter(|| black_box(forces_only(&sys, &cand, &t, &ctx, &mut fx, &mut fy)))
+        b.iter(|| black_box(forces_only(&sys, &cand, &mut t, &ctx, &mut fx, &mut fy)))
     });
     g.bench_function("reference", |b| {
         b.iter(|| {

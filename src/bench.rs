@@ -284,7 +284,7 @@ pub fn kernel_us(sys: &System, model: &ModelParams, reps: u32) -> (f64, f64) {
     for _ in 0..5 {
         let (a, _) = timed(|| {
             for _ in 0..reps {
-                std::hint::black_box(forces_only(sys, &cand, &t, &ctx, &mut fx, &mut fy));
+                std::hint::black_box(forces_only(sys, &cand, &mut t, &ctx, &mut fx, &mut fy));
             }
         });
         let (b, _) = timed(|| {

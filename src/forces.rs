@@ -196,7 +196,23 @@ pub struct PairTable {
     eps: f64,
     /// Two-thread split of the pair loop, if it pays (see [`PairTable::PARALLEL_MIN`]).
     split: Option<Split>,
+    /// Scratch of the AVX2 kernel: `[x, y, vx, vy]` per particle (one aligned
+    /// 256-bit load per particle instead of four gathers).
+    rows: Vec<Row>,
+    /// Scratch of the AVX2 kernel: `[fx, fy]` per particle (one 128-bit
+    /// read-modify-write per particle and pair instead of two scalar ones).
+    acc: Vec<F2>,
 }
+
+/// One particle's `[x, y, vx, vy]`, 32-byte aligned.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[repr(C, align(32))]
+struct Row([f64; 4]);
+
+/// One particle's force `[fx, fy]`, 16-byte aligned.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[repr(C, align(16))]
+struct F2([f64; 2]);
 
 /// The owner-computes split of the pair loop: particles `< split` are summed by the
 /// first thread over pairs `..end0`, the others by the second over pairs `start1..`.
@@ -270,7 +286,7 @@ impl PairTable {
 pub fn forces_only(
     sys: &System,
     cand: &Candidates,
-    table: &PairTable,
+    table: &mut PairTable,
     ctx: &LawContext,
     fx: &mut [f64],
     fy: &mut [f64],
@@ -282,14 +298,26 @@ pub fn forces_only(
     assert!(p.vx.len() == n && p.vy.len() == n && p.y.len() == n && p.m.len() == n);
     let g = ctx.g;
     let mut fc = [0.0; 2];
+    if g != 0.0 {
+        if let Some(c) = &sys.cruiser {
+            fc[1] += -c.mass * g;
+        }
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            aos::pair_forces(cand, table, p, ctx, fx, fy);
+            let mut sink = SumSink::<false>::new(fx, fy);
+            sink.fc = fc;
+            walls_and_cruiser(sys, cand, ctx, &mut sink);
+            return sink.fc;
+        }
+    }
     fx.fill(0.0);
     if g != 0.0 {
         // `0.0 + (-m g)`: exactly the zeroed array plus the gravity term.
         for (f, &m) in fy.iter_mut().zip(&p.m) {
             *f = 0.0 + -m * g;
-        }
-        if let Some(c) = &sys.cruiser {
-            fc[1] += -c.mass * g;
         }
     } else {
         fy.fill(0.0);
@@ -469,6 +497,198 @@ impl Chunk for Avx2 {
             _mm256_storeu_pd(a.as_mut_ptr(), f0);
             _mm256_storeu_pd(c.as_mut_ptr(), f1);
             (a, c)
+        }
+    }
+}
+
+/// The AVX2 pair kernel on particle rows: the same arithmetic as [`pair_force`]
+/// (IEEE lane-wise, no FMA), the same scatter order, so the same bits as the
+/// portable kernel and [`accumulate`]. Each pair reads two aligned 256-bit rows
+/// `[x, y, vx, vy]` (instead of eight scalar gathers) and adds to two 128-bit
+/// `[fx, fy]` accumulators (instead of four scalar read-modify-writes): a
+/// component sees exactly the operations of the scalar scatter, in order.
+#[cfg(target_arch = "x86_64")]
+mod aos {
+    use super::{Row, F2};
+    use crate::forces::{Candidates, LawContext, PairTable};
+    use crate::particles::Particles;
+    use std::arch::x86_64::*;
+
+    /// Inputs of [`kernel`] (a contiguous part of the candidate list).
+    struct Kernel<'a> {
+        pairs: &'a [[u32; 2]],
+        dij: &'a [f64],
+        kij: &'a [f64],
+        rows: &'a [Row],
+        b: f64,
+    }
+
+    impl<'a> Kernel<'a> {
+        fn range(&self, a: usize, b: usize) -> Kernel<'a> {
+            Kernel {
+                pairs: &self.pairs[a..b],
+                dij: &self.dij[a..b],
+                kij: &self.kij[a..b],
+                ..*self
+            }
+        }
+    }
+
+    /// Gravity plus pair forces into `fx`, `fy` (overwritten). The caller checked
+    /// AVX2 support, the table and the array lengths.
+    pub(super) fn pair_forces(
+        cand: &Candidates,
+        t: &mut PairTable,
+        p: &Particles,
+        ctx: &LawContext,
+        fx: &mut [f64],
+        fy: &mut [f64],
+    ) {
+        let n = p.len();
+        let g = ctx.g;
+        t.rows.resize(n, Row::default());
+        t.acc.resize(n, F2::default());
+        let (x, y, vx, vy, m) = (&p.x[..n], &p.y[..n], &p.vx[..n], &p.vy[..n], &p.m[..n]);
+        for (i, r) in t.rows.iter_mut().enumerate() {
+            *r = Row([x[i], y[i], vx[i], vy[i]]);
+        }
+        if g != 0.0 {
+            // `0.0 + (-m g)`: exactly the zeroed array plus the gravity term.
+            for (a, &m) in t.acc.iter_mut().zip(m) {
+                *a = F2([0.0, 0.0 + -m * g]);
+            }
+        } else {
+            t.acc.fill(F2::default());
+        }
+        let pairs = &cand.pairs[..];
+        let k = Kernel {
+            pairs,
+            dij: &t.dij[..pairs.len()],
+            kij: &t.k[..pairs.len()],
+            rows: &t.rows,
+            b: ctx.b,
+        };
+        let acc = &mut t.acc[..];
+        if let Some(s) = t.split {
+            // Owner computes, as in `super::pair_forces`: bit-identical to one thread.
+            let (a0, a1) = acc.split_at_mut(s.split);
+            let (k0, k1) = (k.range(0, s.end0), k.range(s.start1, pairs.len()));
+            rayon::join(
+                // SAFETY: the caller checked AVX2 support.
+                || unsafe { kernel::<true>(&k0, 0, a0) },
+                || unsafe { kernel::<true>(&k1, s.split, a1) },
+            );
+        } else {
+            // SAFETY: the caller checked AVX2 support.
+            unsafe { kernel::<false>(&k, 0, acc) };
+        }
+        for (i, a) in t.acc.iter().enumerate() {
+            fx[i] = a.0[0];
+            fy[i] = a.0[1];
+        }
+    }
+
+    /// `acc` holds particles `lo..lo + acc.len()`; with `OWNED` contributions to
+    /// other particles are skipped, without it `lo = 0` and `acc` holds them all.
+    #[target_feature(enable = "avx2")]
+    unsafe fn kernel<const OWNED: bool>(k: &Kernel, lo: usize, acc: &mut [F2]) {
+        let n = k.rows.len();
+        let nf = acc.len();
+        // Every index was checked against the particle count when the table was
+        // built, and the rows were sized to it.
+        assert!(OWNED || (lo == 0 && nf == n));
+        let (pairs, dij, kij) = (k.pairs, k.dij, k.kij);
+        assert!(dij.len() == pairs.len() && kij.len() == pairs.len());
+        let sp = k.rows.as_ptr() as *const f64;
+        let ap = acc.as_mut_ptr() as *mut f64;
+        let bv = _mm256_set1_pd(k.b);
+        let zero = _mm256_setzero_pd();
+        let one = _mm256_set1_pd(1.0);
+        // SAFETY (both macros): indices < n = rows.len() (checked at table build);
+        // rows are 32-byte and accumulators 16-byte aligned; an accumulator index
+        // is < nf (OWNED: checked; else nf = n).
+        macro_rules! row {
+            ($q:expr) => {
+                _mm256_load_pd(sp.add($q as usize * 4))
+            };
+        }
+        macro_rules! add_to {
+            ($q:expr, $f:expr, $op:ident) => {{
+                let q = ($q as usize).wrapping_sub(lo);
+                if !OWNED || q < nf {
+                    let a = ap.add(2 * q);
+                    _mm_store_pd(a, $op(_mm_load_pd(a), $f));
+                }
+            }};
+        }
+        let full = pairs.len() / 4 * 4;
+        let mut c = 0;
+        while c < full {
+            let pc = pairs.as_ptr().add(c);
+            let ([i0, j0], [i1, j1], [i2, j2], [i3, j3]) =
+                (*pc, *pc.add(1), *pc.add(2), *pc.add(3));
+            // Rows of differences [dx, dy, dvx, dvy] per pair, then transposed.
+            let d0 = _mm256_sub_pd(row!(i0), row!(j0));
+            let d1 = _mm256_sub_pd(row!(i1), row!(j1));
+            let d2 = _mm256_sub_pd(row!(i2), row!(j2));
+            let d3 = _mm256_sub_pd(row!(i3), row!(j3));
+            let t0 = _mm256_unpacklo_pd(d0, d1);
+            let t1 = _mm256_unpackhi_pd(d0, d1);
+            let t2 = _mm256_unpacklo_pd(d2, d3);
+            let t3 = _mm256_unpackhi_pd(d2, d3);
+            let dx = _mm256_permute2f128_pd::<0x20>(t0, t2);
+            let dvx = _mm256_permute2f128_pd::<0x31>(t0, t2);
+            let dy = _mm256_permute2f128_pd::<0x20>(t1, t3);
+            let dvy = _mm256_permute2f128_pd::<0x31>(t1, t3);
+            let d = _mm256_loadu_pd(dij.as_ptr().add(c));
+            let kk = _mm256_loadu_pd(kij.as_ptr().add(c));
+            // The arithmetic of `pair_force`, operation for operation.
+            let r2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+            let r = _mm256_sqrt_pd(r2);
+            let pos = _mm256_cmp_pd::<_CMP_GT_OQ>(r, zero);
+            let n0 = _mm256_blendv_pd(one, _mm256_div_pd(dx, r), pos);
+            let n1 = _mm256_blendv_pd(zero, _mm256_div_pd(dy, r), pos);
+            let delta = _mm256_sub_pd(d, r);
+            let vn = _mm256_add_pd(_mm256_mul_pd(dvx, n0), _mm256_mul_pd(dvy, n1));
+            let fmag = _mm256_sub_pd(_mm256_mul_pd(kk, delta), _mm256_mul_pd(bv, vn));
+            let touch = _mm256_and_pd(
+                _mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(d, d)),
+                _mm256_cmp_pd::<_CMP_GT_OQ>(delta, zero),
+            );
+            let f0 = _mm256_and_pd(_mm256_mul_pd(fmag, n0), touch);
+            let f1 = _mm256_and_pd(_mm256_mul_pd(fmag, n1), touch);
+            // [f0, f1] per lane, then the scatter in pair order.
+            let u0 = _mm256_unpacklo_pd(f0, f1);
+            let u1 = _mm256_unpackhi_pd(f0, f1);
+            let l0 = _mm256_castpd256_pd128(u0);
+            let l1 = _mm256_castpd256_pd128(u1);
+            let l2 = _mm256_extractf128_pd::<1>(u0);
+            let l3 = _mm256_extractf128_pd::<1>(u1);
+            add_to!(i0, l0, _mm_add_pd);
+            add_to!(j0, l0, _mm_sub_pd);
+            add_to!(i1, l1, _mm_add_pd);
+            add_to!(j1, l1, _mm_sub_pd);
+            add_to!(i2, l2, _mm_add_pd);
+            add_to!(j2, l2, _mm_sub_pd);
+            add_to!(i3, l3, _mm_add_pd);
+            add_to!(j3, l3, _mm_sub_pd);
+            c += 4;
+        }
+        for c in full..pairs.len() {
+            let [i, j] = pairs[c];
+            let (a, b) = (k.rows[i as usize].0, k.rows[j as usize].0);
+            let (f0, f1) = super::pair_force(
+                a[0] - b[0],
+                a[1] - b[1],
+                a[2] - b[2],
+                a[3] - b[3],
+                dij[c],
+                kij[c],
+                k.b,
+            );
+            let l = _mm_set_pd(f1, f0);
+            add_to!(i, l, _mm_add_pd);
+            add_to!(j, l, _mm_sub_pd);
         }
     }
 }
@@ -882,7 +1102,7 @@ mod tests {
                 t.build(&cand, &sys.particles.d, ctx.eps);
                 // Garbage in the output arrays must not matter.
                 let (mut bx, mut by) = (vec![7.0; n], vec![-3.0; n]);
-                let fc2 = forces_only(&sys, &cand, &t, &ctx, &mut bx, &mut by);
+                let fc2 = forces_only(&sys, &cand, &mut t, &ctx, &mut bx, &mut by);
                 for i in 0..n {
                     assert_eq!(ax[i].to_bits(), bx[i].to_bits(), "fx {i} seed {seed}");
                     assert_eq!(ay[i].to_bits(), by[i].to_bits(), "fy {i} seed {seed}");
@@ -959,7 +1179,7 @@ mod tests {
             let mut t = PairTable::default();
             t.build(&cand, &sys.particles.d, ctx.eps);
             let (mut bx, mut by) = (vec![0.0; n], vec![0.0; n]);
-            forces_only(&sys, &cand, &t, &ctx, &mut bx, &mut by);
+            forces_only(&sys, &cand, &mut t, &ctx, &mut bx, &mut by);
             (bx, by, t.split)
         });
         assert!(split.is_some(), "the split should apply to sorted storage");

@@ -350,7 +350,7 @@ impl Simulation {
             let fc = forces_only(
                 &self.sys,
                 &self.cand,
-                &self.table,
+                &mut self.table,
                 &self.ctx,
                 &mut fx,
                 &mut fy,
