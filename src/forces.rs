@@ -545,21 +545,10 @@ mod aos {
         fy: &mut [f64],
     ) {
         let n = p.len();
-        let g = ctx.g;
         t.rows.resize(n, Row::default());
         t.acc.resize(n, F2::default());
-        let (x, y, vx, vy, m) = (&p.x[..n], &p.y[..n], &p.vx[..n], &p.vy[..n], &p.m[..n]);
-        for (i, r) in t.rows.iter_mut().enumerate() {
-            *r = Row([x[i], y[i], vx[i], vy[i]]);
-        }
-        if g != 0.0 {
-            // `0.0 + (-m g)`: exactly the zeroed array plus the gravity term.
-            for (a, &m) in t.acc.iter_mut().zip(m) {
-                *a = F2([0.0, 0.0 + -m * g]);
-            }
-        } else {
-            t.acc.fill(F2::default());
-        }
+        // SAFETY: the caller checked AVX2 support.
+        unsafe { load_rows(p, ctx.g, &mut t.rows, &mut t.acc) };
         let pairs = &cand.pairs[..];
         let k = Kernel {
             pairs,
@@ -582,9 +571,38 @@ mod aos {
             // SAFETY: the caller checked AVX2 support.
             unsafe { kernel::<false>(&k, 0, acc) };
         }
-        for (i, a) in t.acc.iter().enumerate() {
-            fx[i] = a.0[0];
-            fy[i] = a.0[1];
+        // SAFETY: the caller checked AVX2 support.
+        unsafe { unpack(&t.acc, fx, fy) };
+    }
+
+    /// Rows `[x, y, vx, vy]` of `p`, and the accumulators set to gravity,
+    /// `[0.0, 0.0 + (-m g)]` (exactly the zeroed arrays plus the gravity term), or
+    /// zero when `g = 0`.
+    #[target_feature(enable = "avx2")]
+    fn load_rows(p: &Particles, g: f64, rows: &mut [Row], acc: &mut [F2]) {
+        let n = rows.len();
+        assert!(acc.len() == n && p.len() == n);
+        let (x, y, vx, vy, m) = (&p.x[..n], &p.y[..n], &p.vx[..n], &p.vy[..n], &p.m[..n]);
+        for i in 0..n {
+            rows[i] = Row([x[i], y[i], vx[i], vy[i]]);
+        }
+        if g != 0.0 {
+            for i in 0..n {
+                acc[i] = F2([0.0, 0.0 + -m[i] * g]);
+            }
+        } else {
+            acc.fill(F2::default());
+        }
+    }
+
+    /// Accumulators back to the force arrays.
+    #[target_feature(enable = "avx2")]
+    fn unpack(acc: &[F2], fx: &mut [f64], fy: &mut [f64]) {
+        let n = acc.len();
+        let (fx, fy) = (&mut fx[..n], &mut fy[..n]);
+        for i in 0..n {
+            fx[i] = acc[i].0[0];
+            fy[i] = acc[i].0[1];
         }
     }
 
