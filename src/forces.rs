@@ -9,6 +9,7 @@
 
 use crate::contact_laws::{self, LawOut};
 use crate::cruiser::Cruiser;
+use crate::detection::Moved;
 use crate::params::ModelParams;
 use crate::system::System;
 use crate::walls::Wall;
@@ -291,6 +292,20 @@ pub fn forces_only(
     fx: &mut [f64],
     fy: &mut [f64],
 ) -> [f64; 2] {
+    forces_only_prepared(sys, cand, table, ctx, fx, fy, false)
+}
+
+/// [`forces_only`]; `rows_ready`: the kernel's rows and accumulators were filled
+/// from the current state by [`kick_drift_pass`] (which said so).
+pub(crate) fn forces_only_prepared(
+    sys: &System,
+    cand: &Candidates,
+    table: &mut PairTable,
+    ctx: &LawContext,
+    fx: &mut [f64],
+    fy: &mut [f64],
+    rows_ready: bool,
+) -> [f64; 2] {
     let p = &sys.particles;
     let n = p.len();
     assert!(table.fits(cand, n, ctx.eps), "pair table out of date");
@@ -306,7 +321,7 @@ pub fn forces_only(
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
-            aos::pair_forces(cand, table, p, ctx, fx, fy);
+            aos::pair_forces(cand, table, p, ctx, fx, fy, rows_ready);
             let mut sink = SumSink::<false>::new(fx, fy);
             sink.fc = fc;
             walls_and_cruiser(sys, cand, ctx, &mut sink);
@@ -510,6 +525,7 @@ impl Chunk for Avx2 {
 #[cfg(target_arch = "x86_64")]
 mod aos {
     use super::{Row, F2};
+    use crate::detection::Moved;
     use crate::forces::{Candidates, LawContext, PairTable};
     use crate::particles::Particles;
     use std::arch::x86_64::*;
@@ -543,12 +559,15 @@ mod aos {
         ctx: &LawContext,
         fx: &mut [f64],
         fy: &mut [f64],
+        rows_ready: bool,
     ) {
         let n = p.len();
-        t.rows.resize(n, Row::default());
-        t.acc.resize(n, F2::default());
-        // SAFETY: the caller checked AVX2 support.
-        unsafe { load_rows(p, ctx.g, &mut t.rows, &mut t.acc) };
+        if !(rows_ready && t.rows.len() == n && t.acc.len() == n) {
+            t.rows.resize(n, Row::default());
+            t.acc.resize(n, F2::default());
+            // SAFETY: the caller checked AVX2 support.
+            unsafe { load_rows(p, ctx.g, &mut t.rows, &mut t.acc) };
+        }
         let pairs = &cand.pairs[..];
         let k = Kernel {
             pairs,
@@ -573,6 +592,127 @@ mod aos {
         }
         // SAFETY: the caller checked AVX2 support.
         unsafe { unpack(&t.acc, fx, fy) };
+    }
+
+    /// [`super::kick_drift_pass`] on AVX2: four particles per iteration, the same
+    /// IEEE operations lane by lane (no FMA), then the rows, the accumulators and
+    /// the per-lane two largest squared displacements, merged at the end (the
+    /// two largest of a set are among the two largest of each of its parts).
+    #[target_feature(enable = "avx2")]
+    pub(super) fn kick_drift(
+        p: &mut Particles,
+        h: f64,
+        dt: f64,
+        g: f64,
+        rows: &mut [Row],
+        acc: &mut [F2],
+        refs: Option<(&[f64], &[f64])>,
+    ) -> Option<Moved> {
+        let n = p.len();
+        assert!(rows.len() == n && acc.len() == n);
+        let (x, y, vx, vy) = (&mut p.x[..n], &mut p.y[..n], &mut p.vx[..n], &mut p.vy[..n]);
+        let (fx, fy, inv_m, m) = (&p.fx[..n], &p.fy[..n], &p.inv_m[..n], &p.m[..n]);
+        let (rx, ry) = match refs {
+            Some((rx, ry)) => (&rx[..n], &ry[..n]),
+            None => (&[][..], &[][..]),
+        };
+        let with_refs = refs.is_some();
+        let full = n / 4 * 4;
+        let (hv, dtv, gv) = (_mm256_set1_pd(h), _mm256_set1_pd(dt), _mm256_set1_pd(g));
+        let zero = _mm256_setzero_pd();
+        let sign = _mm256_set1_pd(-0.0);
+        let (mut m1, mut m2) = (zero, zero);
+        let rp = rows.as_mut_ptr() as *mut f64;
+        let ap = acc.as_mut_ptr() as *mut f64;
+        let mut i = 0;
+        while i < full {
+            // SAFETY: i + 4 <= n = the length of every array (checked above);
+            // rows are 32-byte aligned (the accumulators only 16: unaligned stores).
+            unsafe {
+                let s = _mm256_mul_pd(hv, _mm256_loadu_pd(inv_m.as_ptr().add(i)));
+                let u = _mm256_add_pd(
+                    _mm256_loadu_pd(vx.as_ptr().add(i)),
+                    _mm256_mul_pd(s, _mm256_loadu_pd(fx.as_ptr().add(i))),
+                );
+                let w = _mm256_add_pd(
+                    _mm256_loadu_pd(vy.as_ptr().add(i)),
+                    _mm256_mul_pd(s, _mm256_loadu_pd(fy.as_ptr().add(i))),
+                );
+                _mm256_storeu_pd(vx.as_mut_ptr().add(i), u);
+                _mm256_storeu_pd(vy.as_mut_ptr().add(i), w);
+                let xn = _mm256_add_pd(_mm256_loadu_pd(x.as_ptr().add(i)), _mm256_mul_pd(dtv, u));
+                let yn = _mm256_add_pd(_mm256_loadu_pd(y.as_ptr().add(i)), _mm256_mul_pd(dtv, w));
+                _mm256_storeu_pd(x.as_mut_ptr().add(i), xn);
+                _mm256_storeu_pd(y.as_mut_ptr().add(i), yn);
+                if with_refs {
+                    let dx = _mm256_sub_pd(xn, _mm256_loadu_pd(rx.as_ptr().add(i)));
+                    let dy = _mm256_sub_pd(yn, _mm256_loadu_pd(ry.as_ptr().add(i)));
+                    let d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+                    // maxpd returns its second operand for NaN: NaN -> 0, ignored.
+                    let d2 = _mm256_max_pd(d2, zero);
+                    m2 = _mm256_max_pd(m2, _mm256_min_pd(m1, d2));
+                    m1 = _mm256_max_pd(m1, d2);
+                }
+                let t0 = _mm256_unpacklo_pd(xn, yn);
+                let t1 = _mm256_unpackhi_pd(xn, yn);
+                let t2 = _mm256_unpacklo_pd(u, w);
+                let t3 = _mm256_unpackhi_pd(u, w);
+                let r = rp.add(4 * i);
+                _mm256_store_pd(r, _mm256_permute2f128_pd::<0x20>(t0, t2));
+                _mm256_store_pd(r.add(4), _mm256_permute2f128_pd::<0x20>(t1, t3));
+                _mm256_store_pd(r.add(8), _mm256_permute2f128_pd::<0x31>(t0, t2));
+                _mm256_store_pd(r.add(12), _mm256_permute2f128_pd::<0x31>(t1, t3));
+                let a = ap.add(2 * i);
+                if g != 0.0 {
+                    // `0.0 + (-m g)`, as `load_rows`.
+                    let mv = _mm256_loadu_pd(m.as_ptr().add(i));
+                    let gm = _mm256_add_pd(zero, _mm256_mul_pd(_mm256_xor_pd(mv, sign), gv));
+                    let lo = _mm256_unpacklo_pd(zero, gm);
+                    let hi = _mm256_unpackhi_pd(zero, gm);
+                    _mm256_storeu_pd(a, _mm256_permute2f128_pd::<0x20>(lo, hi));
+                    _mm256_storeu_pd(a.add(4), _mm256_permute2f128_pd::<0x31>(lo, hi));
+                } else {
+                    _mm256_storeu_pd(a, zero);
+                    _mm256_storeu_pd(a.add(4), zero);
+                }
+            }
+            i += 4;
+        }
+        for i in full..n {
+            let s = h * inv_m[i];
+            let (u, w) = (vx[i] + s * fx[i], vy[i] + s * fy[i]);
+            vx[i] = u;
+            vy[i] = w;
+            x[i] += dt * u;
+            y[i] += dt * w;
+            rows[i] = Row([x[i], y[i], u, w]);
+            acc[i] = if g != 0.0 {
+                F2([0.0, 0.0 + -m[i] * g])
+            } else {
+                F2::default()
+            };
+        }
+        if !with_refs {
+            return None;
+        }
+        let (mut l1, mut l2) = ([0.0; 4], [0.0; 4]);
+        // SAFETY: stores into local arrays of four f64.
+        unsafe {
+            _mm256_storeu_pd(l1.as_mut_ptr(), m1);
+            _mm256_storeu_pd(l2.as_mut_ptr(), m2);
+        }
+        let mut out = Moved::of(&x[full..], &y[full..], &rx[full..], &ry[full..]);
+        for d2 in l1.into_iter().chain(l2) {
+            if d2 > out.m2 {
+                if d2 > out.m1 {
+                    out.m2 = out.m1;
+                    out.m1 = d2;
+                } else {
+                    out.m2 = d2;
+                }
+            }
+        }
+        Some(out)
     }
 
     /// Rows `[x, y, vx, vy]` of `p`, and the accumulators set to gravity,
@@ -709,6 +849,48 @@ mod aos {
             add_to!(j, l, _mm_sub_pd);
         }
     }
+}
+
+/// The integrator's half kick and drift, `v += (h / m) F` then `x += dt v`,
+/// particle by particle with the arithmetic of `Simulation::kick_drift`, fused
+/// with what the step needs next from the particles:
+/// - with `refs` (a detector's [`Detector::reference`](crate::detection::Detector::reference)),
+///   the [`Moved`] summary of the new positions, for
+///   [`Detector::update_moved`](crate::detection::Detector::update_moved);
+/// - on AVX2 CPUs, the pair kernel's rows and gravity-initialised accumulators in
+///   `table`: the returned flag says they are ready for
+///   [`forces_only_prepared`] (as long as the particles are not touched again).
+pub(crate) fn kick_drift_pass(
+    p: &mut crate::particles::Particles,
+    h: f64,
+    dt: f64,
+    g: f64,
+    table: &mut PairTable,
+    refs: Option<(&[f64], &[f64])>,
+) -> (bool, Option<Moved>) {
+    let n = p.len();
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            table.rows.resize(n, Row::default());
+            table.acc.resize(n, F2::default());
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            let moved =
+                unsafe { aos::kick_drift(p, h, dt, g, &mut table.rows, &mut table.acc, refs) };
+            return (true, moved);
+        }
+    }
+    let (x, y, vx, vy) = (&mut p.x[..n], &mut p.y[..n], &mut p.vx[..n], &mut p.vy[..n]);
+    let (fx, fy, inv_m) = (&p.fx[..n], &p.fy[..n], &p.inv_m[..n]);
+    for i in 0..n {
+        let s = h * inv_m[i];
+        let (u, w) = (vx[i] + s * fx[i], vy[i] + s * fy[i]);
+        vx[i] = u;
+        vy[i] = w;
+        x[i] += dt * u;
+        y[i] += dt * w;
+    }
+    (false, refs.map(|(rx, ry)| Moved::of(x, y, rx, ry)))
 }
 
 /// Lanes per chunk of the pair kernel.

@@ -12,9 +12,10 @@
 //! terms (same arithmetic for the forces, so observing never changes a trajectory)
 //! and a health check stops the run on NaN, runaway overlap or a cruiser at a wall.
 
-use crate::detection::Detector;
+use crate::detection::{Detector, Moved};
 use crate::forces::{
-    accumulate, forces_only, Candidates, Energies, LawContext, PairTable, SumSink,
+    accumulate, forces_only_prepared, kick_drift_pass, Candidates, Energies, LawContext, PairTable,
+    SumSink,
 };
 use crate::friction::FrictionState;
 use crate::params::ModelParams;
@@ -167,15 +168,27 @@ impl Simulation {
     /// Let the detector refresh the candidates; a rebuild invalidates the pair table.
     #[inline]
     fn detect(&mut self) {
-        if self.detector.update(&self.sys, &mut self.cand) {
+        self.detect_moved(None);
+    }
+
+    /// [`Simulation::detect`], with the displacement summary of the drift pass if
+    /// it made one. Returns whether the storage was reordered.
+    #[inline]
+    fn detect_moved(&mut self, moved: Option<Moved>) -> bool {
+        let rebuilt = match moved {
+            Some(m) => self.detector.update_moved(&self.sys, &mut self.cand, m),
+            None => self.detector.update(&self.sys, &mut self.cand),
+        };
+        if rebuilt {
             self.table_valid = false;
             if let Some(f) = &mut self.friction {
                 f.remap(&self.sys, &self.cand);
             }
             if self.sort_on_rebuild {
-                self.reorder();
+                return self.reorder();
             }
         }
+        false
     }
 
     /// Reorder the particle storage by cell (row-major cells of width
@@ -203,10 +216,10 @@ impl Simulation {
         order
     }
 
-    fn reorder(&mut self) {
+    fn reorder(&mut self) -> bool {
         let order = cell_order(&self.sys);
         if order.iter().enumerate().all(|(k, &i)| k == i) {
-            return;
+            return false;
         }
         self.sys.particles.permute(&order);
         self.detector.invalidate();
@@ -215,6 +228,7 @@ impl Simulation {
             f.permute(&order);
             f.remap(&self.sys, &self.cand);
         }
+        true
     }
 
     /// The detection backend's name.
@@ -261,13 +275,15 @@ impl Simulation {
     #[inline]
     pub fn step(&mut self) {
         let dt = self.model.dt;
-        self.kick_drift(dt);
-        self.detect();
+        let (mut rows_ready, moved) = self.kick_drift(dt);
+        if self.detect_moved(moved) {
+            rows_ready = false;
+        }
         self.steps += 1;
         if self.steps.is_multiple_of(self.check_every) {
             self.compute_forces::<true>();
         } else {
-            self.compute_forces::<false>();
+            self.compute_forces_fast(rows_ready);
         }
         self.add_friction(true);
         self.half_kick(dt);
@@ -306,25 +322,26 @@ impl Simulation {
     }
 
     /// Half kick then drift, in one pass over the particles (the same arithmetic as
-    /// [`Simulation::half_kick`] followed by a drift).
-    fn kick_drift(&mut self, dt: f64) {
+    /// [`Simulation::half_kick`] followed by a drift), fused with the detector's
+    /// displacement summary and the pair kernel's rows (see
+    /// [`forces::kick_drift_pass`](crate::forces)). Returns whether the rows are
+    /// ready and the summary, if the detector takes one.
+    fn kick_drift(&mut self, dt: f64) -> (bool, Option<Moved>) {
         if let Some(f) = &mut self.friction {
             f.half_kick(dt);
             f.drift(&mut self.sys, dt);
         }
         let h = 0.5 * dt;
-        let p = &mut self.sys.particles;
-        let n = p.x.len();
-        let (x, y, vx, vy) = (&mut p.x[..n], &mut p.y[..n], &mut p.vx[..n], &mut p.vy[..n]);
-        let (fx, fy, inv_m) = (&p.fx[..n], &p.fy[..n], &p.inv_m[..n]);
-        for i in 0..n {
-            let s = h * inv_m[i];
-            let (u, w) = (vx[i] + s * fx[i], vy[i] + s * fy[i]);
-            vx[i] = u;
-            vy[i] = w;
-            x[i] += dt * u;
-            y[i] += dt * w;
-        }
+        let n = self.sys.particles.len();
+        let refs = self.detector.reference(n);
+        let out = kick_drift_pass(
+            &mut self.sys.particles,
+            h,
+            dt,
+            self.ctx.g,
+            &mut self.table,
+            refs,
+        );
         if let Some(c) = &mut self.sys.cruiser {
             if !c.fixed {
                 let s = h / c.mass;
@@ -334,32 +351,39 @@ impl Simulation {
                 c.pos[1] += dt * c.vel[1];
             }
         }
+        out
+    }
+
+    /// The force pass without energies ([`forces::forces_only`](crate::forces::forces_only)).
+    fn compute_forces_fast(&mut self, rows_ready: bool) {
+        let n = self.sys.particles.len();
+        if !self.table_valid || !self.table.fits(&self.cand, n, self.ctx.eps) {
+            self.table
+                .build(&self.cand, &self.sys.particles.d, self.ctx.eps);
+            self.table_valid = true;
+        }
+        let p = &mut self.sys.particles;
+        let mut fx = std::mem::take(&mut p.fx);
+        let mut fy = std::mem::take(&mut p.fy);
+        let fc = forces_only_prepared(
+            &self.sys,
+            &self.cand,
+            &mut self.table,
+            &self.ctx,
+            &mut fx,
+            &mut fy,
+            rows_ready,
+        );
+        self.sys.particles.fx = fx;
+        self.sys.particles.fy = fy;
+        if let Some(c) = &mut self.sys.cruiser {
+            c.force = fc;
+        }
     }
 
     fn compute_forces<const E: bool>(&mut self) {
         if !E {
-            let n = self.sys.particles.len();
-            if !self.table_valid || !self.table.fits(&self.cand, n, self.ctx.eps) {
-                self.table
-                    .build(&self.cand, &self.sys.particles.d, self.ctx.eps);
-                self.table_valid = true;
-            }
-            let p = &mut self.sys.particles;
-            let mut fx = std::mem::take(&mut p.fx);
-            let mut fy = std::mem::take(&mut p.fy);
-            let fc = forces_only(
-                &self.sys,
-                &self.cand,
-                &mut self.table,
-                &self.ctx,
-                &mut fx,
-                &mut fy,
-            );
-            self.sys.particles.fx = fx;
-            self.sys.particles.fy = fy;
-            if let Some(c) = &mut self.sys.cruiser {
-                c.force = fc;
-            }
+            self.compute_forces_fast(false);
             return;
         }
         let p = &mut self.sys.particles;

@@ -6,7 +6,7 @@
 //! contact is missed while `2 max|dx_i| <= skin`; for the cruiser, while
 //! `|dx_C| + max|dx_i| <= skin`.
 
-use super::Detector;
+use super::{Detector, Moved};
 use crate::forces::Candidates;
 use crate::system::System;
 use crate::walls::Wall;
@@ -59,6 +59,11 @@ impl VerletList {
             let dy = p.y[i] - self.ref_y[i];
             max2 = max2.max(dx * dx + dy * dy);
         }
+        self.moved_too_far(sys, max2)
+    }
+
+    /// The rebuild rule from the largest squared displacement.
+    fn moved_too_far(&self, sys: &System, max2: f64) -> bool {
         let maxd = max2.sqrt();
         if 2.0 * maxd > self.skin {
             return true;
@@ -202,6 +207,22 @@ impl Detector for VerletList {
     }
     fn invalidate(&mut self) {
         self.valid = false;
+    }
+    fn reference(&self, n: usize) -> Option<(&[f64], &[f64])> {
+        (self.valid && self.ref_x.len() == n).then_some((&self.ref_x[..], &self.ref_y[..]))
+    }
+    fn update_moved(&mut self, sys: &System, cand: &mut Candidates, moved: Moved) -> bool {
+        // `moved.m1` is the `max2` of `needs_rebuild` (the largest squared
+        // displacement; both ignore NaN).
+        if !self.valid
+            || self.ref_x.len() != sys.particles.len()
+            || self.moved_too_far(sys, moved.m1)
+        {
+            self.rebuild(sys, cand);
+            true
+        } else {
+            false
+        }
     }
     fn name(&self) -> String {
         "native".into()

@@ -75,7 +75,7 @@ use rapier2d_f64::pipeline::{
     ActiveHooks, CollisionPipeline, ContactModificationContext, PhysicsHooks,
 };
 
-use super::Detector;
+use super::{Detector, Moved};
 use crate::contact_laws;
 use crate::cruiser::Notch;
 use crate::forces::Candidates;
@@ -588,23 +588,13 @@ impl RapierDetector {
         // Tighter than `2 max1` when one body runs ahead (an ejected particle),
         // and exact for this backend: its candidate lists are sorted, so when it
         // re-detects changes no force bit.
-        let (mut m1, mut m2) = (0.0f64, 0.0f64);
-        let (x, y) = (&p.x[..], &p.y[..]);
-        let (rx, ry) = (&self.ref_x[..x.len()], &self.ref_y[..x.len()]);
-        for i in 0..x.len().min(y.len()).min(ry.len()) {
-            let dx = x[i] - rx[i];
-            let dy = y[i] - ry[i];
-            let d2 = dx * dx + dy * dy;
-            if d2 > m2 {
-                if d2 > m1 {
-                    m2 = m1;
-                    m1 = d2;
-                } else {
-                    m2 = d2;
-                }
-            }
-        }
-        let (max1, max2) = (m1.sqrt(), m2.sqrt());
+        let moved = Moved::of(&p.x, &p.y, &self.ref_x, &self.ref_y);
+        self.moved_too_far(sys, skin, moved)
+    }
+
+    /// The reuse rule from the displacement summary.
+    fn moved_too_far(&self, sys: &System, skin: f64, moved: Moved) -> bool {
+        let (max1, max2) = (moved.m1.sqrt(), moved.m2.sqrt());
         if max1 + max2 > skin {
             return true;
         }
@@ -616,6 +606,24 @@ impl RapierDetector {
             }
         }
         false
+    }
+
+    /// The optional miss check of every update (see `verify`).
+    fn verify(&self, sys: &System, cand: &Candidates) {
+        if let Some(v) = &self.verify {
+            let missing = missing_contacts(sys, cand);
+            v.checks.fetch_add(1, Ordering::Relaxed);
+            if !missing.is_empty() {
+                v.misses.fetch_add(missing.len() as u64, Ordering::Relaxed);
+                let mut first = v.first_miss.lock().unwrap();
+                if first.is_none() {
+                    *first = Some(format!(
+                        "t = {}, detections = {}: {}",
+                        sys.time, self.detections, missing[0]
+                    ));
+                }
+            }
+        }
     }
 
     fn detect(&mut self, sys: &System, cand: &mut Candidates) {
@@ -668,21 +676,30 @@ impl Detector for RapierDetector {
         } else {
             false
         };
-        if let Some(v) = &self.verify {
-            let missing = missing_contacts(sys, cand);
-            v.checks.fetch_add(1, Ordering::Relaxed);
-            if !missing.is_empty() {
-                v.misses.fetch_add(missing.len() as u64, Ordering::Relaxed);
-                let mut first = v.first_miss.lock().unwrap();
-                if first.is_none() {
-                    *first = Some(format!(
-                        "t = {}, detections = {}: {}",
-                        sys.time, self.detections, missing[0]
-                    ));
-                }
-            }
-        }
+        self.verify(sys, cand);
         rebuilt
+    }
+
+    fn reference(&self, n: usize) -> Option<(&[f64], &[f64])> {
+        let amortised = matches!(self.mode, RapierMode::Amortised { .. });
+        (amortised && self.valid && self.ref_x.len() == n)
+            .then_some((&self.ref_x[..], &self.ref_y[..]))
+    }
+
+    fn update_moved(&mut self, sys: &System, cand: &mut Candidates, moved: Moved) -> bool {
+        let again = match self.mode {
+            RapierMode::Amortised { skin }
+                if self.valid && self.ref_x.len() == sys.particles.len() =>
+            {
+                self.moved_too_far(sys, skin, moved)
+            }
+            _ => return self.update(sys, cand),
+        };
+        if again {
+            self.detect(sys, cand);
+        }
+        self.verify(sys, cand);
+        again
     }
 
     fn invalidate(&mut self) {
