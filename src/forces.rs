@@ -599,7 +599,8 @@ mod aos {
     /// the per-lane two largest squared displacements, merged at the end (the
     /// two largest of a set are among the two largest of each of its parts).
     #[target_feature(enable = "avx2")]
-    pub(super) fn kick_drift(
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn kick_drift<const PENDING: bool>(
         p: &mut Particles,
         h: f64,
         dt: f64,
@@ -630,14 +631,16 @@ mod aos {
             // rows are 32-byte aligned (the accumulators only 16: unaligned stores).
             unsafe {
                 let s = _mm256_mul_pd(hv, _mm256_loadu_pd(inv_m.as_ptr().add(i)));
-                let u = _mm256_add_pd(
-                    _mm256_loadu_pd(vx.as_ptr().add(i)),
-                    _mm256_mul_pd(s, _mm256_loadu_pd(fx.as_ptr().add(i))),
-                );
-                let w = _mm256_add_pd(
-                    _mm256_loadu_pd(vy.as_ptr().add(i)),
-                    _mm256_mul_pd(s, _mm256_loadu_pd(fy.as_ptr().add(i))),
-                );
+                let sfx = _mm256_mul_pd(s, _mm256_loadu_pd(fx.as_ptr().add(i)));
+                let sfy = _mm256_mul_pd(s, _mm256_loadu_pd(fy.as_ptr().add(i)));
+                let mut u = _mm256_loadu_pd(vx.as_ptr().add(i));
+                let mut w = _mm256_loadu_pd(vy.as_ptr().add(i));
+                if PENDING {
+                    u = _mm256_add_pd(u, sfx);
+                    w = _mm256_add_pd(w, sfy);
+                }
+                let u = _mm256_add_pd(u, sfx);
+                let w = _mm256_add_pd(w, sfy);
                 _mm256_storeu_pd(vx.as_mut_ptr().add(i), u);
                 _mm256_storeu_pd(vy.as_mut_ptr().add(i), w);
                 let xn = _mm256_add_pd(_mm256_loadu_pd(x.as_ptr().add(i)), _mm256_mul_pd(dtv, u));
@@ -680,7 +683,11 @@ mod aos {
         }
         for i in full..n {
             let s = h * inv_m[i];
-            let (u, w) = (vx[i] + s * fx[i], vy[i] + s * fy[i]);
+            let (mut u, mut w) = (vx[i], vy[i]);
+            if PENDING {
+                (u, w) = (u + s * fx[i], w + s * fy[i]);
+            }
+            let (u, w) = (u + s * fx[i], w + s * fy[i]);
             vx[i] = u;
             vy[i] = w;
             x[i] += dt * u;
@@ -860,11 +867,16 @@ mod aos {
 /// - on AVX2 CPUs, the pair kernel's rows and gravity-initialised accumulators in
 ///   `table`: the returned flag says they are ready for
 ///   [`forces_only_prepared`] (as long as the particles are not touched again).
+///
+/// `pending`: first the previous step's closing half kick `v += (h / m) F` (the
+/// forces have not changed since), i.e. `v = (v + s F) + s F`.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn kick_drift_pass(
     p: &mut crate::particles::Particles,
     h: f64,
     dt: f64,
     g: f64,
+    pending: bool,
     table: &mut PairTable,
     refs: Option<(&[f64], &[f64])>,
 ) -> (bool, Option<Moved>) {
@@ -875,8 +887,14 @@ pub(crate) fn kick_drift_pass(
             table.rows.resize(n, Row::default());
             table.acc.resize(n, F2::default());
             // SAFETY: the CPU supports AVX2 (checked just above).
-            let moved =
-                unsafe { aos::kick_drift(p, h, dt, g, &mut table.rows, &mut table.acc, refs) };
+            let (rows, acc) = (&mut table.rows[..], &mut table.acc[..]);
+            let moved = unsafe {
+                if pending {
+                    aos::kick_drift::<true>(p, h, dt, g, rows, acc, refs)
+                } else {
+                    aos::kick_drift::<false>(p, h, dt, g, rows, acc, refs)
+                }
+            };
             return (true, moved);
         }
     }
@@ -884,7 +902,11 @@ pub(crate) fn kick_drift_pass(
     let (fx, fy, inv_m) = (&p.fx[..n], &p.fy[..n], &p.inv_m[..n]);
     for i in 0..n {
         let s = h * inv_m[i];
-        let (u, w) = (vx[i] + s * fx[i], vy[i] + s * fy[i]);
+        let (mut u, mut w) = (vx[i], vy[i]);
+        if pending {
+            (u, w) = (u + s * fx[i], w + s * fy[i]);
+        }
+        let (u, w) = (u + s * fx[i], w + s * fy[i]);
         vx[i] = u;
         vy[i] = w;
         x[i] += dt * u;

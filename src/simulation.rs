@@ -274,8 +274,17 @@ impl Simulation {
     /// One velocity-Verlet step (see the module doc).
     #[inline]
     pub fn step(&mut self) {
+        self.step_deferred(false);
+        self.particle_half_kick(self.model.dt);
+    }
+
+    /// One step without the particles' closing half kick (friction and cruiser get
+    /// theirs). `pending`: the previous step's closing particle half kick was
+    /// deferred to this step's drift pass.
+    #[inline]
+    fn step_deferred(&mut self, pending: bool) {
         let dt = self.model.dt;
-        let (mut rows_ready, moved) = self.kick_drift(dt);
+        let (mut rows_ready, moved) = self.kick_drift(dt, pending);
         if self.detect_moved(moved) {
             rows_ready = false;
         }
@@ -286,38 +295,50 @@ impl Simulation {
             self.compute_forces_fast(rows_ready);
         }
         self.add_friction(true);
-        self.half_kick(dt);
+        if let Some(f) = &mut self.friction {
+            f.half_kick(dt);
+        }
+        if let Some(c) = &mut self.sys.cruiser {
+            if !c.fixed {
+                let s = 0.5 * dt / c.mass;
+                c.vel[0] += s * c.force[0];
+                c.vel[1] += s * c.force[1];
+            }
+        }
         self.sys.time += dt;
     }
 
     /// Run `n` steps, stopping at the first failed health check.
+    ///
+    /// Between two steps nobody looks at the velocities, so the particles' closing
+    /// half kick `v += s F` of a step is deferred into the next step's drift pass,
+    /// which then adds `s F` twice in the same order (`(v + s F) + s F`): the same
+    /// bits, one pass over the particles fewer. It is not deferred after the last
+    /// step, before a health check, or with friction.
     pub fn run(&mut self, n: u64) -> Result<(), BlowUp> {
-        for _ in 0..n {
-            self.step();
-            if self.steps.is_multiple_of(self.check_every) {
+        let mut pending = false;
+        for k in 0..n {
+            self.step_deferred(pending);
+            let check = self.steps.is_multiple_of(self.check_every);
+            pending = !(check || k + 1 == n || self.friction.is_some());
+            if !pending {
+                self.particle_half_kick(self.model.dt);
+            }
+            if check {
                 self.health()?;
             }
         }
         Ok(())
     }
 
-    fn half_kick(&mut self, dt: f64) {
-        if let Some(f) = &mut self.friction {
-            f.half_kick(dt);
-        }
+    /// The particles' part of the closing half kick.
+    fn particle_half_kick(&mut self, dt: f64) {
         let h = 0.5 * dt;
         let p = &mut self.sys.particles;
         for i in 0..p.x.len() {
             let s = h * p.inv_m[i];
             p.vx[i] += s * p.fx[i];
             p.vy[i] += s * p.fy[i];
-        }
-        if let Some(c) = &mut self.sys.cruiser {
-            if !c.fixed {
-                let s = h / c.mass;
-                c.vel[0] += s * c.force[0];
-                c.vel[1] += s * c.force[1];
-            }
         }
     }
 
@@ -326,7 +347,8 @@ impl Simulation {
     /// displacement summary and the pair kernel's rows (see
     /// [`forces::kick_drift_pass`](crate::forces)). Returns whether the rows are
     /// ready and the summary, if the detector takes one.
-    fn kick_drift(&mut self, dt: f64) -> (bool, Option<Moved>) {
+    /// `pending`: first complete the previous step's deferred particle half kick.
+    fn kick_drift(&mut self, dt: f64, pending: bool) -> (bool, Option<Moved>) {
         if let Some(f) = &mut self.friction {
             f.half_kick(dt);
             f.drift(&mut self.sys, dt);
@@ -339,6 +361,7 @@ impl Simulation {
             h,
             dt,
             self.ctx.g,
+            pending,
             &mut self.table,
             refs,
         );
