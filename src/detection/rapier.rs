@@ -68,11 +68,12 @@ use rapier2d_f64::dynamics::{
     IslandManager, MassProperties, RigidBody, RigidBodyBuilder, RigidBodyHandle, RigidBodySet,
 };
 use rapier2d_f64::geometry::{
-    BroadPhaseBvh, ColliderBuilder, ColliderHandle, ColliderSet, NarrowPhase, SharedShape,
+    BroadPhaseBvh, Collider, ColliderBuilder, ColliderHandle, ColliderSet, NarrowPhase,
+    SharedShape, SolverFlags,
 };
 use rapier2d_f64::math::{Pose, Vector};
 use rapier2d_f64::pipeline::{
-    ActiveHooks, CollisionPipeline, ContactModificationContext, PhysicsHooks,
+    ActiveHooks, CollisionPipeline, ContactModificationContext, PairFilterContext, PhysicsHooks,
 };
 
 use super::{Detector, Moved};
@@ -159,12 +160,70 @@ fn decode(ud: u128) -> Option<Tag> {
 
 /// The [`PhysicsHooks`] that turns rapier's manifolds into [`RapierContact`]s and
 /// clears rapier's solver contacts (so rapier's solver could never act on them).
+///
+/// In [`RapierMode::Amortised`] it works on rapier's broad-phase pairs instead
+/// (`broad_phase_only`): `filter_contact_pair` sees every pair whose AABBs, grown
+/// by the prediction distance, overlap, records it (particle pairs and
+/// particle-cruiser pairs only if the centres are closer than the radii plus the
+/// prediction distance, with a relative margin of 1e-9) and returns `None`, so
+/// rapier computes no manifold. That is a superset of the manifold contacts: the
+/// force loop evaluates every candidate exactly and a non-touching one adds
+/// `+0.0`, and the lists are sorted, so the forces are bit-identical to the
+/// manifold route, at a fraction of its cost. Cruiser candidates are then all
+/// reported as [`CruiserPart::Body`].
 #[derive(Debug, Default)]
 pub struct ContactCollector {
     hits: Mutex<Vec<RapierContact>>,
+    broad_phase_only: bool,
+    prediction: f64,
 }
 
 impl PhysicsHooks for ContactCollector {
+    fn filter_contact_pair(&self, ctx: &PairFilterContext) -> Option<SolverFlags> {
+        if !self.broad_phase_only {
+            // Rapier's default: go on to the manifolds.
+            return Some(SolverFlags::COMPUTE_RIGID_IMPULSES);
+        }
+        let (c1, c2) = (&ctx.colliders[ctx.collider1], &ctx.colliders[ctx.collider2]);
+        let near = |a: &Collider, b: &Collider, radii: f64| {
+            let reach = radii + self.prediction;
+            let reach = reach + 1e-9 * reach;
+            (a.translation() - b.translation()).length_squared() < reach * reach
+        };
+        let ball = |c: &Collider| c.shape().as_ball().map_or(0.0, |b| b.radius);
+        let contact = match (decode(c1.user_data), decode(c2.user_data)) {
+            (Some(Tag::Particle(i)), Some(Tag::Particle(j))) => near(c1, c2, ball(c1) + ball(c2))
+                .then_some(RapierContact::Pair(if i < j { [i, j] } else { [j, i] })),
+            (Some(Tag::Particle(i)), Some(Tag::Wall(w)))
+            | (Some(Tag::Wall(w)), Some(Tag::Particle(i))) => Some(RapierContact::Wall(i, w)),
+            (Some(Tag::Particle(i)), Some(Tag::Cruiser))
+            | (Some(Tag::Cruiser), Some(Tag::Particle(i))) => {
+                let (pc, cc) = if matches!(decode(c1.user_data), Some(Tag::Cruiser)) {
+                    (c2, c1)
+                } else {
+                    (c1, c2)
+                };
+                // Sub-shape 0 of the compound is the body ball; the notch walls
+                // lie inside it.
+                let r = cc
+                    .shape()
+                    .as_compound()
+                    .and_then(|k| k.shapes().first())
+                    .and_then(|(_, s)| s.as_ball())
+                    .map_or(f64::INFINITY, |b| b.radius);
+                near(pc, cc, ball(pc) + r).then_some(RapierContact::Cruiser {
+                    particle: i,
+                    part: CruiserPart::Body,
+                })
+            }
+            _ => None,
+        };
+        if let Some(c) = contact {
+            self.hits.lock().unwrap().push(c);
+        }
+        None
+    }
+
     fn modify_solver_contacts(&self, ctx: &mut ContactModificationContext) {
         let t1 = decode(ctx.colliders[ctx.collider1].user_data);
         let t2 = decode(ctx.colliders[ctx.collider2].user_data);
@@ -344,7 +403,7 @@ impl World {
         let mut bodies = RigidBodySet::new();
         let mut colliders = ColliderSet::new();
         let p = &sys.particles;
-        let hooks = ActiveHooks::MODIFY_SOLVER_CONTACTS;
+        let hooks = ActiveHooks::MODIFY_SOLVER_CONTACTS | ActiveHooks::FILTER_CONTACT_PAIRS;
 
         let mut particles = Vec::with_capacity(p.len());
         for i in 0..p.len() {
@@ -633,6 +692,8 @@ impl RapierDetector {
         }
         self.world.sync(sys);
         let prediction = self.prediction();
+        self.hooks.broad_phase_only = matches!(self.mode, RapierMode::Amortised { .. });
+        self.hooks.prediction = prediction;
         self.world.detect(prediction, &self.hooks);
 
         self.raw.clear();
