@@ -243,7 +243,7 @@ impl PairTable {
         self.n = n;
         self.eps = eps;
         self.split = None;
-        if n >= Self::PARALLEL_MIN && rayon::current_num_threads() >= 2 {
+        if Self::parallel(n) {
             let split = n / 2;
             let p = &cand.pairs;
             let end0 = p
@@ -267,8 +267,14 @@ impl PairTable {
     }
 
     /// Particle count from which the pair loop runs on two threads (when the
-    /// rayon pool has two and the storage is sorted by cell).
+    /// rayon pool has two and the storage is sorted by cell), and the drift pass
+    /// and the unpacking of the forces as well (any storage order).
     pub const PARALLEL_MIN: usize = 50_000;
+
+    /// Whether the per-particle passes over `n` particles run on two threads.
+    pub fn parallel(n: usize) -> bool {
+        n >= Self::PARALLEL_MIN && rayon::current_num_threads() >= 2
+    }
 
     /// Whether the table is valid for `cand`, `n` particles and `eps`.
     pub fn fits(&self, cand: &Candidates, n: usize, eps: f64) -> bool {
@@ -590,8 +596,88 @@ mod aos {
             // SAFETY: the caller checked AVX2 support.
             unsafe { kernel::<false>(&k, 0, acc) };
         }
-        // SAFETY: the caller checked AVX2 support.
-        unsafe { unpack(&t.acc, fx, fy) };
+        let n = t.acc.len();
+        let (fx, fy) = (&mut fx[..n], &mut fy[..n]);
+        if PairTable::parallel(n) {
+            let k = n / 2;
+            let (a0, a1) = t.acc.split_at(k);
+            let (fx0, fx1) = fx.split_at_mut(k);
+            let (fy0, fy1) = fy.split_at_mut(k);
+            rayon::join(
+                // SAFETY: the caller checked AVX2 support.
+                || unsafe { unpack(a0, fx0, fy0) },
+                || unsafe { unpack(a1, fx1, fy1) },
+            );
+        } else {
+            // SAFETY: the caller checked AVX2 support.
+            unsafe { unpack(&t.acc, fx, fy) };
+        }
+    }
+
+    /// The particle arrays of [`kick_drift`] (one contiguous range of particles).
+    pub(super) struct Drift<'a> {
+        pub x: &'a mut [f64],
+        pub y: &'a mut [f64],
+        pub vx: &'a mut [f64],
+        pub vy: &'a mut [f64],
+        pub fx: &'a [f64],
+        pub fy: &'a [f64],
+        pub inv_m: &'a [f64],
+        pub m: &'a [f64],
+        pub rows: &'a mut [Row],
+        pub acc: &'a mut [F2],
+        pub refs: Option<(&'a [f64], &'a [f64])>,
+    }
+
+    impl<'a> Drift<'a> {
+        /// Particles `..k` and `k..`.
+        pub fn split_at(self, k: usize) -> (Drift<'a>, Drift<'a>) {
+            let (x0, x1) = self.x.split_at_mut(k);
+            let (y0, y1) = self.y.split_at_mut(k);
+            let (vx0, vx1) = self.vx.split_at_mut(k);
+            let (vy0, vy1) = self.vy.split_at_mut(k);
+            let (fx0, fx1) = self.fx.split_at(k);
+            let (fy0, fy1) = self.fy.split_at(k);
+            let (im0, im1) = self.inv_m.split_at(k);
+            let (m0, m1) = self.m.split_at(k);
+            let (r0, r1) = self.rows.split_at_mut(k);
+            let (a0, a1) = self.acc.split_at_mut(k);
+            let (f0, f1) = match self.refs {
+                Some((rx, ry)) => {
+                    let ((rx0, rx1), (ry0, ry1)) = (rx.split_at(k), ry.split_at(k));
+                    (Some((rx0, ry0)), Some((rx1, ry1)))
+                }
+                None => (None, None),
+            };
+            (
+                Drift {
+                    x: x0,
+                    y: y0,
+                    vx: vx0,
+                    vy: vy0,
+                    fx: fx0,
+                    fy: fy0,
+                    inv_m: im0,
+                    m: m0,
+                    rows: r0,
+                    acc: a0,
+                    refs: f0,
+                },
+                Drift {
+                    x: x1,
+                    y: y1,
+                    vx: vx1,
+                    vy: vy1,
+                    fx: fx1,
+                    fy: fy1,
+                    inv_m: im1,
+                    m: m1,
+                    rows: r1,
+                    acc: a1,
+                    refs: f1,
+                },
+            )
+        }
     }
 
     /// [`super::kick_drift_pass`] on AVX2: four particles per iteration, the same
@@ -601,18 +687,28 @@ mod aos {
     #[target_feature(enable = "avx2")]
     #[allow(clippy::too_many_arguments)]
     pub(super) fn kick_drift<const PENDING: bool>(
-        p: &mut Particles,
+        d: Drift,
         h: f64,
         dt: f64,
         g: f64,
-        rows: &mut [Row],
-        acc: &mut [F2],
-        refs: Option<(&[f64], &[f64])>,
     ) -> Option<Moved> {
-        let n = p.len();
+        let Drift {
+            x,
+            y,
+            vx,
+            vy,
+            fx,
+            fy,
+            inv_m,
+            m,
+            rows,
+            acc,
+            refs,
+        } = d;
+        let n = x.len();
         assert!(rows.len() == n && acc.len() == n);
-        let (x, y, vx, vy) = (&mut p.x[..n], &mut p.y[..n], &mut p.vx[..n], &mut p.vy[..n]);
-        let (fx, fy, inv_m, m) = (&p.fx[..n], &p.fy[..n], &p.inv_m[..n], &p.m[..n]);
+        let (x, y, vx, vy) = (&mut x[..n], &mut y[..n], &mut vx[..n], &mut vy[..n]);
+        let (fx, fy, inv_m, m) = (&fx[..n], &fy[..n], &inv_m[..n], &m[..n]);
         let (rx, ry) = match refs {
             Some((rx, ry)) => (&rx[..n], &ry[..n]),
             None => (&[][..], &[][..]),
@@ -710,14 +806,7 @@ mod aos {
         }
         let mut out = Moved::of(&x[full..], &y[full..], &rx[full..], &ry[full..]);
         for d2 in l1.into_iter().chain(l2) {
-            if d2 > out.m2 {
-                if d2 > out.m1 {
-                    out.m2 = out.m1;
-                    out.m1 = d2;
-                } else {
-                    out.m2 = d2;
-                }
-            }
+            out.insert(d2);
         }
         Some(out)
     }
@@ -887,17 +976,56 @@ pub(crate) fn kick_drift_pass(
             table.rows.resize(n, Row::default());
             table.acc.resize(n, F2::default());
             // SAFETY: the CPU supports AVX2 (checked just above).
-            let (rows, acc) = (&mut table.rows[..], &mut table.acc[..]);
-            let moved = unsafe {
+            let n_ = n;
+            let d = aos::Drift {
+                x: &mut p.x[..n_],
+                y: &mut p.y[..n_],
+                vx: &mut p.vx[..n_],
+                vy: &mut p.vy[..n_],
+                fx: &p.fx[..n_],
+                fy: &p.fy[..n_],
+                inv_m: &p.inv_m[..n_],
+                m: &p.m[..n_],
+                rows: &mut table.rows[..],
+                acc: &mut table.acc[..],
+                refs: refs.map(|(rx, ry)| (&rx[..n_], &ry[..n_])),
+            };
+            // SAFETY (both calls): the CPU supports AVX2 (checked just above).
+            let run = |d: aos::Drift| unsafe {
                 if pending {
-                    aos::kick_drift::<true>(p, h, dt, g, rows, acc, refs)
+                    aos::kick_drift::<true>(d, h, dt, g)
                 } else {
-                    aos::kick_drift::<false>(p, h, dt, g, rows, acc, refs)
+                    aos::kick_drift::<false>(d, h, dt, g)
                 }
+            };
+            let moved = if PairTable::parallel(n) {
+                // Element-wise, and the two largest displacements of the whole are
+                // the two largest of the two halves': the same bits as one thread.
+                let (d0, d1) = d.split_at(n / 8 * 4);
+                let (a, b) = rayon::join(|| run(d0), || run(d1));
+                a.zip(b).map(|(mut a, b)| {
+                    a.insert(b.m1);
+                    a.insert(b.m2);
+                    a
+                })
+            } else {
+                run(d)
             };
             return (true, moved);
         }
     }
+    (false, kick_drift_scalar(p, h, dt, pending, refs))
+}
+
+/// The portable [`kick_drift_pass`] (no rows): the reference arithmetic.
+fn kick_drift_scalar(
+    p: &mut crate::particles::Particles,
+    h: f64,
+    dt: f64,
+    pending: bool,
+    refs: Option<(&[f64], &[f64])>,
+) -> Option<Moved> {
+    let n = p.len();
     let (x, y, vx, vy) = (&mut p.x[..n], &mut p.y[..n], &mut p.vx[..n], &mut p.vy[..n]);
     let (fx, fy, inv_m) = (&p.fx[..n], &p.fy[..n], &p.inv_m[..n]);
     for i in 0..n {
@@ -912,7 +1040,7 @@ pub(crate) fn kick_drift_pass(
         x[i] += dt * u;
         y[i] += dt * w;
     }
-    (false, refs.map(|(rx, ry)| Moved::of(x, y, rx, ry)))
+    refs.map(|(rx, ry)| Moved::of(x, y, rx, ry))
 }
 
 /// Lanes per chunk of the pair kernel.
@@ -1331,6 +1459,75 @@ mod tests {
                 }
                 assert_eq!(fc[0].to_bits(), fc2[0].to_bits());
                 assert_eq!(fc[1].to_bits(), fc2[1].to_bits());
+            }
+        }
+    }
+
+    #[test]
+    fn fused_drift_pass_is_bit_identical_to_the_scalar_one() {
+        for pending in [false, true] {
+            for n in [1499, 1500] {
+                let full = random_system(3).particles;
+                let mut p = Particles::default();
+                for i in 0..n {
+                    let (pos, vel) = ([full.x[i], full.y[i]], [full.vx[i], full.vy[i]]);
+                    p.push(full.id[i], full.d[i], full.m[i], pos, vel);
+                }
+                let p0 = {
+                    let p = &mut p;
+                    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+                    for i in 0..n {
+                        p.fx[i] = rng.random_range(-1.0..1.0);
+                        p.fy[i] = rng.random_range(-1.0..1.0);
+                    }
+                    p.clone()
+                };
+                // References with a NaN, a tie for the largest, and an exact zero.
+                let mut rx: Vec<f64> = p0.x.iter().map(|v| v - 0.01).collect();
+                let mut ry = p0.y.clone();
+                rx[7] = f64::NAN;
+                rx[9] = p0.x[9] - 0.5;
+                rx[11] = p0.x[11] - 0.5;
+                ry[11] = p0.y[11];
+                let (mut a, mut b) = (p0.clone(), p0.clone());
+                let mut t = PairTable::default();
+                let (ready, ma) =
+                    kick_drift_pass(&mut a, 0.05, 0.1, 1e-3, pending, &mut t, Some((&rx, &ry)));
+                let mb = kick_drift_scalar(&mut b, 0.05, 0.1, pending, Some((&rx, &ry)));
+                assert_eq!(
+                    ma.map(|m| (m.m1.to_bits(), m.m2.to_bits())),
+                    mb.map(|m| (m.m1.to_bits(), m.m2.to_bits()))
+                );
+                for (u, v) in [(&a.x, &b.x), (&a.y, &b.y), (&a.vx, &b.vx), (&a.vy, &b.vy)] {
+                    assert!(u.iter().zip(v).all(|(u, v)| u.to_bits() == v.to_bits()));
+                }
+                if ready {
+                    // The rows and accumulators are those `load_rows` makes.
+                    let (rows, acc) = (t.rows.clone(), t.acc.clone());
+                    let mut u = PairTable::default();
+                    let ctx = LawContext::new(&ModelParams {
+                        gravity: 1e-3,
+                        ..ModelParams::default()
+                    });
+                    let sys2 = System {
+                        particles: a.clone(),
+                        ..random_system(3)
+                    };
+                    let cand = Candidates::default();
+                    u.build(&cand, &sys2.particles.d, ctx.eps);
+                    let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
+                    forces_only(&sys2, &cand, &mut u, &ctx, &mut fx, &mut fy);
+                    assert_eq!(rows, u.rows);
+                    assert_eq!(
+                        acc.iter()
+                            .map(|f| f.0.map(f64::to_bits))
+                            .collect::<Vec<_>>(),
+                        u.acc
+                            .iter()
+                            .map(|f| f.0.map(f64::to_bits))
+                            .collect::<Vec<_>>()
+                    );
+                }
             }
         }
     }

@@ -333,12 +333,32 @@ impl Simulation {
 
     /// The particles' part of the closing half kick.
     fn particle_half_kick(&mut self, dt: f64) {
+        fn kick(h: f64, vx: &mut [f64], vy: &mut [f64], fx: &[f64], fy: &[f64], inv_m: &[f64]) {
+            let n = vx.len();
+            let (vy, fx, fy, inv_m) = (&mut vy[..n], &fx[..n], &fy[..n], &inv_m[..n]);
+            for i in 0..n {
+                let s = h * inv_m[i];
+                vx[i] += s * fx[i];
+                vy[i] += s * fy[i];
+            }
+        }
         let h = 0.5 * dt;
         let p = &mut self.sys.particles;
-        for i in 0..p.x.len() {
-            let s = h * p.inv_m[i];
-            p.vx[i] += s * p.fx[i];
-            p.vy[i] += s * p.fy[i];
+        let n = p.len();
+        let (vx, vy) = (&mut p.vx[..n], &mut p.vy[..n]);
+        let (fx, fy, inv_m) = (&p.fx[..n], &p.fy[..n], &p.inv_m[..n]);
+        if PairTable::parallel(n) {
+            // Element-wise: the same bits on any number of threads.
+            let k = n / 2;
+            let ((vx0, vx1), (vy0, vy1)) = (vx.split_at_mut(k), vy.split_at_mut(k));
+            let ((fx0, fx1), (fy0, fy1)) = (fx.split_at(k), fy.split_at(k));
+            let (m0, m1) = inv_m.split_at(k);
+            rayon::join(
+                || kick(h, vx0, vy0, fx0, fy0, m0),
+                || kick(h, vx1, vy1, fx1, fy1, m1),
+            );
+        } else {
+            kick(h, vx, vy, fx, fy, inv_m);
         }
     }
 
@@ -593,6 +613,46 @@ impl Simulation {
 mod tests {
     use super::*;
     use crate::detection::native::VerletList;
+
+    #[test]
+    fn two_threads_give_the_same_bits_as_one() {
+        // Above `PairTable::PARALLEL_MIN`: the drift pass, the unpacking and the half
+        // kick split in two (any storage order), the pair loop too when sorted.
+        let mut sys = crate::bench::scaling_system(60_000, 5);
+        // Fast enough for a few rebuilds in 30 steps.
+        for (i, v) in sys.particles.vx.iter_mut().enumerate() {
+            *v = if i % 3 == 0 { 2.0 } else { -0.7 };
+        }
+        let model = ModelParams::default();
+        for sorted in [false, true] {
+            let run = |threads: usize| {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                pool.install(|| {
+                    let mut s =
+                        Simulation::new(sys.clone(), model.clone(), Box::new(VerletList::new(0.3)));
+                    if sorted {
+                        s.sort_by_cell();
+                    }
+                    s.run(30).unwrap();
+                    let d = s.detections();
+                    (s.sys, d)
+                })
+            };
+            let ((a, da), (b, db)) = (run(1), run(2));
+            assert!(da >= 2, "the run should rebuild");
+            assert_eq!(da, db);
+            let (p, q) = (&a.particles, &b.particles);
+            for i in 0..p.len() {
+                for (u, v) in [(p.x[i], q.x[i]), (p.y[i], q.y[i]), (p.vx[i], q.vx[i])] {
+                    assert_eq!(u.to_bits(), v.to_bits(), "particle {i}, sorted {sorted}");
+                }
+                assert_eq!(p.fy[i].to_bits(), q.fy[i].to_bits());
+            }
+        }
+    }
 
     #[test]
     fn sort_by_cell_keeps_the_state_and_the_dynamics() {

@@ -54,25 +54,30 @@ pub struct Moved {
 }
 
 impl Moved {
+    /// Account for one more squared displacement `d2` (NaN is ignored).
+    #[inline]
+    pub fn insert(&mut self, d2: f64) {
+        if d2 > self.m2 {
+            if d2 > self.m1 {
+                self.m2 = self.m1;
+                self.m1 = d2;
+            } else {
+                self.m2 = d2;
+            }
+        }
+    }
+
     /// The summary of `x, y` against the reference `rx, ry`, by the detectors'
     /// scalar arithmetic (the reference for the fused drift pass).
     pub fn of(x: &[f64], y: &[f64], rx: &[f64], ry: &[f64]) -> Self {
-        let (mut m1, mut m2) = (0.0f64, 0.0f64);
+        let mut out = Self::default();
         let n = x.len().min(y.len()).min(rx.len()).min(ry.len());
         for i in 0..n {
             let dx = x[i] - rx[i];
             let dy = y[i] - ry[i];
-            let d2 = dx * dx + dy * dy;
-            if d2 > m2 {
-                if d2 > m1 {
-                    m2 = m1;
-                    m1 = d2;
-                } else {
-                    m2 = d2;
-                }
-            }
+            out.insert(dx * dx + dy * dy);
         }
-        Self { m1, m2 }
+        out
     }
 }
 
