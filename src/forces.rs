@@ -298,11 +298,15 @@ pub fn forces_only(
     fx: &mut [f64],
     fy: &mut [f64],
 ) -> [f64; 2] {
-    forces_only_prepared(sys, cand, table, ctx, fx, fy, false)
+    forces_only_prepared(sys, cand, table, ctx, fx, fy, false, false).0
 }
 
 /// [`forces_only`]; `rows_ready`: the kernel's rows and accumulators were filled
-/// from the current state by [`kick_drift_pass`] (which said so).
+/// from the current state by [`kick_drift_pass`] (which said so). `keep_in_acc`:
+/// leave the particle forces in the kernel's accumulators (`fx`, `fy` untouched),
+/// for the next [`kick_drift_pass`] to read; the second value returned says whether
+/// that happened (only on the AVX2 path).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn forces_only_prepared(
     sys: &System,
     cand: &Candidates,
@@ -311,7 +315,8 @@ pub(crate) fn forces_only_prepared(
     fx: &mut [f64],
     fy: &mut [f64],
     rows_ready: bool,
-) -> [f64; 2] {
+    keep_in_acc: bool,
+) -> ([f64; 2], bool) {
     let p = &sys.particles;
     let n = p.len();
     assert!(table.fits(cand, n, ctx.eps), "pair table out of date");
@@ -327,11 +332,19 @@ pub(crate) fn forces_only_prepared(
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
-            aos::pair_forces(cand, table, p, ctx, fx, fy, rows_ready);
-            let mut sink = SumSink::<false>::new(fx, fy);
-            sink.fc = fc;
+            aos::pair_forces(cand, table, p, ctx, rows_ready);
+            // The walls and the cruiser into the accumulators: each component sees
+            // the operations of `SumSink`, in the same order.
+            let mut sink = AccSink {
+                acc: &mut table.acc[..n],
+                fc,
+            };
             walls_and_cruiser(sys, cand, ctx, &mut sink);
-            return sink.fc;
+            let fc = sink.fc;
+            if !keep_in_acc {
+                aos::unpack_all(&table.acc, fx, fy);
+            }
+            return (fc, keep_in_acc);
         }
     }
     fx.fill(0.0);
@@ -347,7 +360,48 @@ pub(crate) fn forces_only_prepared(
     let mut sink = SumSink::<false>::new(fx, fy);
     sink.fc = fc;
     walls_and_cruiser(sys, cand, ctx, &mut sink);
-    sink.fc
+    (sink.fc, false)
+}
+
+/// [`SumSink<false>`] on the AVX2 kernel's `[fx, fy]` accumulators.
+struct AccSink<'a> {
+    acc: &'a mut [F2],
+    fc: [f64; 2],
+}
+
+impl ForceSink for AccSink<'_> {
+    const ENERGY: bool = false;
+    #[inline(always)]
+    fn pair(&mut self, i: usize, j: usize, o: &LawOut) {
+        self.acc[i].0[0] += o.f[0];
+        self.acc[i].0[1] += o.f[1];
+        self.acc[j].0[0] -= o.f[0];
+        self.acc[j].0[1] -= o.f[1];
+    }
+    #[inline(always)]
+    fn wall(&mut self, i: usize, o: &LawOut) {
+        self.acc[i].0[0] += o.f[0];
+        self.acc[i].0[1] += o.f[1];
+    }
+    #[inline(always)]
+    fn body(&mut self, i: usize, o: &LawOut) {
+        self.acc[i].0[0] += o.f[0];
+        self.acc[i].0[1] += o.f[1];
+        self.fc[0] -= o.f[0];
+        self.fc[1] -= o.f[1];
+    }
+    #[inline(always)]
+    fn notch(&mut self, i: usize, o: &LawOut) {
+        self.body(i, o);
+    }
+    #[inline(always)]
+    fn gravity(&mut self, i: usize, o: &LawOut) {
+        self.acc[i].0[1] += o.f[1];
+    }
+    #[inline(always)]
+    fn cruiser_gravity(&mut self, o: &LawOut) {
+        self.fc[1] += o.f[1];
+    }
 }
 
 fn pair_forces(
@@ -556,15 +610,13 @@ mod aos {
         }
     }
 
-    /// Gravity plus pair forces into `fx`, `fy` (overwritten). The caller checked
-    /// AVX2 support, the table and the array lengths.
+    /// Gravity plus pair forces into the accumulators `t.acc` (overwritten). The
+    /// caller checked AVX2 support, the table and the array lengths.
     pub(super) fn pair_forces(
         cand: &Candidates,
         t: &mut PairTable,
         p: &Particles,
         ctx: &LawContext,
-        fx: &mut [f64],
-        fy: &mut [f64],
         rows_ready: bool,
     ) {
         let n = p.len();
@@ -596,11 +648,15 @@ mod aos {
             // SAFETY: the caller checked AVX2 support.
             unsafe { kernel::<false>(&k, 0, acc) };
         }
-        let n = t.acc.len();
+    }
+
+    /// The accumulators back to the force arrays (two threads for large `n`).
+    pub(super) fn unpack_all(acc: &[F2], fx: &mut [f64], fy: &mut [f64]) {
+        let n = acc.len();
         let (fx, fy) = (&mut fx[..n], &mut fy[..n]);
         if PairTable::parallel(n) {
             let k = n / 2;
-            let (a0, a1) = t.acc.split_at(k);
+            let (a0, a1) = acc.split_at(k);
             let (fx0, fx1) = fx.split_at_mut(k);
             let (fy0, fy1) = fy.split_at_mut(k);
             rayon::join(
@@ -610,7 +666,7 @@ mod aos {
             );
         } else {
             // SAFETY: the caller checked AVX2 support.
-            unsafe { unpack(&t.acc, fx, fy) };
+            unsafe { unpack(acc, fx, fy) };
         }
     }
 
@@ -686,7 +742,7 @@ mod aos {
     /// two largest of a set are among the two largest of each of its parts).
     #[target_feature(enable = "avx2")]
     #[allow(clippy::too_many_arguments)]
-    pub(super) fn kick_drift<const PENDING: bool>(
+    pub(super) fn kick_drift<const PENDING: bool, const FROM_ACC: bool>(
         d: Drift,
         h: f64,
         dt: f64,
@@ -727,8 +783,22 @@ mod aos {
             // rows are 32-byte aligned (the accumulators only 16: unaligned stores).
             unsafe {
                 let s = _mm256_mul_pd(hv, _mm256_loadu_pd(inv_m.as_ptr().add(i)));
-                let sfx = _mm256_mul_pd(s, _mm256_loadu_pd(fx.as_ptr().add(i)));
-                let sfy = _mm256_mul_pd(s, _mm256_loadu_pd(fy.as_ptr().add(i)));
+                let (fxv, fyv) = if FROM_ACC {
+                    // [fx0, fy0, fx1, fy1], [fx2, fy2, fx3, fy3] -> [fx0..fx3], [fy0..fy3]
+                    let a01 = _mm256_loadu_pd(ap.add(2 * i));
+                    let a23 = _mm256_loadu_pd(ap.add(2 * i + 4));
+                    (
+                        _mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_unpacklo_pd(a01, a23)),
+                        _mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_unpackhi_pd(a01, a23)),
+                    )
+                } else {
+                    (
+                        _mm256_loadu_pd(fx.as_ptr().add(i)),
+                        _mm256_loadu_pd(fy.as_ptr().add(i)),
+                    )
+                };
+                let sfx = _mm256_mul_pd(s, fxv);
+                let sfy = _mm256_mul_pd(s, fyv);
                 let mut u = _mm256_loadu_pd(vx.as_ptr().add(i));
                 let mut w = _mm256_loadu_pd(vy.as_ptr().add(i));
                 if PENDING {
@@ -779,11 +849,12 @@ mod aos {
         }
         for i in full..n {
             let s = h * inv_m[i];
+            let [fxi, fyi] = if FROM_ACC { acc[i].0 } else { [fx[i], fy[i]] };
             let (mut u, mut w) = (vx[i], vy[i]);
             if PENDING {
-                (u, w) = (u + s * fx[i], w + s * fy[i]);
+                (u, w) = (u + s * fxi, w + s * fyi);
             }
-            let (u, w) = (u + s * fx[i], w + s * fy[i]);
+            let (u, w) = (u + s * fxi, w + s * fyi);
             vx[i] = u;
             vy[i] = w;
             x[i] += dt * u;
@@ -958,7 +1029,9 @@ mod aos {
 ///   [`forces_only_prepared`] (as long as the particles are not touched again).
 ///
 /// `pending`: first the previous step's closing half kick `v += (h / m) F` (the
-/// forces have not changed since), i.e. `v = (v + s F) + s F`.
+/// forces have not changed since), i.e. `v = (v + s F) + s F`. `forces_in_acc`:
+/// the forces are in the kernel's accumulators (see [`forces_only_prepared`]),
+/// not in `p.fx`, `p.fy`.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn kick_drift_pass(
     p: &mut crate::particles::Particles,
@@ -966,6 +1039,7 @@ pub(crate) fn kick_drift_pass(
     dt: f64,
     g: f64,
     pending: bool,
+    forces_in_acc: bool,
     table: &mut PairTable,
     refs: Option<(&[f64], &[f64])>,
 ) -> (bool, Option<Moved>) {
@@ -992,10 +1066,11 @@ pub(crate) fn kick_drift_pass(
             };
             // SAFETY (both calls): the CPU supports AVX2 (checked just above).
             let run = |d: aos::Drift| unsafe {
-                if pending {
-                    aos::kick_drift::<true>(d, h, dt, g)
-                } else {
-                    aos::kick_drift::<false>(d, h, dt, g)
+                match (pending, forces_in_acc) {
+                    (true, true) => aos::kick_drift::<true, true>(d, h, dt, g),
+                    (true, false) => aos::kick_drift::<true, false>(d, h, dt, g),
+                    (false, true) => aos::kick_drift::<false, true>(d, h, dt, g),
+                    (false, false) => aos::kick_drift::<false, false>(d, h, dt, g),
                 }
             };
             let moved = if PairTable::parallel(n) {
@@ -1014,6 +1089,10 @@ pub(crate) fn kick_drift_pass(
             return (true, moved);
         }
     }
+    assert!(
+        !forces_in_acc,
+        "forces kept in the accumulators without AVX2"
+    );
     (false, kick_drift_scalar(p, h, dt, pending, refs))
 }
 
@@ -1463,6 +1542,17 @@ mod tests {
         }
     }
 
+    fn avx2() -> bool {
+        #[cfg(target_arch = "x86_64")]
+        {
+            std::arch::is_x86_feature_detected!("avx2")
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            false
+        }
+    }
+
     #[test]
     fn fused_drift_pass_is_bit_identical_to_the_scalar_one() {
         for pending in [false, true] {
@@ -1491,8 +1581,26 @@ mod tests {
                 ry[11] = p0.y[11];
                 let (mut a, mut b) = (p0.clone(), p0.clone());
                 let mut t = PairTable::default();
-                let (ready, ma) =
-                    kick_drift_pass(&mut a, 0.05, 0.1, 1e-3, pending, &mut t, Some((&rx, &ry)));
+                // Forces read from the accumulators (garbage in `a.fx`) when on AVX2.
+                let in_acc = pending && cfg!(target_arch = "x86_64") && avx2();
+                if in_acc {
+                    t.acc = (0..n).map(|i| F2([p0.fx[i], p0.fy[i]])).collect();
+                    a.fx.fill(f64::NAN);
+                    a.fy.fill(f64::NAN);
+                }
+                let (ready, ma) = kick_drift_pass(
+                    &mut a,
+                    0.05,
+                    0.1,
+                    1e-3,
+                    pending,
+                    in_acc,
+                    &mut t,
+                    Some((&rx, &ry)),
+                );
+                if in_acc {
+                    (a.fx, a.fy) = (p0.fx.clone(), p0.fy.clone());
+                }
                 let mb = kick_drift_scalar(&mut b, 0.05, 0.1, pending, Some((&rx, &ry)));
                 assert_eq!(
                     ma.map(|m| (m.m1.to_bits(), m.m2.to_bits())),

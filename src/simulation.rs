@@ -122,6 +122,9 @@ pub struct Simulation {
     pub sort_on_rebuild: bool,
     scratch_fx: Vec<f64>,
     scratch_fy: Vec<f64>,
+    /// The last force pass left the particle forces in the pair kernel's
+    /// accumulators (`p.fx`, `p.fy` stale; only inside [`Simulation::run`]).
+    forces_in_acc: bool,
     /// Rotation and tangential history; `None` in frictionless scenes.
     pub friction: Option<FrictionState>,
 }
@@ -151,6 +154,7 @@ impl Simulation {
             sort_on_rebuild: false,
             scratch_fx: Vec::new(),
             scratch_fy: Vec::new(),
+            forces_in_acc: false,
             friction: None,
         };
         if s.model.friction.is_on() {
@@ -274,15 +278,16 @@ impl Simulation {
     /// One velocity-Verlet step (see the module doc).
     #[inline]
     pub fn step(&mut self) {
-        self.step_deferred(false);
+        self.step_deferred(false, false);
         self.particle_half_kick(self.model.dt);
     }
 
     /// One step without the particles' closing half kick (friction and cruiser get
     /// theirs). `pending`: the previous step's closing particle half kick was
-    /// deferred to this step's drift pass.
+    /// deferred to this step's drift pass. `defer`: this step's will be (so its
+    /// forces may stay in the pair kernel's accumulators).
     #[inline]
-    fn step_deferred(&mut self, pending: bool) {
+    fn step_deferred(&mut self, pending: bool, defer: bool) {
         let dt = self.model.dt;
         let (mut rows_ready, moved) = self.kick_drift(dt, pending);
         if self.detect_moved(moved) {
@@ -292,7 +297,7 @@ impl Simulation {
         if self.steps.is_multiple_of(self.check_every) {
             self.compute_forces::<true>();
         } else {
-            self.compute_forces_fast(rows_ready);
+            self.compute_forces_fast(rows_ready, defer && self.friction.is_none());
         }
         self.add_friction(true);
         if let Some(f) = &mut self.friction {
@@ -314,16 +319,19 @@ impl Simulation {
     /// half kick `v += s F` of a step is deferred into the next step's drift pass,
     /// which then adds `s F` twice in the same order (`(v + s F) + s F`): the same
     /// bits, one pass over the particles fewer. It is not deferred after the last
-    /// step, before a health check, or with friction.
+    /// step, before a health check, or with friction. A deferred step's forces stay
+    /// in the pair kernel's accumulators, where the drift pass reads them (`p.fx`,
+    /// `p.fy` are stale until the end of the run).
     pub fn run(&mut self, n: u64) -> Result<(), BlowUp> {
         let mut pending = false;
         for k in 0..n {
-            self.step_deferred(pending);
-            let check = self.steps.is_multiple_of(self.check_every);
-            pending = !(check || k + 1 == n || self.friction.is_some());
-            if !pending {
+            let check = (self.steps + 1).is_multiple_of(self.check_every);
+            let defer = !(check || k + 1 == n || self.friction.is_some());
+            self.step_deferred(pending, defer);
+            if !defer {
                 self.particle_half_kick(self.model.dt);
             }
+            pending = defer;
             if check {
                 self.health()?;
             }
@@ -382,9 +390,11 @@ impl Simulation {
             dt,
             self.ctx.g,
             pending,
+            self.forces_in_acc,
             &mut self.table,
             refs,
         );
+        self.forces_in_acc = false;
         if let Some(c) = &mut self.sys.cruiser {
             if !c.fixed {
                 let s = h / c.mass;
@@ -398,7 +408,9 @@ impl Simulation {
     }
 
     /// The force pass without energies ([`forces::forces_only`](crate::forces::forces_only)).
-    fn compute_forces_fast(&mut self, rows_ready: bool) {
+    /// `keep_in_acc`: the forces may stay in the kernel's accumulators (for the
+    /// next drift pass; see [`Simulation::run`]).
+    fn compute_forces_fast(&mut self, rows_ready: bool, keep_in_acc: bool) {
         let n = self.sys.particles.len();
         if !self.table_valid || !self.table.fits(&self.cand, n, self.ctx.eps) {
             self.table
@@ -408,7 +420,7 @@ impl Simulation {
         let p = &mut self.sys.particles;
         let mut fx = std::mem::take(&mut p.fx);
         let mut fy = std::mem::take(&mut p.fy);
-        let fc = forces_only_prepared(
+        let (fc, in_acc) = forces_only_prepared(
             &self.sys,
             &self.cand,
             &mut self.table,
@@ -416,7 +428,9 @@ impl Simulation {
             &mut fx,
             &mut fy,
             rows_ready,
+            keep_in_acc,
         );
+        self.forces_in_acc = in_acc;
         self.sys.particles.fx = fx;
         self.sys.particles.fy = fy;
         if let Some(c) = &mut self.sys.cruiser {
@@ -426,7 +440,7 @@ impl Simulation {
 
     fn compute_forces<const E: bool>(&mut self) {
         if !E {
-            self.compute_forces_fast(false);
+            self.compute_forces_fast(false, false);
             return;
         }
         let p = &mut self.sys.particles;
