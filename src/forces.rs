@@ -463,29 +463,9 @@ impl<'a> Kernel<'a> {
     }
 }
 
+/// The portable kernel (CPUs without AVX2; AVX2 ones take [`aos`]).
 fn dispatch<const OWNED: bool>(k: &Kernel, lo: usize, fx: &mut [f64], fy: &mut [f64]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above).
-            unsafe { pair_kernel_avx2::<OWNED>(k, lo, fx, fy) };
-            return;
-        }
-    }
     pair_kernel::<OWNED, Portable>(k, lo, fx, fy);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn pair_kernel_avx2<const OWNED: bool>(
-    k: &Kernel,
-    lo: usize,
-    fx: &mut [f64],
-    fy: &mut [f64],
-) {
-    // The AVX2 chunk is IEEE lane-wise arithmetic in the scalar order (no FMA), so
-    // its results are bit-identical to the portable chunk.
-    pair_kernel::<OWNED, Avx2>(k, lo, fx, fy);
 }
 
 /// Forces of one chunk of `LANES` pairs from their separations.
@@ -522,57 +502,6 @@ impl Chunk for Portable {
             (f0[l], f1[l]) = pair_force(dx[l], dy[l], dvx[l], dvy[l], d[l], k[l], b);
         }
         (f0, f1)
-    }
-}
-
-/// Four lanes in AVX registers. Written with intrinsics because LLVM turns the
-/// selects of the portable code back into per-lane branches around the divisions.
-#[cfg(target_arch = "x86_64")]
-struct Avx2;
-
-#[cfg(target_arch = "x86_64")]
-impl Chunk for Avx2 {
-    #[inline(always)]
-    fn forces(
-        dx: [f64; LANES],
-        dy: [f64; LANES],
-        dvx: [f64; LANES],
-        dvy: [f64; LANES],
-        d: [f64; LANES],
-        k: [f64; LANES],
-        b: f64,
-    ) -> ([f64; LANES], [f64; LANES]) {
-        use std::arch::x86_64::*;
-        // SAFETY: only reached from `pair_kernel_avx2`, i.e. on a CPU with AVX2;
-        // loads and stores are of local arrays of exactly four f64.
-        unsafe {
-            let (dx, dy) = (_mm256_loadu_pd(dx.as_ptr()), _mm256_loadu_pd(dy.as_ptr()));
-            let (dvx, dvy) = (_mm256_loadu_pd(dvx.as_ptr()), _mm256_loadu_pd(dvy.as_ptr()));
-            let (d, k) = (_mm256_loadu_pd(d.as_ptr()), _mm256_loadu_pd(k.as_ptr()));
-            let zero = _mm256_setzero_pd();
-            // The arithmetic of `pair_force`, operation for operation.
-            let r2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
-            let r = _mm256_sqrt_pd(r2);
-            let pos = _mm256_cmp_pd::<_CMP_GT_OQ>(r, zero);
-            let n0 = _mm256_blendv_pd(_mm256_set1_pd(1.0), _mm256_div_pd(dx, r), pos);
-            let n1 = _mm256_blendv_pd(zero, _mm256_div_pd(dy, r), pos);
-            let delta = _mm256_sub_pd(d, r);
-            let vn = _mm256_add_pd(_mm256_mul_pd(dvx, n0), _mm256_mul_pd(dvy, n1));
-            let fmag = _mm256_sub_pd(
-                _mm256_mul_pd(k, delta),
-                _mm256_mul_pd(_mm256_set1_pd(b), vn),
-            );
-            let touch = _mm256_and_pd(
-                _mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(d, d)),
-                _mm256_cmp_pd::<_CMP_GT_OQ>(delta, zero),
-            );
-            let f0 = _mm256_and_pd(_mm256_mul_pd(fmag, n0), touch);
-            let f1 = _mm256_and_pd(_mm256_mul_pd(fmag, n1), touch);
-            let (mut a, mut c) = ([0.0; LANES], [0.0; LANES]);
-            _mm256_storeu_pd(a.as_mut_ptr(), f0);
-            _mm256_storeu_pd(c.as_mut_ptr(), f1);
-            (a, c)
-        }
     }
 }
 
@@ -1641,13 +1570,22 @@ mod tests {
     }
 
     #[test]
-    fn portable_and_avx2_chunks_agree_bit_for_bit() {
-        let sys = random_system(11);
+    fn portable_and_avx2_kernels_agree_bit_for_bit() {
+        // Pairs only (no gravity, walls or cruiser): the portable kernel against
+        // `forces_only`, which takes the AVX2 row kernel where available.
+        let mut sys = random_system(11);
+        sys.cruiser = None;
         let n = sys.particles.len();
         let mut cand = Candidates::default();
         VerletList::new(0.3).update(&sys, &mut cand);
+        cand.walls.clear();
+        let ctx = LawContext::new(&ModelParams {
+            gravity: 0.0,
+            damping: 0.5,
+            ..ModelParams::default()
+        });
         let mut t = PairTable::default();
-        t.build(&cand, &sys.particles.d, 1.0);
+        t.build(&cand, &sys.particles.d, ctx.eps);
         let p = &sys.particles;
         let k = Kernel {
             pairs: &cand.pairs,
@@ -1657,13 +1595,12 @@ mod tests {
             y: &p.y,
             vx: &p.vx,
             vy: &p.vy,
-            b: 0.5,
+            b: ctx.b,
         };
         let (mut ax, mut ay) = (vec![0.0; n], vec![0.0; n]);
         pair_kernel::<false, Portable>(&k, 0, &mut ax, &mut ay);
-        // The dispatcher (AVX2 where available) must give the same bits.
         let (mut bx, mut by) = (vec![0.0; n], vec![0.0; n]);
-        dispatch::<false>(&k, 0, &mut bx, &mut by);
+        forces_only(&sys, &cand, &mut t, &ctx, &mut bx, &mut by);
         for i in 0..n {
             assert_eq!(ax[i].to_bits(), bx[i].to_bits(), "fx {i}");
             assert_eq!(ay[i].to_bits(), by[i].to_bits(), "fy {i}");

@@ -38,6 +38,14 @@
 //!   [`super::native`] with `2 max|dx_i|` tightened to the two largest: an ejected
 //!   particle alone no longer halves the reuse interval), or
 //!   [`Detector::invalidate`] was called, or the particle set changed.
+//!   This mode takes rapier's **broad-phase pairs** (AABBs grown by the prediction
+//!   distance) through the `filter_contact_pair` hook, keeps a particle pair or a
+//!   particle-cruiser pair if the centres are within the radii plus the prediction
+//!   distance (relative margin 1e-9), and tells rapier to skip the manifolds. That
+//!   is a superset of the manifold route's candidates; the lists are sorted and a
+//!   non-touching candidate adds `+0.0`, so the forces are bit-identical to the
+//!   manifold route, at about a third of its cost per detection (see
+//!   [`ContactCollector`]). [`RapierMode::EveryStep`] keeps the manifold route.
 //!
 //! Facts of rapier 0.36.1 this relies on (read in its source):
 //! - math types are glamx (`Vector = DVec2`, `Pose = DPose2`); build vectors with
