@@ -9,6 +9,7 @@
 
 use crate::contact_laws::{self, LawOut};
 use crate::cruiser::Cruiser;
+use crate::detection::Moved;
 use crate::params::ModelParams;
 use crate::system::System;
 use crate::walls::Wall;
@@ -214,7 +215,23 @@ pub struct PairTable {
     eps: f64,
     /// Two-thread split of the pair loop, if it pays (see [`PairTable::PARALLEL_MIN`]).
     split: Option<Split>,
+    /// Scratch of the AVX2 kernel: `[x, y, vx, vy]` per particle (one aligned
+    /// 256-bit load per particle instead of four gathers).
+    rows: Vec<Row>,
+    /// Scratch of the AVX2 kernel: `[fx, fy]` per particle (one 128-bit
+    /// read-modify-write per particle and pair instead of two scalar ones).
+    acc: Vec<F2>,
 }
+
+/// One particle's `[x, y, vx, vy]`, 32-byte aligned.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[repr(C, align(32))]
+struct Row([f64; 4]);
+
+/// One particle's force `[fx, fy]`, 16-byte aligned.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[repr(C, align(16))]
+struct F2([f64; 2]);
 
 /// The owner-computes split of the pair loop: particles `< split` are summed by the
 /// first thread over pairs `..end0`, the others by the second over pairs `start1..`.
@@ -244,7 +261,7 @@ impl PairTable {
         self.n = n;
         self.eps = eps;
         self.split = None;
-        if n >= Self::PARALLEL_MIN && rayon::current_num_threads() >= 2 {
+        if Self::parallel(n) {
             let split = n / 2;
             let p = &cand.pairs;
             let end0 = p
@@ -268,8 +285,14 @@ impl PairTable {
     }
 
     /// Particle count from which the pair loop runs on two threads (when the
-    /// rayon pool has two and the storage is sorted by cell).
+    /// rayon pool has two and the storage is sorted by cell), and the drift pass
+    /// and the unpacking of the forces as well (any storage order).
     pub const PARALLEL_MIN: usize = 50_000;
+
+    /// Whether the per-particle passes over `n` particles run on two threads.
+    pub fn parallel(n: usize) -> bool {
+        n >= Self::PARALLEL_MIN && rayon::current_num_threads() >= 2
+    }
 
     /// Whether the table is valid for `cand`, `n` particles and `eps`.
     pub fn fits(&self, cand: &Candidates, n: usize, eps: f64) -> bool {
@@ -288,11 +311,30 @@ impl PairTable {
 pub fn forces_only(
     sys: &System,
     cand: &Candidates,
-    table: &PairTable,
+    table: &mut PairTable,
     ctx: &LawContext,
     fx: &mut [f64],
     fy: &mut [f64],
 ) -> [f64; 2] {
+    forces_only_prepared(sys, cand, table, ctx, fx, fy, false, false).0
+}
+
+/// [`forces_only`]; `rows_ready`: the kernel's rows and accumulators were filled
+/// from the current state by [`kick_drift_pass`] (which said so). `keep_in_acc`:
+/// leave the particle forces in the kernel's accumulators (`fx`, `fy` untouched),
+/// for the next [`kick_drift_pass`] to read; the second value returned says whether
+/// that happened (only on the AVX2 path).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn forces_only_prepared(
+    sys: &System,
+    cand: &Candidates,
+    table: &mut PairTable,
+    ctx: &LawContext,
+    fx: &mut [f64],
+    fy: &mut [f64],
+    rows_ready: bool,
+    keep_in_acc: bool,
+) -> ([f64; 2], bool) {
     let p = &sys.particles;
     let n = p.len();
     assert!(table.fits(cand, n, ctx.eps), "pair table out of date");
@@ -300,6 +342,29 @@ pub fn forces_only(
     assert!(p.vx.len() == n && p.vy.len() == n && p.y.len() == n && p.m.len() == n);
     let g = ctx.g;
     let mut fc = [0.0; 2];
+    if g != 0.0 {
+        if let Some(c) = &sys.cruiser {
+            fc[1] += -c.mass * g;
+        }
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            aos::pair_forces(cand, table, p, ctx, rows_ready);
+            // The walls and the cruiser into the accumulators: each component sees
+            // the operations of `SumSink`, in the same order.
+            let mut sink = AccSink {
+                acc: &mut table.acc[..n],
+                fc,
+            };
+            walls_and_cruiser(sys, cand, ctx, &mut sink);
+            let fc = sink.fc;
+            if !keep_in_acc {
+                aos::unpack_all(&table.acc, fx, fy);
+            }
+            return (fc, keep_in_acc);
+        }
+    }
     fx.fill(0.0);
     if let (true, Some([s, c])) = (g != 0.0, ctx.tilt) {
         // Tilted gravity: the terms of `contact_laws::gravity_tilted`.
@@ -318,9 +383,6 @@ pub fn forces_only(
         for (f, &m) in fy.iter_mut().zip(&p.m) {
             *f = 0.0 + -m * g;
         }
-        if let Some(c) = &sys.cruiser {
-            fc[1] += -c.mass * g;
-        }
     } else {
         fy.fill(0.0);
     }
@@ -328,7 +390,48 @@ pub fn forces_only(
     let mut sink = SumSink::<false>::new(fx, fy);
     sink.fc = fc;
     walls_and_cruiser(sys, cand, ctx, &mut sink);
-    sink.fc
+    (sink.fc, false)
+}
+
+/// [`SumSink<false>`] on the AVX2 kernel's `[fx, fy]` accumulators.
+struct AccSink<'a> {
+    acc: &'a mut [F2],
+    fc: [f64; 2],
+}
+
+impl ForceSink for AccSink<'_> {
+    const ENERGY: bool = false;
+    #[inline(always)]
+    fn pair(&mut self, i: usize, j: usize, o: &LawOut) {
+        self.acc[i].0[0] += o.f[0];
+        self.acc[i].0[1] += o.f[1];
+        self.acc[j].0[0] -= o.f[0];
+        self.acc[j].0[1] -= o.f[1];
+    }
+    #[inline(always)]
+    fn wall(&mut self, i: usize, o: &LawOut) {
+        self.acc[i].0[0] += o.f[0];
+        self.acc[i].0[1] += o.f[1];
+    }
+    #[inline(always)]
+    fn body(&mut self, i: usize, o: &LawOut) {
+        self.acc[i].0[0] += o.f[0];
+        self.acc[i].0[1] += o.f[1];
+        self.fc[0] -= o.f[0];
+        self.fc[1] -= o.f[1];
+    }
+    #[inline(always)]
+    fn notch(&mut self, i: usize, o: &LawOut) {
+        self.body(i, o);
+    }
+    #[inline(always)]
+    fn gravity(&mut self, i: usize, o: &LawOut) {
+        self.acc[i].0[1] += o.f[1];
+    }
+    #[inline(always)]
+    fn cruiser_gravity(&mut self, o: &LawOut) {
+        self.fc[1] += o.f[1];
+    }
 }
 
 fn pair_forces(
@@ -390,29 +493,9 @@ impl<'a> Kernel<'a> {
     }
 }
 
+/// The portable kernel (CPUs without AVX2; AVX2 ones take [`aos`]).
 fn dispatch<const OWNED: bool>(k: &Kernel, lo: usize, fx: &mut [f64], fy: &mut [f64]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above).
-            unsafe { pair_kernel_avx2::<OWNED>(k, lo, fx, fy) };
-            return;
-        }
-    }
     pair_kernel::<OWNED, Portable>(k, lo, fx, fy);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn pair_kernel_avx2<const OWNED: bool>(
-    k: &Kernel,
-    lo: usize,
-    fx: &mut [f64],
-    fy: &mut [f64],
-) {
-    // The AVX2 chunk is IEEE lane-wise arithmetic in the scalar order (no FMA), so
-    // its results are bit-identical to the portable chunk.
-    pair_kernel::<OWNED, Avx2>(k, lo, fx, fy);
 }
 
 /// Forces of one chunk of `LANES` pairs from their separations.
@@ -452,55 +535,550 @@ impl Chunk for Portable {
     }
 }
 
-/// Four lanes in AVX registers. Written with intrinsics because LLVM turns the
-/// selects of the portable code back into per-lane branches around the divisions.
+/// The AVX2 pair kernel on particle rows: the same arithmetic as [`pair_force`]
+/// (IEEE lane-wise, no FMA), the same scatter order, so the same bits as the
+/// portable kernel and [`accumulate`]. Each pair reads two aligned 256-bit rows
+/// `[x, y, vx, vy]` (instead of eight scalar gathers) and adds to two 128-bit
+/// `[fx, fy]` accumulators (instead of four scalar read-modify-writes): a
+/// component sees exactly the operations of the scalar scatter, in order.
 #[cfg(target_arch = "x86_64")]
-struct Avx2;
+mod aos {
+    use super::{Row, F2};
+    use crate::detection::Moved;
+    use crate::forces::{Candidates, LawContext, PairTable};
+    use crate::particles::Particles;
+    use std::arch::x86_64::*;
 
-#[cfg(target_arch = "x86_64")]
-impl Chunk for Avx2 {
-    #[inline(always)]
-    fn forces(
-        dx: [f64; LANES],
-        dy: [f64; LANES],
-        dvx: [f64; LANES],
-        dvy: [f64; LANES],
-        d: [f64; LANES],
-        k: [f64; LANES],
+    /// Inputs of [`kernel`] (a contiguous part of the candidate list).
+    struct Kernel<'a> {
+        pairs: &'a [[u32; 2]],
+        dij: &'a [f64],
+        kij: &'a [f64],
+        rows: &'a [Row],
         b: f64,
-    ) -> ([f64; LANES], [f64; LANES]) {
-        use std::arch::x86_64::*;
-        // SAFETY: only reached from `pair_kernel_avx2`, i.e. on a CPU with AVX2;
-        // loads and stores are of local arrays of exactly four f64.
+    }
+
+    impl<'a> Kernel<'a> {
+        fn range(&self, a: usize, b: usize) -> Kernel<'a> {
+            Kernel {
+                pairs: &self.pairs[a..b],
+                dij: &self.dij[a..b],
+                kij: &self.kij[a..b],
+                ..*self
+            }
+        }
+    }
+
+    /// Gravity plus pair forces into the accumulators `t.acc` (overwritten). The
+    /// caller checked AVX2 support, the table and the array lengths.
+    pub(super) fn pair_forces(
+        cand: &Candidates,
+        t: &mut PairTable,
+        p: &Particles,
+        ctx: &LawContext,
+        rows_ready: bool,
+    ) {
+        let n = p.len();
+        if !(rows_ready && t.rows.len() == n && t.acc.len() == n) {
+            t.rows.resize(n, Row::default());
+            t.acc.resize(n, F2::default());
+            // SAFETY: the caller checked AVX2 support.
+            unsafe { load_rows(p, ctx.g, &mut t.rows, &mut t.acc) };
+        }
+        let pairs = &cand.pairs[..];
+        let k = Kernel {
+            pairs,
+            dij: &t.dij[..pairs.len()],
+            kij: &t.k[..pairs.len()],
+            rows: &t.rows,
+            b: ctx.b,
+        };
+        let acc = &mut t.acc[..];
+        if let Some(s) = t.split {
+            // Owner computes, as in `super::pair_forces`: bit-identical to one thread.
+            let (a0, a1) = acc.split_at_mut(s.split);
+            let (k0, k1) = (k.range(0, s.end0), k.range(s.start1, pairs.len()));
+            rayon::join(
+                // SAFETY: the caller checked AVX2 support.
+                || unsafe { kernel::<true>(&k0, 0, a0) },
+                || unsafe { kernel::<true>(&k1, s.split, a1) },
+            );
+        } else {
+            // SAFETY: the caller checked AVX2 support.
+            unsafe { kernel::<false>(&k, 0, acc) };
+        }
+    }
+
+    /// The accumulators back to the force arrays (two threads for large `n`).
+    pub(super) fn unpack_all(acc: &[F2], fx: &mut [f64], fy: &mut [f64]) {
+        let n = acc.len();
+        let (fx, fy) = (&mut fx[..n], &mut fy[..n]);
+        if PairTable::parallel(n) {
+            let k = n / 2;
+            let (a0, a1) = acc.split_at(k);
+            let (fx0, fx1) = fx.split_at_mut(k);
+            let (fy0, fy1) = fy.split_at_mut(k);
+            rayon::join(
+                // SAFETY: the caller checked AVX2 support.
+                || unsafe { unpack(a0, fx0, fy0) },
+                || unsafe { unpack(a1, fx1, fy1) },
+            );
+        } else {
+            // SAFETY: the caller checked AVX2 support.
+            unsafe { unpack(acc, fx, fy) };
+        }
+    }
+
+    /// The particle arrays of [`kick_drift`] (one contiguous range of particles).
+    pub(super) struct Drift<'a> {
+        pub x: &'a mut [f64],
+        pub y: &'a mut [f64],
+        pub vx: &'a mut [f64],
+        pub vy: &'a mut [f64],
+        pub fx: &'a [f64],
+        pub fy: &'a [f64],
+        pub inv_m: &'a [f64],
+        pub m: &'a [f64],
+        pub rows: &'a mut [Row],
+        pub acc: &'a mut [F2],
+        pub refs: Option<(&'a [f64], &'a [f64])>,
+    }
+
+    impl<'a> Drift<'a> {
+        /// Particles `..k` and `k..`.
+        pub fn split_at(self, k: usize) -> (Drift<'a>, Drift<'a>) {
+            let (x0, x1) = self.x.split_at_mut(k);
+            let (y0, y1) = self.y.split_at_mut(k);
+            let (vx0, vx1) = self.vx.split_at_mut(k);
+            let (vy0, vy1) = self.vy.split_at_mut(k);
+            let (fx0, fx1) = self.fx.split_at(k);
+            let (fy0, fy1) = self.fy.split_at(k);
+            let (im0, im1) = self.inv_m.split_at(k);
+            let (m0, m1) = self.m.split_at(k);
+            let (r0, r1) = self.rows.split_at_mut(k);
+            let (a0, a1) = self.acc.split_at_mut(k);
+            let (f0, f1) = match self.refs {
+                Some((rx, ry)) => {
+                    let ((rx0, rx1), (ry0, ry1)) = (rx.split_at(k), ry.split_at(k));
+                    (Some((rx0, ry0)), Some((rx1, ry1)))
+                }
+                None => (None, None),
+            };
+            (
+                Drift {
+                    x: x0,
+                    y: y0,
+                    vx: vx0,
+                    vy: vy0,
+                    fx: fx0,
+                    fy: fy0,
+                    inv_m: im0,
+                    m: m0,
+                    rows: r0,
+                    acc: a0,
+                    refs: f0,
+                },
+                Drift {
+                    x: x1,
+                    y: y1,
+                    vx: vx1,
+                    vy: vy1,
+                    fx: fx1,
+                    fy: fy1,
+                    inv_m: im1,
+                    m: m1,
+                    rows: r1,
+                    acc: a1,
+                    refs: f1,
+                },
+            )
+        }
+    }
+
+    /// [`super::kick_drift_pass`] on AVX2: four particles per iteration, the same
+    /// IEEE operations lane by lane (no FMA), then the rows, the accumulators and
+    /// the per-lane two largest squared displacements, merged at the end (the
+    /// two largest of a set are among the two largest of each of its parts).
+    #[target_feature(enable = "avx2")]
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn kick_drift<const PENDING: bool, const FROM_ACC: bool>(
+        d: Drift,
+        h: f64,
+        dt: f64,
+        g: f64,
+    ) -> Option<Moved> {
+        let Drift {
+            x,
+            y,
+            vx,
+            vy,
+            fx,
+            fy,
+            inv_m,
+            m,
+            rows,
+            acc,
+            refs,
+        } = d;
+        let n = x.len();
+        assert!(rows.len() == n && acc.len() == n);
+        let (x, y, vx, vy) = (&mut x[..n], &mut y[..n], &mut vx[..n], &mut vy[..n]);
+        let (fx, fy, inv_m, m) = (&fx[..n], &fy[..n], &inv_m[..n], &m[..n]);
+        let (rx, ry) = match refs {
+            Some((rx, ry)) => (&rx[..n], &ry[..n]),
+            None => (&[][..], &[][..]),
+        };
+        let with_refs = refs.is_some();
+        let full = n / 4 * 4;
+        let (hv, dtv, gv) = (_mm256_set1_pd(h), _mm256_set1_pd(dt), _mm256_set1_pd(g));
+        let zero = _mm256_setzero_pd();
+        let sign = _mm256_set1_pd(-0.0);
+        let (mut m1, mut m2) = (zero, zero);
+        let rp = rows.as_mut_ptr() as *mut f64;
+        let ap = acc.as_mut_ptr() as *mut f64;
+        let mut i = 0;
+        while i < full {
+            // SAFETY: i + 4 <= n = the length of every array (checked above);
+            // rows are 32-byte aligned (the accumulators only 16: unaligned stores).
+            unsafe {
+                let s = _mm256_mul_pd(hv, _mm256_loadu_pd(inv_m.as_ptr().add(i)));
+                let (fxv, fyv) = if FROM_ACC {
+                    // [fx0, fy0, fx1, fy1], [fx2, fy2, fx3, fy3] -> [fx0..fx3], [fy0..fy3]
+                    let a01 = _mm256_loadu_pd(ap.add(2 * i));
+                    let a23 = _mm256_loadu_pd(ap.add(2 * i + 4));
+                    (
+                        _mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_unpacklo_pd(a01, a23)),
+                        _mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_unpackhi_pd(a01, a23)),
+                    )
+                } else {
+                    (
+                        _mm256_loadu_pd(fx.as_ptr().add(i)),
+                        _mm256_loadu_pd(fy.as_ptr().add(i)),
+                    )
+                };
+                let sfx = _mm256_mul_pd(s, fxv);
+                let sfy = _mm256_mul_pd(s, fyv);
+                let mut u = _mm256_loadu_pd(vx.as_ptr().add(i));
+                let mut w = _mm256_loadu_pd(vy.as_ptr().add(i));
+                if PENDING {
+                    u = _mm256_add_pd(u, sfx);
+                    w = _mm256_add_pd(w, sfy);
+                }
+                let u = _mm256_add_pd(u, sfx);
+                let w = _mm256_add_pd(w, sfy);
+                _mm256_storeu_pd(vx.as_mut_ptr().add(i), u);
+                _mm256_storeu_pd(vy.as_mut_ptr().add(i), w);
+                let xn = _mm256_add_pd(_mm256_loadu_pd(x.as_ptr().add(i)), _mm256_mul_pd(dtv, u));
+                let yn = _mm256_add_pd(_mm256_loadu_pd(y.as_ptr().add(i)), _mm256_mul_pd(dtv, w));
+                _mm256_storeu_pd(x.as_mut_ptr().add(i), xn);
+                _mm256_storeu_pd(y.as_mut_ptr().add(i), yn);
+                if with_refs {
+                    let dx = _mm256_sub_pd(xn, _mm256_loadu_pd(rx.as_ptr().add(i)));
+                    let dy = _mm256_sub_pd(yn, _mm256_loadu_pd(ry.as_ptr().add(i)));
+                    let d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+                    // maxpd returns its second operand for NaN: NaN -> 0, ignored.
+                    let d2 = _mm256_max_pd(d2, zero);
+                    m2 = _mm256_max_pd(m2, _mm256_min_pd(m1, d2));
+                    m1 = _mm256_max_pd(m1, d2);
+                }
+                let t0 = _mm256_unpacklo_pd(xn, yn);
+                let t1 = _mm256_unpackhi_pd(xn, yn);
+                let t2 = _mm256_unpacklo_pd(u, w);
+                let t3 = _mm256_unpackhi_pd(u, w);
+                let r = rp.add(4 * i);
+                _mm256_store_pd(r, _mm256_permute2f128_pd::<0x20>(t0, t2));
+                _mm256_store_pd(r.add(4), _mm256_permute2f128_pd::<0x20>(t1, t3));
+                _mm256_store_pd(r.add(8), _mm256_permute2f128_pd::<0x31>(t0, t2));
+                _mm256_store_pd(r.add(12), _mm256_permute2f128_pd::<0x31>(t1, t3));
+                let a = ap.add(2 * i);
+                if g != 0.0 {
+                    // `0.0 + (-m g)`, as `load_rows`.
+                    let mv = _mm256_loadu_pd(m.as_ptr().add(i));
+                    let gm = _mm256_add_pd(zero, _mm256_mul_pd(_mm256_xor_pd(mv, sign), gv));
+                    let lo = _mm256_unpacklo_pd(zero, gm);
+                    let hi = _mm256_unpackhi_pd(zero, gm);
+                    _mm256_storeu_pd(a, _mm256_permute2f128_pd::<0x20>(lo, hi));
+                    _mm256_storeu_pd(a.add(4), _mm256_permute2f128_pd::<0x31>(lo, hi));
+                } else {
+                    _mm256_storeu_pd(a, zero);
+                    _mm256_storeu_pd(a.add(4), zero);
+                }
+            }
+            i += 4;
+        }
+        for i in full..n {
+            let s = h * inv_m[i];
+            let [fxi, fyi] = if FROM_ACC { acc[i].0 } else { [fx[i], fy[i]] };
+            let (mut u, mut w) = (vx[i], vy[i]);
+            if PENDING {
+                (u, w) = (u + s * fxi, w + s * fyi);
+            }
+            let (u, w) = (u + s * fxi, w + s * fyi);
+            vx[i] = u;
+            vy[i] = w;
+            x[i] += dt * u;
+            y[i] += dt * w;
+            rows[i] = Row([x[i], y[i], u, w]);
+            acc[i] = if g != 0.0 {
+                F2([0.0, 0.0 + -m[i] * g])
+            } else {
+                F2::default()
+            };
+        }
+        if !with_refs {
+            return None;
+        }
+        let (mut l1, mut l2) = ([0.0; 4], [0.0; 4]);
+        // SAFETY: stores into local arrays of four f64.
         unsafe {
-            let (dx, dy) = (_mm256_loadu_pd(dx.as_ptr()), _mm256_loadu_pd(dy.as_ptr()));
-            let (dvx, dvy) = (_mm256_loadu_pd(dvx.as_ptr()), _mm256_loadu_pd(dvy.as_ptr()));
-            let (d, k) = (_mm256_loadu_pd(d.as_ptr()), _mm256_loadu_pd(k.as_ptr()));
-            let zero = _mm256_setzero_pd();
+            _mm256_storeu_pd(l1.as_mut_ptr(), m1);
+            _mm256_storeu_pd(l2.as_mut_ptr(), m2);
+        }
+        let mut out = Moved::of(&x[full..], &y[full..], &rx[full..], &ry[full..]);
+        for d2 in l1.into_iter().chain(l2) {
+            out.insert(d2);
+        }
+        Some(out)
+    }
+
+    /// Rows `[x, y, vx, vy]` of `p`, and the accumulators set to gravity,
+    /// `[0.0, 0.0 + (-m g)]` (exactly the zeroed arrays plus the gravity term), or
+    /// zero when `g = 0`.
+    #[target_feature(enable = "avx2")]
+    fn load_rows(p: &Particles, g: f64, rows: &mut [Row], acc: &mut [F2]) {
+        let n = rows.len();
+        assert!(acc.len() == n && p.len() == n);
+        let (x, y, vx, vy, m) = (&p.x[..n], &p.y[..n], &p.vx[..n], &p.vy[..n], &p.m[..n]);
+        for i in 0..n {
+            rows[i] = Row([x[i], y[i], vx[i], vy[i]]);
+        }
+        if g != 0.0 {
+            for i in 0..n {
+                acc[i] = F2([0.0, 0.0 + -m[i] * g]);
+            }
+        } else {
+            acc.fill(F2::default());
+        }
+    }
+
+    /// Accumulators back to the force arrays.
+    #[target_feature(enable = "avx2")]
+    fn unpack(acc: &[F2], fx: &mut [f64], fy: &mut [f64]) {
+        let n = acc.len();
+        let (fx, fy) = (&mut fx[..n], &mut fy[..n]);
+        for i in 0..n {
+            fx[i] = acc[i].0[0];
+            fy[i] = acc[i].0[1];
+        }
+    }
+
+    /// `acc` holds particles `lo..lo + acc.len()`; with `OWNED` contributions to
+    /// other particles are skipped, without it `lo = 0` and `acc` holds them all.
+    #[target_feature(enable = "avx2")]
+    unsafe fn kernel<const OWNED: bool>(k: &Kernel, lo: usize, acc: &mut [F2]) {
+        let n = k.rows.len();
+        let nf = acc.len();
+        // Every index was checked against the particle count when the table was
+        // built, and the rows were sized to it.
+        assert!(OWNED || (lo == 0 && nf == n));
+        let (pairs, dij, kij) = (k.pairs, k.dij, k.kij);
+        assert!(dij.len() == pairs.len() && kij.len() == pairs.len());
+        let sp = k.rows.as_ptr() as *const f64;
+        let ap = acc.as_mut_ptr() as *mut f64;
+        let bv = _mm256_set1_pd(k.b);
+        let zero = _mm256_setzero_pd();
+        let one = _mm256_set1_pd(1.0);
+        // SAFETY (both macros): indices < n = rows.len() (checked at table build);
+        // rows are 32-byte and accumulators 16-byte aligned; an accumulator index
+        // is < nf (OWNED: checked; else nf = n).
+        macro_rules! row {
+            ($q:expr) => {
+                _mm256_load_pd(sp.add($q as usize * 4))
+            };
+        }
+        macro_rules! add_to {
+            ($q:expr, $f:expr, $op:ident) => {{
+                let q = ($q as usize).wrapping_sub(lo);
+                if !OWNED || q < nf {
+                    let a = ap.add(2 * q);
+                    _mm_store_pd(a, $op(_mm_load_pd(a), $f));
+                }
+            }};
+        }
+        let full = pairs.len() / 4 * 4;
+        let mut c = 0;
+        while c < full {
+            let pc = pairs.as_ptr().add(c);
+            let ([i0, j0], [i1, j1], [i2, j2], [i3, j3]) =
+                (*pc, *pc.add(1), *pc.add(2), *pc.add(3));
+            // Rows of differences [dx, dy, dvx, dvy] per pair, then transposed.
+            let d0 = _mm256_sub_pd(row!(i0), row!(j0));
+            let d1 = _mm256_sub_pd(row!(i1), row!(j1));
+            let d2 = _mm256_sub_pd(row!(i2), row!(j2));
+            let d3 = _mm256_sub_pd(row!(i3), row!(j3));
+            let t0 = _mm256_unpacklo_pd(d0, d1);
+            let t1 = _mm256_unpackhi_pd(d0, d1);
+            let t2 = _mm256_unpacklo_pd(d2, d3);
+            let t3 = _mm256_unpackhi_pd(d2, d3);
+            let dx = _mm256_permute2f128_pd::<0x20>(t0, t2);
+            let dvx = _mm256_permute2f128_pd::<0x31>(t0, t2);
+            let dy = _mm256_permute2f128_pd::<0x20>(t1, t3);
+            let dvy = _mm256_permute2f128_pd::<0x31>(t1, t3);
+            let d = _mm256_loadu_pd(dij.as_ptr().add(c));
+            let kk = _mm256_loadu_pd(kij.as_ptr().add(c));
             // The arithmetic of `pair_force`, operation for operation.
             let r2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
             let r = _mm256_sqrt_pd(r2);
             let pos = _mm256_cmp_pd::<_CMP_GT_OQ>(r, zero);
-            let n0 = _mm256_blendv_pd(_mm256_set1_pd(1.0), _mm256_div_pd(dx, r), pos);
+            let n0 = _mm256_blendv_pd(one, _mm256_div_pd(dx, r), pos);
             let n1 = _mm256_blendv_pd(zero, _mm256_div_pd(dy, r), pos);
             let delta = _mm256_sub_pd(d, r);
             let vn = _mm256_add_pd(_mm256_mul_pd(dvx, n0), _mm256_mul_pd(dvy, n1));
-            let fmag = _mm256_sub_pd(
-                _mm256_mul_pd(k, delta),
-                _mm256_mul_pd(_mm256_set1_pd(b), vn),
-            );
+            let fmag = _mm256_sub_pd(_mm256_mul_pd(kk, delta), _mm256_mul_pd(bv, vn));
             let touch = _mm256_and_pd(
                 _mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(d, d)),
                 _mm256_cmp_pd::<_CMP_GT_OQ>(delta, zero),
             );
             let f0 = _mm256_and_pd(_mm256_mul_pd(fmag, n0), touch);
             let f1 = _mm256_and_pd(_mm256_mul_pd(fmag, n1), touch);
-            let (mut a, mut c) = ([0.0; LANES], [0.0; LANES]);
-            _mm256_storeu_pd(a.as_mut_ptr(), f0);
-            _mm256_storeu_pd(c.as_mut_ptr(), f1);
-            (a, c)
+            // [f0, f1] per lane, then the scatter in pair order.
+            let u0 = _mm256_unpacklo_pd(f0, f1);
+            let u1 = _mm256_unpackhi_pd(f0, f1);
+            let l0 = _mm256_castpd256_pd128(u0);
+            let l1 = _mm256_castpd256_pd128(u1);
+            let l2 = _mm256_extractf128_pd::<1>(u0);
+            let l3 = _mm256_extractf128_pd::<1>(u1);
+            add_to!(i0, l0, _mm_add_pd);
+            add_to!(j0, l0, _mm_sub_pd);
+            add_to!(i1, l1, _mm_add_pd);
+            add_to!(j1, l1, _mm_sub_pd);
+            add_to!(i2, l2, _mm_add_pd);
+            add_to!(j2, l2, _mm_sub_pd);
+            add_to!(i3, l3, _mm_add_pd);
+            add_to!(j3, l3, _mm_sub_pd);
+            c += 4;
+        }
+        for c in full..pairs.len() {
+            let [i, j] = pairs[c];
+            let (a, b) = (k.rows[i as usize].0, k.rows[j as usize].0);
+            let (f0, f1) = super::pair_force(
+                a[0] - b[0],
+                a[1] - b[1],
+                a[2] - b[2],
+                a[3] - b[3],
+                dij[c],
+                kij[c],
+                k.b,
+            );
+            let l = _mm_set_pd(f1, f0);
+            add_to!(i, l, _mm_add_pd);
+            add_to!(j, l, _mm_sub_pd);
         }
     }
+}
+
+/// The integrator's half kick and drift, `v += (h / m) F` then `x += dt v`,
+/// particle by particle with the arithmetic of `Simulation::kick_drift`, fused
+/// with what the step needs next from the particles:
+/// - with `refs` (a detector's [`Detector::reference`](crate::detection::Detector::reference)),
+///   the [`Moved`] summary of the new positions, for
+///   [`Detector::update_moved`](crate::detection::Detector::update_moved);
+/// - on AVX2 CPUs, the pair kernel's rows and gravity-initialised accumulators in
+///   `table`: the returned flag says they are ready for
+///   [`forces_only_prepared`] (as long as the particles are not touched again).
+///
+/// `pending`: first the previous step's closing half kick `v += (h / m) F` (the
+/// forces have not changed since), i.e. `v = (v + s F) + s F`. `forces_in_acc`:
+/// the forces are in the kernel's accumulators (see [`forces_only_prepared`]),
+/// not in `p.fx`, `p.fy`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn kick_drift_pass(
+    p: &mut crate::particles::Particles,
+    h: f64,
+    dt: f64,
+    g: f64,
+    pending: bool,
+    forces_in_acc: bool,
+    table: &mut PairTable,
+    refs: Option<(&[f64], &[f64])>,
+) -> (bool, Option<Moved>) {
+    let n = p.len();
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            table.rows.resize(n, Row::default());
+            table.acc.resize(n, F2::default());
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            let n_ = n;
+            let d = aos::Drift {
+                x: &mut p.x[..n_],
+                y: &mut p.y[..n_],
+                vx: &mut p.vx[..n_],
+                vy: &mut p.vy[..n_],
+                fx: &p.fx[..n_],
+                fy: &p.fy[..n_],
+                inv_m: &p.inv_m[..n_],
+                m: &p.m[..n_],
+                rows: &mut table.rows[..],
+                acc: &mut table.acc[..],
+                refs: refs.map(|(rx, ry)| (&rx[..n_], &ry[..n_])),
+            };
+            // SAFETY (both calls): the CPU supports AVX2 (checked just above).
+            let run = |d: aos::Drift| unsafe {
+                match (pending, forces_in_acc) {
+                    (true, true) => aos::kick_drift::<true, true>(d, h, dt, g),
+                    (true, false) => aos::kick_drift::<true, false>(d, h, dt, g),
+                    (false, true) => aos::kick_drift::<false, true>(d, h, dt, g),
+                    (false, false) => aos::kick_drift::<false, false>(d, h, dt, g),
+                }
+            };
+            let moved = if PairTable::parallel(n) {
+                // Element-wise, and the two largest displacements of the whole are
+                // the two largest of the two halves': the same bits as one thread.
+                let (d0, d1) = d.split_at(n / 8 * 4);
+                let (a, b) = rayon::join(|| run(d0), || run(d1));
+                a.zip(b).map(|(mut a, b)| {
+                    a.insert(b.m1);
+                    a.insert(b.m2);
+                    a
+                })
+            } else {
+                run(d)
+            };
+            return (true, moved);
+        }
+    }
+    assert!(
+        !forces_in_acc,
+        "forces kept in the accumulators without AVX2"
+    );
+    (false, kick_drift_scalar(p, h, dt, pending, refs))
+}
+
+/// The portable [`kick_drift_pass`] (no rows): the reference arithmetic.
+fn kick_drift_scalar(
+    p: &mut crate::particles::Particles,
+    h: f64,
+    dt: f64,
+    pending: bool,
+    refs: Option<(&[f64], &[f64])>,
+) -> Option<Moved> {
+    let n = p.len();
+    let (x, y, vx, vy) = (&mut p.x[..n], &mut p.y[..n], &mut p.vx[..n], &mut p.vy[..n]);
+    let (fx, fy, inv_m) = (&p.fx[..n], &p.fy[..n], &p.inv_m[..n]);
+    for i in 0..n {
+        let s = h * inv_m[i];
+        let (mut u, mut w) = (vx[i], vy[i]);
+        if pending {
+            (u, w) = (u + s * fx[i], w + s * fy[i]);
+        }
+        let (u, w) = (u + s * fx[i], w + s * fy[i]);
+        vx[i] = u;
+        vy[i] = w;
+        x[i] += dt * u;
+        y[i] += dt * w;
+    }
+    refs.map(|(rx, ry)| Moved::of(x, y, rx, ry))
 }
 
 /// Lanes per chunk of the pair kernel.
@@ -915,7 +1493,7 @@ mod tests {
                 t.build(&cand, &sys.particles.d, ctx.eps);
                 // Garbage in the output arrays must not matter.
                 let (mut bx, mut by) = (vec![7.0; n], vec![-3.0; n]);
-                let fc2 = forces_only(&sys, &cand, &t, &ctx, &mut bx, &mut by);
+                let fc2 = forces_only(&sys, &cand, &mut t, &ctx, &mut bx, &mut by);
                 for i in 0..n {
                     assert_eq!(ax[i].to_bits(), bx[i].to_bits(), "fx {i} seed {seed}");
                     assert_eq!(ay[i].to_bits(), by[i].to_bits(), "fy {i} seed {seed}");
@@ -926,14 +1504,121 @@ mod tests {
         }
     }
 
+    fn avx2() -> bool {
+        #[cfg(target_arch = "x86_64")]
+        {
+            std::arch::is_x86_feature_detected!("avx2")
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            false
+        }
+    }
+
     #[test]
-    fn portable_and_avx2_chunks_agree_bit_for_bit() {
-        let sys = random_system(11);
+    fn fused_drift_pass_is_bit_identical_to_the_scalar_one() {
+        for pending in [false, true] {
+            for n in [1499, 1500] {
+                let full = random_system(3).particles;
+                let mut p = Particles::default();
+                for i in 0..n {
+                    let (pos, vel) = ([full.x[i], full.y[i]], [full.vx[i], full.vy[i]]);
+                    p.push(full.id[i], full.d[i], full.m[i], pos, vel);
+                }
+                let p0 = {
+                    let p = &mut p;
+                    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+                    for i in 0..n {
+                        p.fx[i] = rng.random_range(-1.0..1.0);
+                        p.fy[i] = rng.random_range(-1.0..1.0);
+                    }
+                    p.clone()
+                };
+                // References with a NaN, a tie for the largest, and an exact zero.
+                let mut rx: Vec<f64> = p0.x.iter().map(|v| v - 0.01).collect();
+                let mut ry = p0.y.clone();
+                rx[7] = f64::NAN;
+                rx[9] = p0.x[9] - 0.5;
+                rx[11] = p0.x[11] - 0.5;
+                ry[11] = p0.y[11];
+                let (mut a, mut b) = (p0.clone(), p0.clone());
+                let mut t = PairTable::default();
+                // Forces read from the accumulators (garbage in `a.fx`) when on AVX2.
+                let in_acc = pending && cfg!(target_arch = "x86_64") && avx2();
+                if in_acc {
+                    t.acc = (0..n).map(|i| F2([p0.fx[i], p0.fy[i]])).collect();
+                    a.fx.fill(f64::NAN);
+                    a.fy.fill(f64::NAN);
+                }
+                let (ready, ma) = kick_drift_pass(
+                    &mut a,
+                    0.05,
+                    0.1,
+                    1e-3,
+                    pending,
+                    in_acc,
+                    &mut t,
+                    Some((&rx, &ry)),
+                );
+                if in_acc {
+                    (a.fx, a.fy) = (p0.fx.clone(), p0.fy.clone());
+                }
+                let mb = kick_drift_scalar(&mut b, 0.05, 0.1, pending, Some((&rx, &ry)));
+                assert_eq!(
+                    ma.map(|m| (m.m1.to_bits(), m.m2.to_bits())),
+                    mb.map(|m| (m.m1.to_bits(), m.m2.to_bits()))
+                );
+                for (u, v) in [(&a.x, &b.x), (&a.y, &b.y), (&a.vx, &b.vx), (&a.vy, &b.vy)] {
+                    assert!(u.iter().zip(v).all(|(u, v)| u.to_bits() == v.to_bits()));
+                }
+                if ready {
+                    // The rows and accumulators are those `load_rows` makes.
+                    let (rows, acc) = (t.rows.clone(), t.acc.clone());
+                    let mut u = PairTable::default();
+                    let ctx = LawContext::new(&ModelParams {
+                        gravity: 1e-3,
+                        ..ModelParams::default()
+                    });
+                    let sys2 = System {
+                        particles: a.clone(),
+                        ..random_system(3)
+                    };
+                    let cand = Candidates::default();
+                    u.build(&cand, &sys2.particles.d, ctx.eps);
+                    let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
+                    forces_only(&sys2, &cand, &mut u, &ctx, &mut fx, &mut fy);
+                    assert_eq!(rows, u.rows);
+                    assert_eq!(
+                        acc.iter()
+                            .map(|f| f.0.map(f64::to_bits))
+                            .collect::<Vec<_>>(),
+                        u.acc
+                            .iter()
+                            .map(|f| f.0.map(f64::to_bits))
+                            .collect::<Vec<_>>()
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn portable_and_avx2_kernels_agree_bit_for_bit() {
+        // Pairs only (no gravity, walls or cruiser): the portable kernel against
+        // `forces_only`, which takes the AVX2 row kernel where available.
+        let mut sys = random_system(11);
+        sys.cruiser = None;
         let n = sys.particles.len();
         let mut cand = Candidates::default();
         VerletList::new(0.3).update(&sys, &mut cand);
+        cand.walls.clear();
+        let ctx = LawContext::new(&ModelParams {
+            gravity: 0.0,
+            damping: 0.5,
+            ..ModelParams::default()
+        });
         let mut t = PairTable::default();
-        t.build(&cand, &sys.particles.d, 1.0);
+        t.build(&cand, &sys.particles.d, ctx.eps);
         let p = &sys.particles;
         let k = Kernel {
             pairs: &cand.pairs,
@@ -943,13 +1628,12 @@ mod tests {
             y: &p.y,
             vx: &p.vx,
             vy: &p.vy,
-            b: 0.5,
+            b: ctx.b,
         };
         let (mut ax, mut ay) = (vec![0.0; n], vec![0.0; n]);
         pair_kernel::<false, Portable>(&k, 0, &mut ax, &mut ay);
-        // The dispatcher (AVX2 where available) must give the same bits.
         let (mut bx, mut by) = (vec![0.0; n], vec![0.0; n]);
-        dispatch::<false>(&k, 0, &mut bx, &mut by);
+        forces_only(&sys, &cand, &mut t, &ctx, &mut bx, &mut by);
         for i in 0..n {
             assert_eq!(ax[i].to_bits(), bx[i].to_bits(), "fx {i}");
             assert_eq!(ay[i].to_bits(), by[i].to_bits(), "fy {i}");
@@ -992,7 +1676,7 @@ mod tests {
             let mut t = PairTable::default();
             t.build(&cand, &sys.particles.d, ctx.eps);
             let (mut bx, mut by) = (vec![0.0; n], vec![0.0; n]);
-            forces_only(&sys, &cand, &t, &ctx, &mut bx, &mut by);
+            forces_only(&sys, &cand, &mut t, &ctx, &mut bx, &mut by);
             (bx, by, t.split)
         });
         assert!(split.is_some(), "the split should apply to sorted storage");

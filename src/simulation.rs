@@ -12,9 +12,10 @@
 //! terms (same arithmetic for the forces, so observing never changes a trajectory)
 //! and a health check stops the run on NaN, runaway overlap or a cruiser at a wall.
 
-use crate::detection::Detector;
+use crate::detection::{Detector, Moved};
 use crate::forces::{
-    accumulate, forces_only, Candidates, Energies, LawContext, PairTable, SumSink,
+    accumulate, forces_only_prepared, kick_drift_pass, Candidates, Energies, LawContext, PairTable,
+    SumSink,
 };
 use crate::friction::FrictionState;
 use crate::params::ModelParams;
@@ -121,6 +122,9 @@ pub struct Simulation {
     pub sort_on_rebuild: bool,
     scratch_fx: Vec<f64>,
     scratch_fy: Vec<f64>,
+    /// The last force pass left the particle forces in the pair kernel's
+    /// accumulators (`p.fx`, `p.fy` stale; only inside [`Simulation::run`]).
+    forces_in_acc: bool,
     /// Rotation and tangential history; `None` in frictionless scenes.
     pub friction: Option<FrictionState>,
 }
@@ -150,6 +154,7 @@ impl Simulation {
             sort_on_rebuild: false,
             scratch_fx: Vec::new(),
             scratch_fy: Vec::new(),
+            forces_in_acc: false,
             friction: None,
         };
         if s.model.friction.is_on() {
@@ -167,15 +172,27 @@ impl Simulation {
     /// Let the detector refresh the candidates; a rebuild invalidates the pair table.
     #[inline]
     fn detect(&mut self) {
-        if self.detector.update(&self.sys, &mut self.cand) {
+        self.detect_moved(None);
+    }
+
+    /// [`Simulation::detect`], with the displacement summary of the drift pass if
+    /// it made one. Returns whether the storage was reordered.
+    #[inline]
+    fn detect_moved(&mut self, moved: Option<Moved>) -> bool {
+        let rebuilt = match moved {
+            Some(m) => self.detector.update_moved(&self.sys, &mut self.cand, m),
+            None => self.detector.update(&self.sys, &mut self.cand),
+        };
+        if rebuilt {
             self.table_valid = false;
             if let Some(f) = &mut self.friction {
                 f.remap(&self.sys, &self.cand);
             }
             if self.sort_on_rebuild {
-                self.reorder();
+                return self.reorder();
             }
         }
+        false
     }
 
     /// Reorder the particle storage by cell (row-major cells of width
@@ -203,10 +220,10 @@ impl Simulation {
         order
     }
 
-    fn reorder(&mut self) {
+    fn reorder(&mut self) -> bool {
         let order = cell_order(&self.sys);
         if order.iter().enumerate().all(|(k, &i)| k == i) {
-            return;
+            return false;
         }
         self.sys.particles.permute(&order);
         self.detector.invalidate();
@@ -215,6 +232,7 @@ impl Simulation {
             f.permute(&order);
             f.remap(&self.sys, &self.cand);
         }
+        true
     }
 
     /// The detection backend's name.
@@ -260,71 +278,123 @@ impl Simulation {
     /// One velocity-Verlet step (see the module doc).
     #[inline]
     pub fn step(&mut self) {
+        self.step_deferred(false, false);
+        self.particle_half_kick(self.model.dt);
+    }
+
+    /// One step without the particles' closing half kick (friction and cruiser get
+    /// theirs). `pending`: the previous step's closing particle half kick was
+    /// deferred to this step's drift pass. `defer`: this step's will be (so its
+    /// forces may stay in the pair kernel's accumulators).
+    #[inline]
+    fn step_deferred(&mut self, pending: bool, defer: bool) {
         let dt = self.model.dt;
-        self.kick_drift(dt);
-        self.detect();
+        let (mut rows_ready, moved) = self.kick_drift(dt, pending);
+        if self.detect_moved(moved) {
+            rows_ready = false;
+        }
         self.steps += 1;
         if self.steps.is_multiple_of(self.check_every) {
             self.compute_forces::<true>();
         } else {
-            self.compute_forces::<false>();
+            self.compute_forces_fast(rows_ready, defer && self.friction.is_none());
         }
         self.add_friction(true);
-        self.half_kick(dt);
+        if let Some(f) = &mut self.friction {
+            f.half_kick(dt);
+        }
+        if let Some(c) = &mut self.sys.cruiser {
+            if !c.fixed {
+                let s = 0.5 * dt / c.mass;
+                c.vel[0] += s * c.force[0];
+                c.vel[1] += s * c.force[1];
+            }
+        }
         self.sys.time += dt;
     }
 
     /// Run `n` steps, stopping at the first failed health check.
+    ///
+    /// Between two steps nobody looks at the velocities, so the particles' closing
+    /// half kick `v += s F` of a step is deferred into the next step's drift pass,
+    /// which then adds `s F` twice in the same order (`(v + s F) + s F`): the same
+    /// bits, one pass over the particles fewer. It is not deferred after the last
+    /// step, before a health check, or with friction. A deferred step's forces stay
+    /// in the pair kernel's accumulators, where the drift pass reads them (`p.fx`,
+    /// `p.fy` are stale until the end of the run).
     pub fn run(&mut self, n: u64) -> Result<(), BlowUp> {
-        for _ in 0..n {
-            self.step();
-            if self.steps.is_multiple_of(self.check_every) {
+        let mut pending = false;
+        for k in 0..n {
+            let check = (self.steps + 1).is_multiple_of(self.check_every);
+            let defer = !(check || k + 1 == n || self.friction.is_some());
+            self.step_deferred(pending, defer);
+            if !defer {
+                self.particle_half_kick(self.model.dt);
+            }
+            pending = defer;
+            if check {
                 self.health()?;
             }
         }
         Ok(())
     }
 
-    fn half_kick(&mut self, dt: f64) {
-        if let Some(f) = &mut self.friction {
-            f.half_kick(dt);
+    /// The particles' part of the closing half kick.
+    fn particle_half_kick(&mut self, dt: f64) {
+        fn kick(h: f64, vx: &mut [f64], vy: &mut [f64], fx: &[f64], fy: &[f64], inv_m: &[f64]) {
+            let n = vx.len();
+            let (vy, fx, fy, inv_m) = (&mut vy[..n], &fx[..n], &fy[..n], &inv_m[..n]);
+            for i in 0..n {
+                let s = h * inv_m[i];
+                vx[i] += s * fx[i];
+                vy[i] += s * fy[i];
+            }
         }
         let h = 0.5 * dt;
         let p = &mut self.sys.particles;
-        for i in 0..p.x.len() {
-            let s = h * p.inv_m[i];
-            p.vx[i] += s * p.fx[i];
-            p.vy[i] += s * p.fy[i];
-        }
-        if let Some(c) = &mut self.sys.cruiser {
-            if !c.fixed {
-                let s = h / c.mass;
-                c.vel[0] += s * c.force[0];
-                c.vel[1] += s * c.force[1];
-            }
+        let n = p.len();
+        let (vx, vy) = (&mut p.vx[..n], &mut p.vy[..n]);
+        let (fx, fy, inv_m) = (&p.fx[..n], &p.fy[..n], &p.inv_m[..n]);
+        if PairTable::parallel(n) {
+            // Element-wise: the same bits on any number of threads.
+            let k = n / 2;
+            let ((vx0, vx1), (vy0, vy1)) = (vx.split_at_mut(k), vy.split_at_mut(k));
+            let ((fx0, fx1), (fy0, fy1)) = (fx.split_at(k), fy.split_at(k));
+            let (m0, m1) = inv_m.split_at(k);
+            rayon::join(
+                || kick(h, vx0, vy0, fx0, fy0, m0),
+                || kick(h, vx1, vy1, fx1, fy1, m1),
+            );
+        } else {
+            kick(h, vx, vy, fx, fy, inv_m);
         }
     }
 
     /// Half kick then drift, in one pass over the particles (the same arithmetic as
-    /// [`Simulation::half_kick`] followed by a drift).
-    fn kick_drift(&mut self, dt: f64) {
+    /// [`Simulation::half_kick`] followed by a drift), fused with the detector's
+    /// displacement summary and the pair kernel's rows (see
+    /// [`forces::kick_drift_pass`](crate::forces)). Returns whether the rows are
+    /// ready and the summary, if the detector takes one.
+    /// `pending`: first complete the previous step's deferred particle half kick.
+    fn kick_drift(&mut self, dt: f64, pending: bool) -> (bool, Option<Moved>) {
         if let Some(f) = &mut self.friction {
             f.half_kick(dt);
             f.drift(&mut self.sys, dt);
         }
         let h = 0.5 * dt;
-        let p = &mut self.sys.particles;
-        let n = p.x.len();
-        let (x, y, vx, vy) = (&mut p.x[..n], &mut p.y[..n], &mut p.vx[..n], &mut p.vy[..n]);
-        let (fx, fy, inv_m) = (&p.fx[..n], &p.fy[..n], &p.inv_m[..n]);
-        for i in 0..n {
-            let s = h * inv_m[i];
-            let (u, w) = (vx[i] + s * fx[i], vy[i] + s * fy[i]);
-            vx[i] = u;
-            vy[i] = w;
-            x[i] += dt * u;
-            y[i] += dt * w;
-        }
+        let n = self.sys.particles.len();
+        let refs = self.detector.reference(n);
+        let out = kick_drift_pass(
+            &mut self.sys.particles,
+            h,
+            dt,
+            self.ctx.g,
+            pending,
+            self.forces_in_acc,
+            &mut self.table,
+            refs,
+        );
+        self.forces_in_acc = false;
         if let Some(c) = &mut self.sys.cruiser {
             if !c.fixed {
                 let s = h / c.mass;
@@ -334,32 +404,43 @@ impl Simulation {
                 c.pos[1] += dt * c.vel[1];
             }
         }
+        out
+    }
+
+    /// The force pass without energies ([`forces::forces_only`](crate::forces::forces_only)).
+    /// `keep_in_acc`: the forces may stay in the kernel's accumulators (for the
+    /// next drift pass; see [`Simulation::run`]).
+    fn compute_forces_fast(&mut self, rows_ready: bool, keep_in_acc: bool) {
+        let n = self.sys.particles.len();
+        if !self.table_valid || !self.table.fits(&self.cand, n, self.ctx.eps) {
+            self.table
+                .build(&self.cand, &self.sys.particles.d, self.ctx.eps);
+            self.table_valid = true;
+        }
+        let p = &mut self.sys.particles;
+        let mut fx = std::mem::take(&mut p.fx);
+        let mut fy = std::mem::take(&mut p.fy);
+        let (fc, in_acc) = forces_only_prepared(
+            &self.sys,
+            &self.cand,
+            &mut self.table,
+            &self.ctx,
+            &mut fx,
+            &mut fy,
+            rows_ready,
+            keep_in_acc,
+        );
+        self.forces_in_acc = in_acc;
+        self.sys.particles.fx = fx;
+        self.sys.particles.fy = fy;
+        if let Some(c) = &mut self.sys.cruiser {
+            c.force = fc;
+        }
     }
 
     fn compute_forces<const E: bool>(&mut self) {
         if !E {
-            let n = self.sys.particles.len();
-            if !self.table_valid || !self.table.fits(&self.cand, n, self.ctx.eps) {
-                self.table
-                    .build(&self.cand, &self.sys.particles.d, self.ctx.eps);
-                self.table_valid = true;
-            }
-            let p = &mut self.sys.particles;
-            let mut fx = std::mem::take(&mut p.fx);
-            let mut fy = std::mem::take(&mut p.fy);
-            let fc = forces_only(
-                &self.sys,
-                &self.cand,
-                &self.table,
-                &self.ctx,
-                &mut fx,
-                &mut fy,
-            );
-            self.sys.particles.fx = fx;
-            self.sys.particles.fy = fy;
-            if let Some(c) = &mut self.sys.cruiser {
-                c.force = fc;
-            }
+            self.compute_forces_fast(false, false);
             return;
         }
         let p = &mut self.sys.particles;
@@ -546,6 +627,46 @@ impl Simulation {
 mod tests {
     use super::*;
     use crate::detection::native::VerletList;
+
+    #[test]
+    fn two_threads_give_the_same_bits_as_one() {
+        // Above `PairTable::PARALLEL_MIN`: the drift pass, the unpacking and the half
+        // kick split in two (any storage order), the pair loop too when sorted.
+        let mut sys = crate::bench::scaling_system(60_000, 5);
+        // Fast enough for a few rebuilds in 30 steps.
+        for (i, v) in sys.particles.vx.iter_mut().enumerate() {
+            *v = if i % 3 == 0 { 2.0 } else { -0.7 };
+        }
+        let model = ModelParams::default();
+        for sorted in [false, true] {
+            let run = |threads: usize| {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                pool.install(|| {
+                    let mut s =
+                        Simulation::new(sys.clone(), model.clone(), Box::new(VerletList::new(0.3)));
+                    if sorted {
+                        s.sort_by_cell();
+                    }
+                    s.run(30).unwrap();
+                    let d = s.detections();
+                    (s.sys, d)
+                })
+            };
+            let ((a, da), (b, db)) = (run(1), run(2));
+            assert!(da >= 2, "the run should rebuild");
+            assert_eq!(da, db);
+            let (p, q) = (&a.particles, &b.particles);
+            for i in 0..p.len() {
+                for (u, v) in [(p.x[i], q.x[i]), (p.y[i], q.y[i]), (p.vx[i], q.vx[i])] {
+                    assert_eq!(u.to_bits(), v.to_bits(), "particle {i}, sorted {sorted}");
+                }
+                assert_eq!(p.fy[i].to_bits(), q.fy[i].to_bits());
+            }
+        }
+    }
 
     #[test]
     fn sort_by_cell_keeps_the_state_and_the_dynamics() {

@@ -38,6 +38,14 @@
 //!   [`super::native`] with `2 max|dx_i|` tightened to the two largest: an ejected
 //!   particle alone no longer halves the reuse interval), or
 //!   [`Detector::invalidate`] was called, or the particle set changed.
+//!   This mode takes rapier's **broad-phase pairs** (AABBs grown by the prediction
+//!   distance) through the `filter_contact_pair` hook, keeps a particle pair or a
+//!   particle-cruiser pair if the centres are within the radii plus the prediction
+//!   distance (relative margin 1e-9), and tells rapier to skip the manifolds. That
+//!   is a superset of the manifold route's candidates; the lists are sorted and a
+//!   non-touching candidate adds `+0.0`, so the forces are bit-identical to the
+//!   manifold route, at about a third of its cost per detection (see
+//!   [`ContactCollector`]). [`RapierMode::EveryStep`] keeps the manifold route.
 //!
 //! Facts of rapier 0.36.1 this relies on (read in its source):
 //! - math types are glamx (`Vector = DVec2`, `Pose = DPose2`); build vectors with
@@ -68,14 +76,15 @@ use rapier2d_f64::dynamics::{
     IslandManager, MassProperties, RigidBody, RigidBodyBuilder, RigidBodyHandle, RigidBodySet,
 };
 use rapier2d_f64::geometry::{
-    BroadPhaseBvh, ColliderBuilder, ColliderHandle, ColliderSet, NarrowPhase, SharedShape,
+    BroadPhaseBvh, Collider, ColliderBuilder, ColliderHandle, ColliderSet, NarrowPhase,
+    SharedShape, SolverFlags,
 };
 use rapier2d_f64::math::{Pose, Vector};
 use rapier2d_f64::pipeline::{
-    ActiveHooks, CollisionPipeline, ContactModificationContext, PhysicsHooks,
+    ActiveHooks, CollisionPipeline, ContactModificationContext, PairFilterContext, PhysicsHooks,
 };
 
-use super::Detector;
+use super::{Detector, Moved};
 use crate::contact_laws;
 use crate::cruiser::Notch;
 use crate::forces::Candidates;
@@ -159,12 +168,70 @@ fn decode(ud: u128) -> Option<Tag> {
 
 /// The [`PhysicsHooks`] that turns rapier's manifolds into [`RapierContact`]s and
 /// clears rapier's solver contacts (so rapier's solver could never act on them).
+///
+/// In [`RapierMode::Amortised`] it works on rapier's broad-phase pairs instead
+/// (`broad_phase_only`): `filter_contact_pair` sees every pair whose AABBs, grown
+/// by the prediction distance, overlap, records it (particle pairs and
+/// particle-cruiser pairs only if the centres are closer than the radii plus the
+/// prediction distance, with a relative margin of 1e-9) and returns `None`, so
+/// rapier computes no manifold. That is a superset of the manifold contacts: the
+/// force loop evaluates every candidate exactly and a non-touching one adds
+/// `+0.0`, and the lists are sorted, so the forces are bit-identical to the
+/// manifold route, at a fraction of its cost. Cruiser candidates are then all
+/// reported as [`CruiserPart::Body`].
 #[derive(Debug, Default)]
 pub struct ContactCollector {
     hits: Mutex<Vec<RapierContact>>,
+    broad_phase_only: bool,
+    prediction: f64,
 }
 
 impl PhysicsHooks for ContactCollector {
+    fn filter_contact_pair(&self, ctx: &PairFilterContext) -> Option<SolverFlags> {
+        if !self.broad_phase_only {
+            // Rapier's default: go on to the manifolds.
+            return Some(SolverFlags::COMPUTE_RIGID_IMPULSES);
+        }
+        let (c1, c2) = (&ctx.colliders[ctx.collider1], &ctx.colliders[ctx.collider2]);
+        let near = |a: &Collider, b: &Collider, radii: f64| {
+            let reach = radii + self.prediction;
+            let reach = reach + 1e-9 * reach;
+            (a.translation() - b.translation()).length_squared() < reach * reach
+        };
+        let ball = |c: &Collider| c.shape().as_ball().map_or(0.0, |b| b.radius);
+        let contact = match (decode(c1.user_data), decode(c2.user_data)) {
+            (Some(Tag::Particle(i)), Some(Tag::Particle(j))) => near(c1, c2, ball(c1) + ball(c2))
+                .then_some(RapierContact::Pair(if i < j { [i, j] } else { [j, i] })),
+            (Some(Tag::Particle(i)), Some(Tag::Wall(w)))
+            | (Some(Tag::Wall(w)), Some(Tag::Particle(i))) => Some(RapierContact::Wall(i, w)),
+            (Some(Tag::Particle(i)), Some(Tag::Cruiser))
+            | (Some(Tag::Cruiser), Some(Tag::Particle(i))) => {
+                let (pc, cc) = if matches!(decode(c1.user_data), Some(Tag::Cruiser)) {
+                    (c2, c1)
+                } else {
+                    (c1, c2)
+                };
+                // Sub-shape 0 of the compound is the body ball; the notch walls
+                // lie inside it.
+                let r = cc
+                    .shape()
+                    .as_compound()
+                    .and_then(|k| k.shapes().first())
+                    .and_then(|(_, s)| s.as_ball())
+                    .map_or(f64::INFINITY, |b| b.radius);
+                near(pc, cc, ball(pc) + r).then_some(RapierContact::Cruiser {
+                    particle: i,
+                    part: CruiserPart::Body,
+                })
+            }
+            _ => None,
+        };
+        if let Some(c) = contact {
+            self.hits.lock().unwrap().push(c);
+        }
+        None
+    }
+
     fn modify_solver_contacts(&self, ctx: &mut ContactModificationContext) {
         let t1 = decode(ctx.colliders[ctx.collider1].user_data);
         let t2 = decode(ctx.colliders[ctx.collider2].user_data);
@@ -344,7 +411,7 @@ impl World {
         let mut bodies = RigidBodySet::new();
         let mut colliders = ColliderSet::new();
         let p = &sys.particles;
-        let hooks = ActiveHooks::MODIFY_SOLVER_CONTACTS;
+        let hooks = ActiveHooks::MODIFY_SOLVER_CONTACTS | ActiveHooks::FILTER_CONTACT_PAIRS;
 
         let mut particles = Vec::with_capacity(p.len());
         for i in 0..p.len() {
@@ -588,23 +655,13 @@ impl RapierDetector {
         // Tighter than `2 max1` when one body runs ahead (an ejected particle),
         // and exact for this backend: its candidate lists are sorted, so when it
         // re-detects changes no force bit.
-        let (mut m1, mut m2) = (0.0f64, 0.0f64);
-        let (x, y) = (&p.x[..], &p.y[..]);
-        let (rx, ry) = (&self.ref_x[..x.len()], &self.ref_y[..x.len()]);
-        for i in 0..x.len().min(y.len()).min(ry.len()) {
-            let dx = x[i] - rx[i];
-            let dy = y[i] - ry[i];
-            let d2 = dx * dx + dy * dy;
-            if d2 > m2 {
-                if d2 > m1 {
-                    m2 = m1;
-                    m1 = d2;
-                } else {
-                    m2 = d2;
-                }
-            }
-        }
-        let (max1, max2) = (m1.sqrt(), m2.sqrt());
+        let moved = Moved::of(&p.x, &p.y, &self.ref_x, &self.ref_y);
+        self.moved_too_far(sys, skin, moved)
+    }
+
+    /// The reuse rule from the displacement summary.
+    fn moved_too_far(&self, sys: &System, skin: f64, moved: Moved) -> bool {
+        let (max1, max2) = (moved.m1.sqrt(), moved.m2.sqrt());
         if max1 + max2 > skin {
             return true;
         }
@@ -618,6 +675,24 @@ impl RapierDetector {
         false
     }
 
+    /// The optional miss check of every update (see `verify`).
+    fn verify(&self, sys: &System, cand: &Candidates) {
+        if let Some(v) = &self.verify {
+            let missing = missing_contacts(sys, cand);
+            v.checks.fetch_add(1, Ordering::Relaxed);
+            if !missing.is_empty() {
+                v.misses.fetch_add(missing.len() as u64, Ordering::Relaxed);
+                let mut first = v.first_miss.lock().unwrap();
+                if first.is_none() {
+                    *first = Some(format!(
+                        "t = {}, detections = {}: {}",
+                        sys.time, self.detections, missing[0]
+                    ));
+                }
+            }
+        }
+    }
+
     fn detect(&mut self, sys: &System, cand: &mut Candidates) {
         if !self.world.key.matches(sys) {
             self.world = World::build(sys, self.cruiser_rotates);
@@ -625,6 +700,8 @@ impl RapierDetector {
         }
         self.world.sync(sys);
         let prediction = self.prediction();
+        self.hooks.broad_phase_only = matches!(self.mode, RapierMode::Amortised { .. });
+        self.hooks.prediction = prediction;
         self.world.detect(prediction, &self.hooks);
 
         self.raw.clear();
@@ -668,21 +745,30 @@ impl Detector for RapierDetector {
         } else {
             false
         };
-        if let Some(v) = &self.verify {
-            let missing = missing_contacts(sys, cand);
-            v.checks.fetch_add(1, Ordering::Relaxed);
-            if !missing.is_empty() {
-                v.misses.fetch_add(missing.len() as u64, Ordering::Relaxed);
-                let mut first = v.first_miss.lock().unwrap();
-                if first.is_none() {
-                    *first = Some(format!(
-                        "t = {}, detections = {}: {}",
-                        sys.time, self.detections, missing[0]
-                    ));
-                }
-            }
-        }
+        self.verify(sys, cand);
         rebuilt
+    }
+
+    fn reference(&self, n: usize) -> Option<(&[f64], &[f64])> {
+        let amortised = matches!(self.mode, RapierMode::Amortised { .. });
+        (amortised && self.valid && self.ref_x.len() == n)
+            .then_some((&self.ref_x[..], &self.ref_y[..]))
+    }
+
+    fn update_moved(&mut self, sys: &System, cand: &mut Candidates, moved: Moved) -> bool {
+        let again = match self.mode {
+            RapierMode::Amortised { skin }
+                if self.valid && self.ref_x.len() == sys.particles.len() =>
+            {
+                self.moved_too_far(sys, skin, moved)
+            }
+            _ => return self.update(sys, cand),
+        };
+        if again {
+            self.detect(sys, cand);
+        }
+        self.verify(sys, cand);
+        again
     }
 
     fn invalidate(&mut self) {
