@@ -344,12 +344,21 @@ pub(crate) fn forces_only_prepared(
     let mut fc = [0.0; 2];
     if g != 0.0 {
         if let Some(c) = &sys.cruiser {
-            fc[1] += -c.mass * g;
+            match ctx.tilt {
+                None => fc[1] += -c.mass * g,
+                Some([sn, cs]) => {
+                    let mg = c.mass * g;
+                    fc[0] += mg * sn;
+                    fc[1] += -(mg * cs);
+                }
+            }
         }
     }
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") {
+        // The AVX2 kernel knows gravity along -y only; a tilted gravity (an
+        // option for tests and inclines) takes the portable path.
+        if ctx.tilt.is_none() && std::arch::is_x86_feature_detected!("avx2") {
             aos::pair_forces(cand, table, p, ctx, rows_ready);
             // The walls and the cruiser into the accumulators: each component sees
             // the operations of `SumSink`, in the same order.
@@ -372,11 +381,6 @@ pub(crate) fn forces_only_prepared(
             let mg = p.m[i] * g;
             fx[i] = 0.0 + mg * s;
             fy[i] = 0.0 + -(mg * c);
-        }
-        if let Some(cr) = &sys.cruiser {
-            let mg = cr.mass * g;
-            fc[0] += mg * s;
-            fc[1] += -(mg * c);
         }
     } else if g != 0.0 {
         // `0.0 + (-m g)`: exactly the zeroed array plus the gravity term.
@@ -1479,9 +1483,11 @@ mod tests {
             let n = sys.particles.len();
             let mut cand = Candidates::default();
             VerletList::new(0.3).update(&sys, &mut cand);
-            for g in [1e-3, 0.0] {
+            // Tilted gravity (an option) takes the portable path.
+            for (g, tilt) in [(1e-3, 0.0), (0.0, 0.0), (1e-3, 20.0)] {
                 let model = ModelParams {
                     gravity: g,
+                    gravity_tilt: tilt,
                     ..ModelParams::default()
                 };
                 let ctx = LawContext::new(&model);

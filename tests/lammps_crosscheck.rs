@@ -108,7 +108,10 @@ fn tilted_gravity_trajectory_matches_lammps() {
     assert!(c.max_dx_until(2000) < 1e-9, "{}", c.max_dx_until(2000));
     // The tilt matters: the same run without it is far off.
     let flat = compare_or_fail(&sys, &ModelParams::default(), 2000, DumpSchedule::Log);
-    let (a, b) = (&c.rows.last().unwrap().ours, &flat.rows.last().unwrap().ours);
+    let (a, b) = (
+        &c.rows.last().unwrap().ours,
+        &flat.rows.last().unwrap().ours,
+    );
     assert!((a.total() - b.total()).abs() > 1e-6 * a.total().abs());
 }
 
