@@ -297,11 +297,15 @@ fn frictional_pile_at_rest_does_not_creep() {
     );
 }
 
-/// The cruiser (about 10 grain diameters across here) resting in a settled
-/// frictional packing does not creep: its displacement per 1e5-step window after
-/// the protocol's settling shrinks instead of staying steady (velocity-Verlet
-/// half-step velocities are known to give spurious creep of large bodies under
-/// static friction).
+/// The cruiser (about 13 grain diameters across here) resting in a settled
+/// frictional packing (mu = 0.5) does not creep. Velocity-Verlet half-step
+/// velocities are known to give spurious creep of large bodies under static
+/// friction; what we see instead is a decaying vertical oscillation on the
+/// undamped walls (measured per 1e5-step window: 0.12, 0.033, 0.014, 0.0052,
+/// 0.0011, then 3e-4 to 6e-4 d_s with alternating sign). Stated bound: from the
+/// sixth window on (after 5e5 steps), at most 1e-3 d_s per 1e5 steps, and a net
+/// displacement over those 3e5 steps below 1e-3 d_s: 1 % of one ejection's gain
+/// at this mu (0.11 d_s, `validation/friction`).
 #[test]
 fn cruiser_at_rest_in_a_frictional_packing_does_not_creep() {
     use cruiser::scenario::{Backend, Scenario};
@@ -311,17 +315,25 @@ fn cruiser_at_rest_in_a_frictional_packing_does_not_creep() {
     assert!(rep.relax.converged);
     let mut sm = cruiser::protocol::simulation(&sc, sys).unwrap();
     let mut drifts = Vec::new();
-    for _ in 0..3 {
+    let mut pos = vec![sm.sys.cruiser.as_ref().unwrap().pos];
+    for _ in 0..8 {
         let c0 = sm.sys.cruiser.as_ref().unwrap().pos;
         sm.run(100_000).unwrap();
         let c1 = sm.sys.cruiser.as_ref().unwrap().pos;
         drifts.push((c1[0] - c0[0]).hypot(c1[1] - c0[1]));
+        pos.push(c1);
     }
     eprintln!("cruiser drift per 1e5-step window at rest: {drifts:?}");
-    assert!(
-        drifts[2] < 0.5 * drifts[0] || drifts[2] < 1e-4,
-        "cruiser creep: drifts per window {drifts:?}"
-    );
+    for (w, d) in drifts.iter().enumerate().skip(5) {
+        assert!(
+            *d < 1e-3,
+            "window {w}: cruiser drift {d} d_s (all: {drifts:?})"
+        );
+    }
+    let net = (pos[8][0] - pos[5][0]).hypot(pos[8][1] - pos[5][1]);
+    assert!(net < 1e-3, "net drift over the last 3e5 steps {net} d_s");
+    // The drift decays: the last window is far below the first.
+    assert!(drifts[7] < 0.05 * drifts[0], "{drifts:?}");
 }
 
 /// A frictional run carries spins and tangential histories from one ejection to
