@@ -18,8 +18,13 @@ def ms(v):
     return (st.mean(v), st.stdev(v) if len(v) > 1 else 0.0) if v else (float("nan"), float("nan"))
 
 def settled_cruisers(d):
-    """(configuration, x, y, box side) of the cruiser in each prepared state."""
+    """(configuration, x, y, box side) of the cruiser in each prepared state, or
+    from `prepared/cruiser_after_settling.csv` (written by collect.sh)."""
     out = []
+    summary = f"{d}/prepared/cruiser_after_settling.csv"
+    if os.path.exists(summary):
+        with open(summary) as f:
+            return [(int(r["configuration"]), float(r["x"]), float(r["y"]), float(r["box_side"])) for r in csv.DictReader(f)]
     for p in sorted(glob.glob(f"{d}/prepared/config_*.csv")):
         m = re.search(r"config_(\d+)\.csv$", p)
         if not m:
