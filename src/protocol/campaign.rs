@@ -324,25 +324,32 @@ pub fn run_campaign(sc: &Scenario, opt: &CampaignOptions) -> Result<Outcome, Pro
         failures.lock().expect("failures lock").push(f);
         Ok(())
     };
+    // A failure recorded by an earlier invocation: skipped, and listed again.
+    let skip_recorded = |configuration: u32, delta: Option<f64>, fp: &Path| -> bool {
+        let Some(reason) = read_failure(fp) else {
+            return false;
+        };
+        let f = Failure {
+            configuration,
+            delta,
+            reason,
+        };
+        say(
+            &total,
+            format!(
+                "skipping {f} (recorded in {}; delete it to retry)",
+                fp.display()
+            ),
+        );
+        failures.lock().expect("failures lock").push(f);
+        true
+    };
     let prepared_states: Vec<(u32, System)> = pool.install(|| {
         configs
             .par_iter()
             .map(|&c| -> Result<Option<(u32, System)>, ProtocolError> {
                 let fp = prepared_failure_path(&opt.out, c);
-                if let Some(reason) = read_failure(&fp) {
-                    let f = Failure {
-                        configuration: c,
-                        delta: None,
-                        reason,
-                    };
-                    say(
-                        &total,
-                        format!(
-                            "skipping {f} (recorded in {}; delete it to retry)",
-                            fp.display()
-                        ),
-                    );
-                    failures.lock().expect("failures lock").push(f);
+                if skip_recorded(c, None, &fp) {
                     return Ok(None);
                 }
                 let bar = mp.add(ProgressBar::new(1));
@@ -379,20 +386,7 @@ pub fn run_campaign(sc: &Scenario, opt: &CampaignOptions) -> Result<Outcome, Pro
                     return Ok(());
                 };
                 let fp = run_failure_path(&opt.out, r.configuration, r.delta);
-                if let Some(reason) = read_failure(&fp) {
-                    let f = Failure {
-                        configuration: r.configuration,
-                        delta: Some(r.delta),
-                        reason,
-                    };
-                    say(
-                        &total,
-                        format!(
-                            "skipping {f} (recorded in {}; delete it to retry)",
-                            fp.display()
-                        ),
-                    );
-                    failures.lock().expect("failures lock").push(f);
+                if skip_recorded(r.configuration, Some(r.delta), &fp) {
                     results
                         .lock()
                         .expect("results lock")
