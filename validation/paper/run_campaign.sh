@@ -4,6 +4,7 @@
 # recorded failures. Then collect the non-bulky outputs and measure the claims.
 cd "$(dirname "$0")/../.."
 cargo build --release
+mkdir -p output/paper
 for s in upward horizontal downward; do
   /usr/bin/time -v ./target/release/cruiser scenario scenarios/$s.toml --paper \
     --backend native --threads 2 --quiet --output output/paper/$s \
