@@ -537,9 +537,9 @@ impl Simulation {
     }
 
     /// Net external force on the system over its weight, `|sum F| / W`: the
-    /// contact forces cancel pairwise, so `sum F` is the wall forces plus gravity
-    /// (plus the holding force of a fixed cruiser, which is left out of the sum).
-    /// NaN without gravity.
+    /// contact forces cancel pairwise, so `sum F` is the wall forces plus gravity.
+    /// A fixed cruiser is not part of the system: its force on the particles then
+    /// counts as external, and its weight is not in `W`. NaN without gravity.
     pub fn force_imbalance(&self) -> f64 {
         let p = &self.sys.particles;
         let (mut fx, mut fy) = (0.0, 0.0);

@@ -386,61 +386,52 @@ pub fn run_campaign(sc: &Scenario, opt: &CampaignOptions) -> Result<Outcome, Pro
                     return Ok(());
                 };
                 let fp = run_failure_path(&opt.out, r.configuration, r.delta);
-                if skip_recorded(r.configuration, Some(r.delta), &fp) {
-                    results
-                        .lock()
-                        .expect("results lock")
-                        .extend(run::completed(&run::run_dir(
-                            &opt.out,
-                            r.configuration,
-                            r.delta,
-                        )));
-                    total.inc(1);
-                    return Ok(());
-                }
-                let bar = mp.add(ProgressBar::new(sc.protocol.ejections as u64));
-                bar.set_style(style.clone());
-                bar.set_prefix(format!("c{} d{}", r.configuration, r.delta));
-                let max_steps = super::relax_settings(sc).max_steps;
-                let res = run::run(sc, prep, r.configuration, r.delta, &opt.out, &mut |n, k| {
-                    bar.set_position(n as u64 - 1);
-                    bar.set_message(format!(
-                        "ejection {n}/{}, relaxation step {k} (limit {max_steps})",
-                        sc.protocol.ejections
-                    ));
-                });
-                bar.finish_and_clear();
-                let rows = match res {
-                    Ok(rows) => rows,
-                    Err(e) if isolated(&e) => {
-                        let f = Failure {
-                            configuration: r.configuration,
-                            delta: Some(r.delta),
-                            reason: e.to_string(),
-                        };
-                        fail(f, &fp)?;
-                        // The ejections finished before the failure stay.
-                        results.lock().expect("results lock").extend(run::completed(
-                            &run::run_dir(&opt.out, r.configuration, r.delta),
+                // A failed run keeps the ejections it finished before failing.
+                let finished = || run::completed(&run::run_dir(&opt.out, r.configuration, r.delta));
+                let rows = if skip_recorded(r.configuration, Some(r.delta), &fp) {
+                    finished()
+                } else {
+                    let bar = mp.add(ProgressBar::new(sc.protocol.ejections as u64));
+                    bar.set_style(style.clone());
+                    bar.set_prefix(format!("c{} d{}", r.configuration, r.delta));
+                    let max_steps = super::relax_settings(sc).max_steps;
+                    let res = run::run(sc, prep, r.configuration, r.delta, &opt.out, &mut |n, k| {
+                        bar.set_position(n as u64 - 1);
+                        bar.set_message(format!(
+                            "ejection {n}/{}, relaxation step {k} (limit {max_steps})",
+                            sc.protocol.ejections
                         ));
-                        total.inc(1);
-                        return Ok(());
+                    });
+                    bar.finish_and_clear();
+                    match res {
+                        Ok(rows) => {
+                            if let Some(last) = rows.last() {
+                                say(
+                                    &total,
+                                    format!(
+                                        "config {} delta {}: {} ejections, displacement {:.3} d_s, {} not converged",
+                                        r.configuration,
+                                        r.delta,
+                                        rows.len(),
+                                        last.displacement,
+                                        rows.iter().filter(|s| !s.converged).count()
+                                    ),
+                                );
+                            }
+                            rows
+                        }
+                        Err(e) if isolated(&e) => {
+                            let f = Failure {
+                                configuration: r.configuration,
+                                delta: Some(r.delta),
+                                reason: e.to_string(),
+                            };
+                            fail(f, &fp)?;
+                            finished()
+                        }
+                        Err(e) => return Err(e),
                     }
-                    Err(e) => return Err(e),
                 };
-                if let Some(last) = rows.last() {
-                    say(
-                        &total,
-                        format!(
-                    "config {} delta {}: {} ejections, displacement {:.3} d_s, {} not converged",
-                    r.configuration,
-                    r.delta,
-                    rows.len(),
-                    last.displacement,
-                    rows.iter().filter(|s| !s.converged).count()
-                ),
-                    );
-                }
                 total.inc(1);
                 results.lock().expect("results lock").extend(rows);
                 Ok(())

@@ -97,21 +97,19 @@ pub fn relax(
     let mut k = 0u64;
     // Largest imbalance seen in the current check interval.
     let mut worst = 0.0f64;
-    let sample = if s.force_tolerance.is_some() {
-        FORCE_SAMPLE
-    } else {
-        u64::MAX
-    };
+    let sampling = s.force_tolerance.is_some();
     observe(sim, 0);
     while k < s.max_steps {
         // Run to the next observation, check or sample, whichever comes first.
         let next_obs = (k / s.stride + 1) * s.stride;
         let next_chk = (k / s.steps_per_check + 1) * s.steps_per_check;
-        let next_smp = (k / sample).saturating_add(1).saturating_mul(sample);
-        let target = next_obs.min(next_chk).min(next_smp).min(s.max_steps);
+        let mut target = next_obs.min(next_chk).min(s.max_steps);
+        if sampling {
+            target = target.min((k / FORCE_SAMPLE + 1) * FORCE_SAMPLE);
+        }
         sim.run(target - k)?;
         k = target;
-        if k.is_multiple_of(sample) {
+        if sampling && k.is_multiple_of(FORCE_SAMPLE) {
             worst = worst.max(sim.force_imbalance());
         }
         if k.is_multiple_of(s.stride) {
