@@ -462,19 +462,13 @@ fn finish(sc: &Scenario, out: &Path) -> Result<String> {
     let pd = out.join("plots");
     std::fs::create_dir_all(&pd)?;
     let deltas = &sc.protocol.deltas;
-    for (ejected, what, file) in [
-        (false, "displacement", "displacement_vs_n.svg"),
-        (true, "particles ejected", "ejected_vs_n.svg"),
-    ] {
-        plots::ensemble_vs_n(
-            &agg,
-            deltas,
-            ejected,
-            &format!("{}: {what} vs N", sc.name),
-            &pd.join(file),
-        )
-        .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
-    }
+    plots::ensemble_vs_n(
+        &agg,
+        deltas,
+        &format!("{}: displacement and particles ejected vs N", sc.name),
+        &pd.join("displacement_vs_n.svg"),
+    )
+    .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
     // One ejection's time series per delta: the first with exactly two particles
     // ejected (as in the paper's figure), else the first ejection.
     for &d in deltas {

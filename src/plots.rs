@@ -30,15 +30,30 @@ fn range_of(v: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
-/// Mean displacement (or mean `n` when `ejected`) against `N`, one curve per
-/// delta, error bars one standard deviation over configurations.
-pub fn ensemble_vs_n(
+/// Figure (b): mean displacement against `N` (top) and mean `n` against `N`
+/// (bottom), one curve per delta, error bars one standard deviation over
+/// configurations. The deltas are offset a little along `N` so that their error
+/// bars do not hide each other.
+pub fn ensemble_vs_n(agg: &Aggregate, deltas: &[f64], title: &str, path: &Path) -> PlotResult {
+    let root = SVGBackend::new(path, (720, 760)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let root = root.titled(title, ("sans-serif", 20))?;
+    let (top, bottom) = root.split_vertically(440);
+    ensemble_panel(agg, deltas, false, &top)?;
+    ensemble_panel(agg, deltas, true, &bottom)?;
+    root.present()?;
+    Ok(())
+}
+
+fn ensemble_panel<DB: DrawingBackend>(
     agg: &Aggregate,
     deltas: &[f64],
     ejected: bool,
-    title: &str,
-    path: &Path,
-) -> PlotResult {
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+) -> Result<(), Box<dyn std::error::Error>>
+where
+    DB::ErrorType: 'static,
+{
     let val = |t: &crate::protocol::campaign::NStats| {
         if ejected {
             (t.mean_ejected, t.std_ejected)
@@ -51,10 +66,7 @@ pub fn ensemble_vs_n(
         let (m, s) = val(t);
         [m - s, m + s]
     }));
-    let root = SVGBackend::new(path, (720, 480)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 20))
+    let mut chart = ChartBuilder::on(area)
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(60)
@@ -68,15 +80,21 @@ pub fn ensemble_vs_n(
             "displacement along e / d_s"
         })
         .draw()?;
+    let spread = 0.12 * (deltas.len().saturating_sub(1)) as f64;
     for (k, &d) in deltas.iter().enumerate() {
         let col = COLORS[k % COLORS.len()];
+        let dx = if deltas.len() > 1 {
+            -spread + 2.0 * spread * k as f64 / (deltas.len() - 1) as f64
+        } else {
+            0.0
+        };
         let pts: Vec<(f64, f64, f64)> = agg
             .stats
             .iter()
             .filter(|t| t.delta == d)
             .map(|t| {
                 let (m, s) = val(t);
-                (t.ejection as f64, m, s)
+                (t.ejection as f64 + dx, m, s)
             })
             .collect();
         chart
@@ -91,18 +109,23 @@ pub fn ensemble_vs_n(
                 ErrorBar::new_vertical(p.0, p.1 - p.2, p.1, p.1 + p.2, col.filled(), 6)
             }))?;
     }
-    chart
-        .configure_series_labels()
-        .border_style(BLACK)
-        .background_style(WHITE.mix(0.8))
-        .draw()?;
-    root.present()?;
+    if !ejected {
+        // One legend for both panels: the colours are the same.
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .border_style(BLACK)
+            .background_style(WHITE.mix(0.8))
+            .draw()?;
+    }
     Ok(())
 }
 
-/// One ejection's time series (a `series_NNN.csv`): total force, velocity and
-/// displacement along the heading against time, three panels. `phases` shades
-/// phase I and II when given (`[end_I, end_II]`).
+/// Figure (a): one ejection's time series (a `series_NNN.csv`): total force,
+/// velocity and displacement along the heading against time, three rows. The
+/// left column zooms on the start (phases I and II last tens of time units, the
+/// relaxation thousands), the right column shows the whole relaxation. `phases`
+/// (`[end_I, end_II]`) shades phase I orange, II blue and III grey.
 pub fn ejection_series(
     series_csv: &Path,
     title: &str,
@@ -133,39 +156,60 @@ pub fn ejection_series(
         ]);
     }
     let tmax = rows.last().map(|r| r[0]).unwrap_or(1.0).max(1e-9);
-    let root = SVGBackend::new(path, (760, 760)).into_drawing_area();
+    // The zoom shows phases I and II and as much of phase III again.
+    let tzoom = phases
+        .map_or(tmax, |[_, p2]| (3.0 * p2).max(20.0))
+        .min(tmax);
+    let root = SVGBackend::new(path, (1100, 760)).into_drawing_area();
     root.fill(&WHITE)?;
     let root = root.titled(title, ("sans-serif", 20))?;
-    let panels = root.split_evenly((3, 1));
+    let panels = root.split_evenly((3, 2));
     let names = [
         "total force along e",
         "velocity along e",
         "displacement along e / d_s",
     ];
-    for (k, area) in panels.iter().enumerate() {
-        let (lo, hi) = range_of(rows.iter().map(|r| r[k + 1]));
+    let shades = [
+        (RGBColor(255, 200, 150), "I"),
+        (RGBColor(170, 210, 255), "II"),
+        (RGBColor(215, 215, 215), "III"),
+    ];
+    for (i, area) in panels.iter().enumerate() {
+        let (k, t1) = (i / 2, if i % 2 == 0 { tzoom } else { tmax });
+        let shown = || rows.iter().filter(|r| r[0] <= t1);
+        let (lo, hi) = range_of(shown().map(|r| r[k + 1]));
         let mut chart = ChartBuilder::on(area)
             .margin(8)
             .x_label_area_size(30)
             .y_label_area_size(70)
-            .build_cartesian_2d(0.0..tmax, lo..hi)?;
+            .build_cartesian_2d(0.0..t1, lo..hi)?;
         chart
             .configure_mesh()
             .y_desc(names[k])
-            .x_desc("t since ejection")
+            .x_desc(if i % 2 == 0 {
+                "t since ejection (start)"
+            } else {
+                "t since ejection (whole relaxation)"
+            })
             .draw()?;
         if let Some([p1, p2]) = phases {
-            chart.draw_series(std::iter::once(Rectangle::new(
-                [(0.0, lo), (p1, hi)],
-                RGBColor(255, 220, 180).mix(0.5).filled(),
-            )))?;
-            chart.draw_series(std::iter::once(Rectangle::new(
-                [(p1, lo), (p2, hi)],
-                RGBColor(200, 230, 255).mix(0.5).filled(),
-            )))?;
+            for (&(c, label), (a, b)) in shades.iter().zip([(0.0, p1), (p1, p2), (p2, t1)]) {
+                let (a, b) = (a.min(t1), b.min(t1));
+                chart.draw_series(std::iter::once(Rectangle::new(
+                    [(a, lo), (b, hi)],
+                    c.mix(0.5).filled(),
+                )))?;
+                if k == 0 && b - a > 0.03 * t1 {
+                    chart.draw_series(std::iter::once(Text::new(
+                        label,
+                        (a + 0.01 * t1, hi - 0.02 * (hi - lo)),
+                        ("sans-serif", 14),
+                    )))?;
+                }
+            }
         }
         chart.draw_series(LineSeries::new(
-            rows.iter().map(|r| (r[0], r[k + 1])),
+            shown().map(|r| (r[0], r[k + 1])),
             COLORS[k].stroke_width(1),
         ))?;
     }

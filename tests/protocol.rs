@@ -566,16 +566,13 @@ fn cli_scenario_writes_results_and_names_bad_keys() {
     let summary = text(&out, "summary.csv");
     assert_eq!(summary.lines().count(), 2, "{summary}");
     assert!(summary.lines().next().unwrap() == runmod::SUMMARY_HEADER);
-    let svgs: Vec<_> = std::fs::read_dir(out.join("plots"))
-        .unwrap()
-        .filter_map(|e| e.ok())
-        .filter(|e| e.path().extension().is_some_and(|x| x == "svg"))
-        .collect();
-    assert!(svgs.len() >= 3, "plots: {}", svgs.len());
-    for e in &svgs {
-        let s = std::fs::read_to_string(e.path()).unwrap();
-        assert!(s.contains("<svg"), "{:?}", e.path());
+    // Figure (b) (displacement and n against N) and figure (a) (one ejection).
+    for f in ["displacement_vs_n.svg", "series_delta0.5.svg"] {
+        let s = std::fs::read_to_string(out.join("plots").join(f)).unwrap();
+        assert!(s.contains("<svg"), "{f}");
     }
+    let fig_b = text(&out, "plots/displacement_vs_n.svg");
+    assert!(fig_b.contains("particles ejected n") && fig_b.contains("displacement along e"));
     assert!(text(&out, "SUMMARY.txt").contains("delta 0.5: after N = 1"));
 
     // A bad key: non-zero exit, the key on stderr.

@@ -47,6 +47,26 @@ def failures(d):
             fs.append((os.path.relpath(p, d), f.read().strip()))
     return fs
 
+def per_run(R, nmax):
+    """{(configuration, delta): (D(nmax), total n, mean peak speed)} for every run
+    that finished all nmax ejections. Ejections of one run are correlated, so
+    errors below are taken over runs (configurations), not over ejections."""
+    runs = {}
+    for r in R:
+        runs.setdefault((r["configuration"], r["delta"]), []).append(r)
+    out = {}
+    for k, rs in runs.items():
+        rs.sort(key=lambda r: r["ejection"])
+        if len(rs) == nmax and rs[-1]["ejection"] == nmax:
+            out[k] = (rs[-1]["displacement"], sum(r["ejected"] for r in rs), st.mean(r["peak_velocity"] for r in rs))
+    return out
+
+def mse(v):
+    """mean and standard error"""
+    m, s = ms(v)
+    return m, (s / math.sqrt(len(v)) if len(v) > 1 else float("nan"))
+
+scenes = {}
 out = []
 for name, d in zip(["horizontal", "upward", "downward"], sys.argv[1:4]):
     if not os.path.exists(f"{d}/summary.csv"):
@@ -57,6 +77,7 @@ for name, d in zip(["horizontal", "upward", "downward"], sys.argv[1:4]):
         out.append(f"### {name}: no ejection rows in {d}\n")
         continue
     nmax = max(r["ejection"] for r in R)
+    scenes[name] = (per_run(R, nmax), nmax)
     deltas = sorted({r["delta"] for r in R})
     configs = sorted({r["configuration"] for r in R})
     ph2 = [r for r in R if r["ejected"] > 0]
@@ -100,5 +121,44 @@ for name, d in zip(["horizontal", "upward", "downward"], sys.argv[1:4]):
         (a, sa), (b, sb) = means[0.5], means[3.5]
         z = (a - b) / math.hypot(sa, sb) if math.hypot(sa, sb) > 0 else float("nan")
         out.append(f"- D(N={int(nmax)}) for delta 0.5 minus delta 3.5: {a - b:+.3f} d_s, {z:+.1f} standard errors")
+        # Every delta starts from the same prepared packing: the paired difference
+        # removes the configuration-to-configuration spread.
+        pr = scenes[name][0]
+        pairs = [pr[(c, 0.5)][0] - pr[(c, 3.5)][0] for c in configs if (c, 0.5) in pr and (c, 3.5) in pr]
+        if len(pairs) > 1:
+            m, se = mse(pairs)
+            out.append(f"- paired over the {len(pairs)} configurations run at both: D(0.5) - D(3.5) = {m:+.3f} +- {se:.3f} d_s ({m / se:+.1f} standard errors); larger for delta 0.5 in {sum(1 for x in pairs if x > 0)} of {len(pairs)}")
+    out.append("")
+
+def row(pr, dl, i):
+    return [v[i] for (c, d), v in pr.items() if d == dl]
+
+if len(scenes) > 1:
+    out.append("### Across scenes (errors are standard errors over configurations)")
+    out.append("")
+    out.append("| scene | delta | runs | D(20) | n per ejection | peak speed along e | D per ejected particle |")
+    out.append("|---|---|---|---|---|---|---|")
+    for name, (pr, nmax) in scenes.items():
+        for dl in sorted({d for (_, d) in pr}):
+            D, n, pk = mse(row(pr, dl, 0)), mse([x / nmax for x in row(pr, dl, 1)]), mse(row(pr, dl, 2))
+            eff = mse([v[0] / v[1] for (c, d), v in pr.items() if d == dl and v[1] > 0])
+            out.append(f"| {name} | {dl} | {len(row(pr, dl, 0))} | {D[0]:.2f} +- {D[1]:.2f} | {n[0]:.2f} +- {n[1]:.2f} | {pk[0]:.5f} +- {pk[1]:.5f} | {eff[0]:.4f} +- {eff[1]:.4f} |")
+    out.append("")
+    for name, (pr, nmax) in scenes.items():
+        means = [mse(row(pr, dl, 0))[0] for dl in sorted({d for (_, d) in pr})]
+        out.append(f"- {name}: spread of the delta curves at N = {int(nmax)}, max - min of the means: {max(means) - min(means):.3f} d_s ({(max(means) - min(means)) / st.mean(means):.0%} of their mean)")
+    if "upward" in scenes and "downward" in scenes:
+        for dl in sorted({d for (_, d) in scenes["upward"][0]}):
+            up, dn = mse(row(scenes["upward"][0], dl, 2)), mse(row(scenes["downward"][0], dl, 2))
+            z = (dn[0] - up[0]) / math.hypot(up[1], dn[1])
+            out.append(f"- peak speed, delta {dl}: with gravity (downward) {dn[0]:.5f}, against it (upward) {up[0]:.5f}: ratio {dn[0] / up[0]:.3f}, difference {z:+.1f} standard errors")
+    if "horizontal" in scenes:
+        for name in ("upward", "downward"):
+            if name not in scenes:
+                continue
+            for dl in sorted({d for (_, d) in scenes["horizontal"][0]}):
+                e = lambda pr: mse([v[0] / v[1] for (c, d), v in pr.items() if d == dl and v[1] > 0])
+                h, v = e(scenes["horizontal"][0]), e(scenes[name][0])
+                out.append(f"- efficiency (D per ejected particle), delta {dl}: {name} {v[0]:.4f} against horizontal {h[0]:.4f}: ratio {v[0] / h[0]:.2f}, difference {(v[0] - h[0]) / math.hypot(h[1], v[1]):+.1f} standard errors")
     out.append("")
 print("\n".join(out))
