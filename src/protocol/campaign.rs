@@ -345,8 +345,13 @@ pub fn run_campaign(sc: &Scenario, opt: &CampaignOptions) -> Result<Outcome, Pro
         true
     };
     let prepared_states: Vec<(u32, System)> = pool.install(|| {
+        // One job per configuration and per run (`with_max_len(1)`): rayon's
+        // default splitting hands each thread a block of runs done in sequence,
+        // so the last block ran on one core while the other idled (measured:
+        // the paper's downward scene ended with 7 runs on one thread).
         configs
             .par_iter()
+            .with_max_len(1)
             .map(|&c| -> Result<Option<(u32, System)>, ProtocolError> {
                 let fp = prepared_failure_path(&opt.out, c);
                 if skip_recorded(c, None, &fp) {
@@ -378,6 +383,7 @@ pub fn run_campaign(sc: &Scenario, opt: &CampaignOptions) -> Result<Outcome, Pro
     let results = Mutex::new(Vec::new());
     pool.install(|| {
         runs.par_iter()
+            .with_max_len(1)
             .try_for_each(|r| -> Result<(), ProtocolError> {
                 let Some((_, prep)) = prepared_states.iter().find(|(c, _)| *c == r.configuration)
                 else {
