@@ -89,6 +89,14 @@ for name, d in zip(["horizontal", "upward", "downward"], sys.argv[1:4]):
     out.append(f"### {name}: {len(configs)} configurations, N = 1..{int(nmax)}, {len(R)} ejections")
     out.append(f"- phase II gives the largest displacement gain in {frac_ii:.0%} of ejections with n > 0; phase III loses ground in {frac_iii_back:.0%}; phase I ends before phase II in every ejection: {order_ok}")
     out.append(f"- a single ejection moves the cruiser forward in {frac_fwd:.0%} of ejections; relaxations that hit the time limit: {nconv}")
+    stalled = {}
+    for r in R:
+        if r["converged"] != "true":
+            stalled.setdefault((int(r["configuration"]), r["delta"]), []).append(int(r["ejection"]))
+    for (c, dl), ej in sorted(stalled.items()):
+        last = [r["displacement"] for r in R if r["configuration"] == c and r["delta"] == dl and r["ejection"] == nmax]
+        n0 = sum(1 for r in R if r["configuration"] == c and r["delta"] == dl and r["ejection"] >= min(ej) and r["ejected"] == 0)
+        out.append(f"  - configuration {c}, delta {dl}: ejections {min(ej)}-{max(ej)} ({len(ej)} relaxations) hit the limit; n = 0 in {n0} of them; D({int(nmax)}) = " + (f"{last[0]:.2f}" if last else "not reached"))
     cr = settled_cruisers(d)
     if cr:
         sx, sy = START[name]
