@@ -20,7 +20,11 @@ for s in horizontal upward downward; do
     r=$(basename "$(dirname "$f")")
     cp "$f" "$dst/prepared/run_${r}.failed.txt"
   done
-  # The settled cruiser positions (from the prepared states, which stay out of git).
+  # The settled cruiser positions (from the prepared states, which stay out of git;
+  # a scene rebuilt from its committed summary has only the earlier table).
+  if ! ls "$src"/prepared/config_*[0-9].csv >/dev/null 2>&1 && [ -f "$src/prepared/cruiser_after_settling.csv" ]; then
+    cp "$src/prepared/cruiser_after_settling.csv" "$dst/prepared/"
+  else
   python3 - "$src" "$dst" <<'PY'
 import glob, re, sys
 src, dst = sys.argv[1:3]
@@ -39,5 +43,6 @@ with open(f"{dst}/prepared/cruiser_after_settling.csv", "w") as out:
                 out.write(f"{int(m.group(1))},{c[4]},{c[5]},{side}\n")
                 break
 PY
+  fi
   echo "$s: copied to $dst ($(du -sh "$dst" | cut -f1))"
 done
