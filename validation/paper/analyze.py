@@ -124,6 +124,16 @@ for name, d in zip(["horizontal", "upward", "downward"], sys.argv[1:4]):
         out.append(f"| {dl} | {len(last)} | {m:.3f} | {s:.3f} | {se:.3f} | {st.mean(n):.2f} | {st.mean(pk):.4f} | {eff:.3f} |")
     mv = [v[0] for v in means.values()]
     out.append("")
+    out.append("| delta | mean gain in phase I | phase II | phase III | mean end of phase I (t) | end of phase II (t) | phase I ended by the contact rule |")
+    out.append("|---|---|---|---|---|---|---|")
+    for dl in deltas:
+        sel = [r for r in R if r["delta"] == dl and r["ejected"] > 0]
+        g = [st.mean(r[k] for r in sel) for k in ("gained_i", "gained_ii", "gained_iii")]
+        t1, t2 = st.mean(r["phase_i_end"] for r in sel), st.mean(r["phase_ii_end"] for r in sel)
+        # phase_i_end_contact equals the relaxation's end when the ejected grains never let go
+        contact = sum(1 for r in sel if r["phase_i_end_contact"] < r["relax_time"] - 1e-6)
+        out.append(f"| {dl} | {g[0]:+.3f} | {g[1]:+.3f} | {g[2]:+.3f} | {t1:.1f} | {t2:.1f} | {contact} of {len(sel)} |")
+    out.append("")
     out.append(f"- separation of the delta curves at N = {int(nmax)}: max - min of the means = {max(mv) - min(mv):.3f} d_s ({(max(mv) - min(mv)) / st.mean(mv):.0%} of their mean)")
     if 0.5 in means and 3.5 in means:
         (a, sa), (b, sb) = means[0.5], means[3.5]
