@@ -2,12 +2,15 @@
 //! scene, 3 configurations x deltas {0.5, 3.5} x 3 ejections. It asserts only what
 //! held by a wide margin in every run we made at this size:
 //! - phase II (coasting after the velocity peak) gives the largest displacement
-//!   gain in most ejections (measured at paper size: 92-97 %);
+//!   gain in most ejections (measured at paper size: 95-97 %);
 //! - phase III gives ground back in most ejections ("half a step back");
 //! - the mean net displacement after three ejections is forward.
 //!
-//! The delta ordering of the displacement is NOT asserted: at this size (and at
-//! two paper-size configurations) it is inside the configuration spread.
+//! The delta ordering of the displacement is NOT asserted: at this size it is
+//! inside the configuration spread, and at paper size the horizontal scene
+//! orders it the reverse of the paper's (delta 3.5 ahead of 0.5 by 3.6 standard
+//! errors, `validation/paper/REPRODUCTION.md`), so the example assertion
+//! would test a claim our model does not reproduce.
 
 use cruiser::protocol::campaign::{self, CampaignOptions};
 use cruiser::scenario::{Backend, Scenario};
