@@ -408,3 +408,54 @@ fn total_force_is_gravity_plus_walls() {
         );
     }
 }
+
+#[test]
+fn channel_edge_beyond_the_notch_wall_jumps_over_a_hundredfold() {
+    // The point of REPRODUCTION.md's notch-mouth limit cycle: a large grain at
+    // u = 7.95, past the end of the side wall (u_end = sqrt(R^2 - 1) = 7.4935),
+    // crossing the channel edge w = -width/2. Inside, the wall's end acts as a
+    // corner at distance h; outside, the body law at distance r. Both analytic.
+    let (d, u) = (D_LARGE, 7.95);
+    let vel = [0.0, 0.0];
+    let (f_in, _, c) = force_at([1.0, 0.0], d, u, f64::next_up(-HALF_WIDTH), vel);
+    let (f_out, _, _) = force_at([1.0, 0.0], d, u, -HALF_WIDTH, vel);
+    assert!(c.in_channel(world(&c, u, f64::next_up(-HALF_WIDTH))));
+    assert!(!c.in_channel(world(&c, u, -HALF_WIDTH)));
+    let u_end = (R * R - HALF_WIDTH * HALF_WIDTH).sqrt();
+    let h = u - u_end;
+    let corner = EPS_W / (d * d) * (d - 2.0 * h);
+    let dic = 0.5 * d + R;
+    let body = EPS / (dic * dic) * (dic - (u * u + 1.0).sqrt());
+    let norm = |f: [f64; 2]| f[0].hypot(f[1]);
+    assert!((norm(f_in) - corner).abs() < 1e-9, "{f_in:?} vs {corner}");
+    assert!((norm(f_out) - body).abs() < 1e-9, "{f_out:?} vs {body}");
+    // 0.497 against 0.0036: the 137x jump quoted in REPRODUCTION.md.
+    assert!((corner - 0.497).abs() < 1e-3 && (body - 0.00363).abs() < 1e-4);
+    assert!(norm(f_in) / norm(f_out) > 130.0);
+}
+
+#[test]
+fn shift_of_a_pocket_centre_grain_stores_the_analytic_body_energy() {
+    // REPRODUCTION.md, finding 2: a small grain at the pocket centre (u = R - 1)
+    // shifted by -(R + delta) e lands 1 + delta from the cruiser's centre, with body
+    // overlap d_iC - (1 + delta) and energy eps overlap^2 / (2 d_iC^2).
+    let m = model(0.5, 0.0, 0.01);
+    let mut energies = Vec::new();
+    for (delta, expected) in [(0.5, 0.331), (2.0, 0.197), (3.5, 0.0975)] {
+        let c = paper_cruiser([0.0, 0.0], [1.0, 0.0]);
+        let pos = world(&c, R - 1.0, 0.0);
+        let mut sys = system(SIDE, &[Disc::new(D_SMALL, pos, [0.0, 0.0])], Some(c));
+        assert_eq!(
+            cruiser::protocol::ejection::shift_pocketed(&mut sys, delta).len(),
+            1
+        );
+        let e = breakdown(&sys, &m).energy[0];
+        let dic = 0.5 * D_SMALL + R;
+        let overlap = dic - (1.0 + delta);
+        assert!(rel_err(e, EPS * overlap * overlap / (2.0 * dic * dic)) < 1e-12);
+        assert!((e - expected).abs() < 5e-4, "delta {delta}: {e}");
+        energies.push(e);
+    }
+    // 3.4x more stored energy for the strongest shift than for the weakest.
+    assert!(energies[0] / energies[2] > 3.3 && energies[0] / energies[2] < 3.5);
+}

@@ -142,7 +142,8 @@ for name, d in zip(["horizontal", "upward", "downward"], sys.argv[1:4]):
         # Every delta starts from the same prepared packing: the paired difference
         # removes the configuration-to-configuration spread.
         pr = scenes[name][0]
-        pairs = [pr[(c, 0.5)][0] - pr[(c, 3.5)][0] for c in configs if (c, 0.5) in pr and (c, 3.5) in pr]
+        paired = lambda skip: [pr[(c, 0.5)][0] - pr[(c, 3.5)][0] for c in configs if (c, 0.5) in pr and (c, 3.5) in pr and int(c) not in skip]
+        pairs = paired(set())
         if len(pairs) > 1:
             m, se = mse(pairs)
             out.append(f"- paired over the {len(pairs)} configurations run at both: D(0.5) - D(3.5) = {m:+.3f} +- {se:.3f} d_s ({m / se:+.1f} standard errors); larger for delta 0.5 in {sum(1 for x in pairs if x > 0)} of {len(pairs)}")
@@ -150,7 +151,7 @@ for name, d in zip(["horizontal", "upward", "downward"], sys.argv[1:4]):
                 # A run stuck at the time limit (n = 0, the cruiser stopped) is not a
                 # measurement of the ejection strength: show the pairs without it.
                 bad = {c for (c, _) in stalled}
-                clean = [pr[(c, 0.5)][0] - pr[(c, 3.5)][0] for c in configs if (c, 0.5) in pr and (c, 3.5) in pr and int(c) not in bad]
+                clean = paired(bad)
                 if len(clean) > 1:
                     m, se = mse(clean)
                     out.append(f"- the same without the configurations with relaxations at the time limit ({len(clean)} left): {m:+.3f} +- {se:.3f} d_s ({m / se:+.1f} standard errors); larger for delta 0.5 in {sum(1 for x in clean if x > 0)} of {len(clean)}")
