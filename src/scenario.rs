@@ -233,8 +233,18 @@ pub struct ProtocolSpec {
     pub check_interval: f64,
     /// Relaxation tolerance on `eta = |V(t) - V(t - Delta_t)| / |V(t - Delta_t)|`.
     pub tolerance: f64,
-    /// Longest relaxation (time units); reaching it is reported as not converged.
+    /// **(choice, not in MODEL.md)** Longest relaxation after an ejection (time
+    /// units); reaching it is reported as not converged and the run goes on. A
+    /// safeguard, not physics: in the paper campaign every converged relaxation
+    /// took 2000-6000 time units, so 20 000 leaves a margin of 3.3x. It was 50 000
+    /// first, and the one run caught in a limit cycle at the notch mouth then spent
+    /// 40 % of its scene's steps at the limit.
     pub max_time: f64,
+    /// **(choice, not in MODEL.md)** Longest settling under gravity (step 4), time
+    /// units; a settling that reaches it is reported as not converged. A fresh
+    /// packing settles for longer than a relaxation (6000-14 000 time units in
+    /// the paper campaign), so it has its own limit.
+    pub settle_max_time: f64,
     /// **(option, not in MODEL.md)** Also require static force balance before a
     /// relaxation counts as converged: the net external force on the system
     /// (walls plus gravity, `|sum F| / W` with `W` the total weight), sampled every
@@ -262,7 +272,8 @@ impl Default for ProtocolSpec {
             configurations: 10,
             check_interval: 1000.0,
             tolerance: 1e-5,
-            max_time: 50_000.0,
+            max_time: 20_000.0,
+            settle_max_time: 50_000.0,
             force_balance_tolerance: None,
             hold_cruiser_while_settling: false,
         }
@@ -559,6 +570,14 @@ impl Scenario {
         check_range(
             "protocol.max_time",
             pr.max_time,
+            pr.check_interval,
+            false,
+            1e9,
+            false,
+        )?;
+        check_range(
+            "protocol.settle_max_time",
+            pr.settle_max_time,
             pr.check_interval,
             false,
             1e9,

@@ -226,7 +226,7 @@ fn settled_packing_is_in_instantaneous_force_balance() {
     // nothing.
     let mut sc = scene();
     sc.protocol.force_balance_tolerance = Some(2e-4);
-    sc.protocol.max_time = 20_000.0;
+    sc.protocol.settle_max_time = 20_000.0;
     sc.validate().unwrap();
     for c in 0..2 {
         let (sys, rep) = prepare(&sc, c, &mut |_, _, _| {}).unwrap();
@@ -247,7 +247,7 @@ fn settled_packing_is_in_instantaneous_force_balance() {
     // reported as not converged (eta alone would have converged, see the cache).
     let mut strict = scene();
     strict.protocol.force_balance_tolerance = Some(1e-12);
-    strict.protocol.max_time = 4.0 * strict.protocol.check_interval;
+    strict.protocol.settle_max_time = 4.0 * strict.protocol.check_interval;
     strict.validate().unwrap();
     let (_, rep) = prepare(&strict, 0, &mut |_, _, _| {}).unwrap();
     assert!(!rep.relax.converged, "{:?}", rep.relax);
@@ -313,6 +313,7 @@ fn settled_packing_floor_carries_the_weight_on_average() {
 fn relaxation_time_limit_is_reported() {
     let mut sc = scene();
     sc.protocol.max_time = 2.0 * sc.protocol.check_interval; // 10000 steps
+    sc.protocol.settle_max_time = sc.protocol.max_time;
     sc.validate().unwrap();
     let limit = (sc.protocol.max_time / sc.model.dt).round() as u64;
 

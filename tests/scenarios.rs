@@ -85,3 +85,56 @@ fn bad_scenario_corpus_gives_the_expected_errors() {
     }
     assert!(n >= 20, "corpus too small: {n}");
 }
+
+#[test]
+fn paper_time_limits_clear_every_converged_relaxation_of_the_campaign() {
+    // The limits are safeguards: `protocol.max_time` must not cut a relaxation
+    // the paper campaign saw converge, nor `protocol.settle_max_time` a settling.
+    // Both stay at least 3x above the longest one measured (the committed
+    // summaries and preparation reports of validation/paper/full).
+    const MARGIN: f64 = 3.0;
+    let col = |header: &str, name: &str| header.split(',').position(|h| h == name).unwrap();
+    for name in ["horizontal", "upward", "downward"] {
+        let s = Scenario::load(&Path::new("scenarios").join(format!("{name}.toml"))).unwrap();
+        let relax_limit = (s.protocol.max_time / s.model.dt).round();
+        let settle_limit = (s.protocol.settle_max_time / s.model.dt).round();
+        let dir = Path::new("validation/paper/full").join(name);
+        let text = std::fs::read_to_string(dir.join("summary.csv")).unwrap();
+        let mut lines = text.lines();
+        let header = lines.next().unwrap();
+        let (steps, conv) = (col(header, "relax_steps"), col(header, "converged"));
+        let mut longest = 0.0f64;
+        let mut rows = 0;
+        for l in lines {
+            let f: Vec<&str> = l.split(',').collect();
+            if f[conv] == "true" {
+                longest = longest.max(f[steps].parse().unwrap());
+                rows += 1;
+            }
+        }
+        assert!(rows >= 400, "{name}: {rows} converged rows");
+        assert!(
+            MARGIN * longest <= relax_limit,
+            "{name}: longest converged relaxation {longest} steps, limit {relax_limit}"
+        );
+        let mut settled = 0;
+        for e in std::fs::read_dir(dir.join("prepared")).unwrap() {
+            let p = e.unwrap().path();
+            if !p.to_string_lossy().ends_with(".report.csv") {
+                continue;
+            }
+            let text = std::fs::read_to_string(&p).unwrap();
+            let mut lines = text.lines();
+            let header = lines.next().unwrap();
+            let f: Vec<&str> = lines.next().unwrap().split(',').collect();
+            assert_eq!(f[col(header, "relax_converged")], "true", "{name}");
+            let steps: f64 = f[col(header, "relax_steps")].parse().unwrap();
+            assert!(
+                MARGIN * steps <= settle_limit,
+                "{name}: settling took {steps} steps, limit {settle_limit}"
+            );
+            settled += 1;
+        }
+        assert!(settled >= 8, "{name}: {settled} preparation reports");
+    }
+}

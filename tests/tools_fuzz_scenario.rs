@@ -82,6 +82,7 @@ const TABLES: &[(&str, &[(&str, char)])] = &[
             ("check_interval", 'f'),
             ("tolerance", 'f'),
             ("max_time", 'f'),
+            ("settle_max_time", 'f'),
         ],
     ),
     ("run", &[("check_every", 'i'), ("max_overlap", 'f')]),

@@ -52,7 +52,7 @@ pub fn simulation(sc: &Scenario, sys: System) -> Result<Simulation, ProtocolErro
     Ok(sim)
 }
 
-/// Relaxation settings of a scenario.
+/// Settings of the relaxation after an ejection.
 pub fn relax_settings(sc: &Scenario) -> relax::RelaxSettings {
     relax::RelaxSettings {
         steps_per_check: sc.steps_per_check(),
@@ -60,6 +60,15 @@ pub fn relax_settings(sc: &Scenario) -> relax::RelaxSettings {
         max_steps: (sc.protocol.max_time / sc.model.dt).round() as u64,
         stride: sc.output.series_stride,
         force_tolerance: sc.protocol.force_balance_tolerance,
+    }
+}
+
+/// Settings of the settling under gravity (step 4): the relaxation's, with its
+/// own time limit.
+pub fn settle_settings(sc: &Scenario) -> relax::RelaxSettings {
+    relax::RelaxSettings {
+        max_steps: (sc.protocol.settle_max_time / sc.model.dt).round() as u64,
+        ..relax_settings(sc)
     }
 }
 
@@ -119,7 +128,7 @@ pub fn prepare(
         c.fixed = hold;
     }
     let mut sim = simulation(sc, sys)?;
-    let rs = relax_settings(sc);
+    let rs = settle_settings(sc);
     let total = rs.max_steps;
     let relax = relax::relax(&mut sim, &rs, &mut |_, k| {
         progress("settling under gravity", k, total)

@@ -143,6 +143,7 @@ pub fn scene(quick: bool) -> Scenario {
     sc.cruiser.heading = [1.0, 0.0];
     sc.protocol.check_interval = 100.0;
     sc.protocol.max_time = if quick { 3000.0 } else { 5000.0 };
+    sc.protocol.settle_max_time = sc.protocol.max_time;
     sc.backend = Backend::Native;
     sc
 }

@@ -35,6 +35,7 @@ pub fn scene() -> Scenario {
     sc.name = "protocol-test".into();
     sc.protocol.check_interval = 50.0;
     sc.protocol.max_time = 5000.0;
+    sc.protocol.settle_max_time = 5000.0;
     sc.protocol.configurations = 1;
     sc.protocol.deltas = vec![0.5, 3.5];
     sc.protocol.ejections = 3;
