@@ -7,19 +7,21 @@
 //! `cargo bench --bench step`. On a shared machine compare within one run.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use cruiser::detection::native::VerletList;
-use cruiser::detection::Detector;
-use cruiser::forces::{accumulate, forces_only, Candidates, LawContext, PairTable, SumSink};
-use cruiser::params::ModelParams;
-use cruiser::simulation::Simulation;
-use cruiser::system::System;
+use cruiser::engine::candidates::Candidates;
+use cruiser::engine::detection::detector::Detector;
+use cruiser::engine::detection::native::VerletList;
+use cruiser::engine::forces::{accumulate, forces_only, LawContext, PairTable, SumSink};
+use cruiser::engine::simulation::Simulation;
+use cruiser::model::params::ModelParams;
+use cruiser::model::system::System;
 
 fn state() -> System {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(cruiser::bench::BENCH_STATE);
-    match cruiser::state_io::read(&path) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join(cruiser::commands::bench::BENCH_STATE);
+    match cruiser::io::state_file::read(&path) {
         Ok(s) => s,
         // Without the cached state: a jittered lattice of the same size.
-        Err(_) => cruiser::bench::scaling_system(3967, 1),
+        Err(_) => cruiser::model::lattice::jittered_lattice(3967, 1),
     }
 }
 

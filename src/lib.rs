@@ -1,46 +1,32 @@
 //! # cruiser: a self-propelled intruder in 2D granular media under gravity
 //!
 //! Reference implementation of G.-J. J. Gao's cruiser model (see `MODEL.md` in
-//! the shared folder and `ARCHITECTURE.md`). Reduced units throughout: [`units`].
+//! the shared folder and `ARCHITECTURE.md`). Reduced units throughout:
+//! [`model::units`].
 //!
-//! Physics modules, one concept each:
-//! - [`units`], [`params`]: unit system and the validated model parameters
-//! - [`particles`], [`cruiser`], [`walls`], [`system`]: the objects and the state
-//! - [`contact_laws`]: the force laws as pure functions
-//! - [`forces`]: the one loop applying the laws to contact candidates
-//! - [`detection`]: contact-detection backends (native, brute force, rapier)
-//! - [`simulation`]: the velocity-Verlet time step and health checks
-//! - [`state_io`]: state files (CSV)
-//! - [`scenario`]: scenario files (TOML) into validated parameters
-//! - [`protocol`]: preparation, ejections, relaxation, the ensemble runner
-//! - [`lammps`]: export to LAMMPS and the independent cross-check
-//! - [`phases`]: phase I/II/III detection of one ejection
-//! - [`output`], [`plots`]: atomic file output and SVG figures
-//! - [`dump`], [`render`], [`import`]: LAMMPS-dump trajectories, pictures of a
-//!   configuration (SVG/PNG), import of LAMMPS data files and dumps
-//! - [`bench`]: the `bench` command (throughput, LAMMPS reference, scaling)
+//! The crate is layered; a layer uses only the layers above it in this list
+//! (`tests/layers.rs` checks it, and that no two files import each other in a
+//! cycle):
+//! 1. [`model`]: what is simulated: units, parameters, particles, the cruiser and
+//!    its notch, the box walls, the contact laws, the friction law and its history.
+//! 2. [`engine`]: how it moves: contact detection (native, rapier, brute force),
+//!    force evaluation, the friction pass, the velocity-Verlet step.
+//! 3. [`analysis`]: what is measured from states and time series: the phases of an
+//!    ejection, ensemble statistics.
+//! 4. [`io`]: files: scenario files, state files, LAMMPS export, import and
+//!    cross-check, trajectory dumps, pictures and plots, atomic output.
+//! 5. [`protocol`]: the paper's procedure: preparation, ejection, relaxation, one
+//!    run, the campaign.
+//! 6. [`commands`]: what the CLI runs beyond a scenario: `bench`, `validate`, ...
 
-pub mod bench;
-pub mod contact_history;
-pub mod contact_laws;
-pub mod cruiser;
-pub mod detection;
-pub mod dump;
-pub mod forces;
-pub mod friction;
-pub mod import;
-pub mod lammps;
-pub mod output;
-pub mod params;
-pub mod particles;
-pub mod phases;
-pub mod plots;
+pub mod model;
+
+pub mod engine;
+
+pub mod analysis;
+
+pub mod io;
+
 pub mod protocol;
-pub mod render;
-pub mod scenario;
-pub mod simulation;
-pub mod state_io;
-pub mod system;
-pub mod units;
-pub mod validation;
-pub mod walls;
+
+pub mod commands;

@@ -2,10 +2,11 @@
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
-use cruiser::forces::{accumulate, Breakdown};
+use cruiser::engine::detection::Backend;
+use cruiser::engine::forces::{accumulate, Breakdown};
+use cruiser::io::scenario::Scenario;
 use cruiser::protocol::campaign::{self, CampaignOptions, Shard};
-use cruiser::scenario::{Backend, Scenario};
-use cruiser::{plots, state_io};
+use cruiser::{io::plots, io::state_file};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -141,13 +142,13 @@ enum Command {
         #[arg(long)]
         native_only: bool,
         /// Verlet skin / rapier prediction distance.
-        #[arg(long, default_value_t = cruiser::detection::native::VerletList::DEFAULT_SKIN)]
+        #[arg(long, default_value_t = cruiser::engine::detection::native::VerletList::DEFAULT_SKIN)]
         skin: f64,
         /// Repetitions of the force-pass micro-benchmark (0 skips it).
         #[arg(long, default_value_t = 500)]
         kernel_reps: u32,
         /// Prepared bench state (prepared and saved there if missing).
-        #[arg(long, default_value = cruiser::bench::BENCH_STATE)]
+        #[arg(long, default_value = cruiser::commands::bench::BENCH_STATE)]
         state: PathBuf,
     },
     /// Run the validation checks (LAMMPS, error vs run time, stability, backend and
@@ -284,10 +285,10 @@ fn real_main() -> Result<()> {
             out,
         } => {
             let sc = load_scenario(scenario.as_deref())?;
-            let sys = state_io::read(&state)?;
+            let sys = state_file::read(&state)?;
             let text = forces_csv(&sc, &sys)?;
             match out {
-                Some(p) => cruiser::output::atomic_write(&p, text.as_bytes())
+                Some(p) => cruiser::io::output::atomic_write(&p, text.as_bytes())
                     .with_context(|| p.display().to_string())?,
                 None => print!("{text}"),
             }
@@ -299,11 +300,11 @@ fn real_main() -> Result<()> {
             out,
         } => {
             let sc = load_scenario(scenario.as_deref())?;
-            let sys = state_io::read(&state)?;
+            let sys = state_file::read(&state)?;
             let mut sim = cruiser::protocol::simulation(&sc, sys)?;
             let t = std::time::Instant::now();
             let res = sim.run(steps);
-            state_io::write(&sim.sys, &out)?;
+            state_file::write(&sim.sys, &out)?;
             if let Err(e) = res {
                 bail!(
                     "{e} (the state at the stop was written to {})",
@@ -321,15 +322,15 @@ fn real_main() -> Result<()> {
             );
         }
         Command::Render { state, out, width } => {
-            let sys = state_io::read(&state)?;
+            let sys = state_file::read(&state)?;
             let png = out
                 .extension()
                 .is_some_and(|x| x.eq_ignore_ascii_case("png"));
-            let opt = cruiser::render::RenderOptions {
+            let opt = cruiser::io::render::RenderOptions {
                 width: width.unwrap_or(if png { 1200 } else { 800 }),
                 ..Default::default()
             };
-            cruiser::render::render_to_file(&sys, &out, &opt)?;
+            cruiser::io::render::render_to_file(&sys, &out, &opt)?;
             eprintln!(
                 "{}: {} particles{} drawn to {}",
                 state.display(),
@@ -350,12 +351,12 @@ fn real_main() -> Result<()> {
             box_tolerance,
         } => {
             let sc = load_scenario(Some(&scenario))?;
-            let opt = cruiser::import::ImportOptions {
+            let opt = cruiser::io::import::ImportOptions {
                 any_sizes,
                 box_tolerance,
             };
-            let sys = cruiser::import::import_file(&file, &sc, &opt)?;
-            state_io::write(&sys, &out)?;
+            let sys = cruiser::io::import::import_file(&file, &sc, &opt)?;
+            state_file::write(&sys, &out)?;
             eprintln!(
                 "{}: {} particles, {}; box side {}; state written to {}",
                 file.display(),
@@ -382,7 +383,7 @@ fn real_main() -> Result<()> {
             kernel_reps,
             state,
         } => {
-            cruiser::bench::run(&cruiser::bench::BenchOptions {
+            cruiser::commands::bench::run(&cruiser::commands::bench::BenchOptions {
                 json,
                 lammps,
                 steps,
@@ -402,14 +403,14 @@ fn real_main() -> Result<()> {
             only,
             out,
         } => {
-            use cruiser::validation;
+            use cruiser::commands::validation;
             let sections: Vec<u8> = match only {
                 Some(o) => vec![validation::parse_section(&o).with_context(|| {
                     format!("unknown section `{o}`: expected 1-4 or lammps, convergence, stability, agreement")
                 })?],
                 None => validation::SECTIONS.iter().map(|s| s.0).collect(),
             };
-            let settings = validation::Settings {
+            let settings = validation::check::Settings {
                 quick,
                 work_dir: out.join("work"),
                 out_dir: out,
@@ -463,7 +464,7 @@ fn finish(sc: &Scenario, out: &Path) -> Result<String> {
     std::fs::create_dir_all(&pd)?;
     let deltas = &sc.protocol.deltas;
     plots::ensemble_vs_n(
-        &agg,
+        &agg.stats,
         deltas,
         &format!("{}: displacement and particles ejected vs N", sc.name),
         &pd.join("displacement_vs_n.svg"),
@@ -479,7 +480,7 @@ fn finish(sc: &Scenario, out: &Path) -> Result<String> {
             .find(|r| r.ejected == 2)
             .or_else(|| agg.rows.iter().find(|r| r.delta == d));
         if let Some(r) = pick {
-            let series = cruiser::protocol::run::run_dir(out, r.configuration, d)
+            let series = cruiser::protocol::layout::run_dir(out, r.configuration, d)
                 .join(format!("series_{:03}.csv", r.ejection));
             if series.exists() {
                 plots::ejection_series(
@@ -496,12 +497,12 @@ fn finish(sc: &Scenario, out: &Path) -> Result<String> {
         }
     }
     let text = campaign::summary_text(sc, &agg);
-    cruiser::output::atomic_write(&out.join("SUMMARY.txt"), text.as_bytes())?;
+    cruiser::io::output::atomic_write(&out.join("SUMMARY.txt"), text.as_bytes())?;
     Ok(text)
 }
 
-fn forces_csv(sc: &Scenario, sys: &cruiser::system::System) -> Result<String> {
-    let mut det = cruiser::detection::for_scenario(sc.backend, &sc.detection, sys)
+fn forces_csv(sc: &Scenario, sys: &cruiser::model::system::System) -> Result<String> {
+    let mut det = cruiser::engine::detection::for_spec(sc.backend, &sc.detection, sys)
         .map_err(anyhow::Error::msg)?;
     let mut cand = Default::default();
     det.update(sys, &mut cand);
@@ -509,7 +510,7 @@ fn forces_csv(sc: &Scenario, sys: &cruiser::system::System) -> Result<String> {
     accumulate(
         sys,
         &cand,
-        &cruiser::forces::LawContext::new(&sc.model),
+        &cruiser::engine::forces::LawContext::new(&sc.model),
         &mut b,
     );
     let p = &sys.particles;

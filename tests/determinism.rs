@@ -4,9 +4,9 @@
 mod common;
 
 use common::{model, paper_cruiser, simulation, state_bits, system, Disc};
-use cruiser::simulation::Simulation;
-use cruiser::system::System;
-use cruiser::units::{D_LARGE, D_SMALL};
+use cruiser::engine::simulation::Simulation;
+use cruiser::model::system::System;
+use cruiser::model::units::{D_LARGE, D_SMALL};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

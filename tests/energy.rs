@@ -10,7 +10,7 @@
 mod common;
 
 use common::{model, order, simulation, system, Disc};
-use cruiser::units::{D_LARGE, D_SMALL};
+use cruiser::model::units::{D_LARGE, D_SMALL};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -26,7 +26,7 @@ const T_END: f64 = 1000.0;
 /// overlaps (> 0.5) trip the simulation's runaway-overlap check.
 const G: f64 = 0.0;
 
-fn packing(seed: u64) -> cruiser::system::System {
+fn packing(seed: u64) -> cruiser::model::system::System {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let side = N_SIDE as f64 * SPACING;
     let mut discs = Vec::new();

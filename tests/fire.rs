@@ -2,7 +2,8 @@
 //! jammed packing would be) goes on to the settling and reports it, unless the
 //! scene asks for the strict stop.
 
-use cruiser::scenario::{Backend, Scenario};
+use cruiser::engine::detection::Backend;
+use cruiser::io::scenario::Scenario;
 use std::path::Path;
 
 fn scene(stop: bool) -> Scenario {

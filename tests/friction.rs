@@ -1,12 +1,12 @@
 //! The frictional extension: Cundall-Strack tangential contacts with rotation.
 
-use cruiser::detection::native::VerletList;
-use cruiser::friction::FrictionModel;
-use cruiser::params::ModelParams;
-use cruiser::particles::Particles;
-use cruiser::simulation::Simulation;
-use cruiser::system::System;
-use cruiser::walls::SimBox;
+use cruiser::engine::detection::native::VerletList;
+use cruiser::engine::simulation::Simulation;
+use cruiser::model::friction::FrictionModel;
+use cruiser::model::params::ModelParams;
+use cruiser::model::particles::Particles;
+use cruiser::model::system::System;
+use cruiser::model::walls::SimBox;
 
 fn system(side: f64, discs: &[(f64, [f64; 2], [f64; 2])]) -> System {
     let mut p = Particles::default();
@@ -308,7 +308,8 @@ fn frictional_pile_at_rest_does_not_creep() {
 /// at this mu (0.11 d_s, `validation/friction`).
 #[test]
 fn cruiser_at_rest_in_a_frictional_packing_does_not_creep() {
-    use cruiser::scenario::{Backend, Scenario};
+    use cruiser::engine::detection::Backend;
+    use cruiser::io::scenario::Scenario;
     let mut sc = Scenario::load(std::path::Path::new("validation/friction/mu0.5.toml")).unwrap();
     sc.backend = Backend::Native;
     let (sys, rep) = cruiser::protocol::prepare(&sc, 0, &mut |_, _, _| {}).unwrap();
@@ -341,8 +342,9 @@ fn cruiser_at_rest_in_a_frictional_packing_does_not_creep() {
 /// ejection and resumed gives byte-identical results to an uninterrupted one.
 #[test]
 fn frictional_run_carries_its_state_and_resumes_identically() {
+    use cruiser::engine::detection::Backend;
+    use cruiser::io::scenario::Scenario;
     use cruiser::protocol::campaign::{run_campaign, CampaignOptions};
-    use cruiser::scenario::{Backend, Scenario};
     let mut sc = Scenario::load(std::path::Path::new("validation/friction/mu0.5.toml")).unwrap();
     sc.backend = Backend::Native;
     sc.protocol.configurations = 1;

@@ -8,16 +8,16 @@
 //! test `lammps_divergence_paper_size_scene`:
 //! `cargo test --release --test lammps_crosscheck -- --ignored --nocapture`.
 
-use cruiser::cruiser::{Cruiser, Notch};
-use cruiser::lammps::{self, Comparison, DumpSchedule};
-use cruiser::params::ModelParams;
-use cruiser::system::System;
+use cruiser::io::lammps::{self, Comparison, DumpSchedule};
+use cruiser::model::cruiser::{Cruiser, Notch};
+use cruiser::model::params::ModelParams;
+use cruiser::model::system::System;
 
 // The test states: bidisperse discs on a jittered lattice (with `a = 1.2` every
 // small-large and large-large neighbour pair overlaps, the outer large discs touch
 // the walls), and a cruiser pressed into it with an empty sector in front of the
 // notch. Shared with `cruiser validate`.
-use cruiser::validation::lammps_check::{lattice, with_cruiser};
+use cruiser::commands::validation::lammps_check::{lattice, with_cruiser};
 
 fn compare_or_fail(sys: &System, model: &ModelParams, steps: u64, s: DumpSchedule) -> Comparison {
     lammps::compare(sys, model, steps, s).unwrap_or_else(|e| panic!("LAMMPS cross-check: {e}"))

@@ -13,11 +13,11 @@
 //! round-off. Our default convention differs from LAMMPS's measurably, which
 //! `default_convention_differs_from_lammps_beyond_roundoff` records.
 
-use cruiser::friction::{Convention, FrictionModel};
-use cruiser::lammps::{self, Comparison, DumpSchedule};
-use cruiser::params::ModelParams;
-use cruiser::system::System;
-use cruiser::validation::lammps_check::lattice;
+use cruiser::commands::validation::lammps_check::lattice;
+use cruiser::io::lammps::{self, Comparison, DumpSchedule};
+use cruiser::model::friction::{Convention, FrictionModel};
+use cruiser::model::params::ModelParams;
+use cruiser::model::system::System;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -236,7 +236,7 @@ fn export_writes_friction_coefficients() {
 /// particles and the cruiser agree with LAMMPS to round-off.
 #[test]
 fn frictional_cruiser_body_matches_lammps() {
-    use cruiser::validation::lammps_check::with_cruiser;
+    use cruiser::commands::validation::lammps_check::with_cruiser;
     for rotates in [false, true] {
         let mut model = frictional(Convention::Lammps);
         model.friction.cruiser_rotates = rotates;

@@ -15,13 +15,15 @@
 mod common;
 
 use common::{model, paper_cruiser, rel_err, simulation, system, Disc};
-use cruiser::contact_laws;
-use cruiser::cruiser::Cruiser;
-use cruiser::detection::{BruteForce, Detector};
-use cruiser::forces::{accumulate, Breakdown, Candidates, LawContext};
-use cruiser::params::ModelParams;
-use cruiser::system::System;
-use cruiser::units::{disc_mass, D_LARGE, D_SMALL, EPS};
+use cruiser::engine::candidates::Candidates;
+use cruiser::engine::detection::brute_force::BruteForce;
+use cruiser::engine::detection::detector::Detector;
+use cruiser::engine::forces::{accumulate, Breakdown, LawContext};
+use cruiser::model::contact_laws;
+use cruiser::model::cruiser::Cruiser;
+use cruiser::model::params::ModelParams;
+use cruiser::model::system::System;
+use cruiser::model::units::{disc_mass, D_LARGE, D_SMALL, EPS};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

@@ -10,13 +10,15 @@
 mod common_protocol;
 
 use common_protocol::*;
-use cruiser::detection::{BruteForce, Detector};
-use cruiser::forces::{accumulate, Breakdown, Candidates, LawContext};
+use cruiser::engine::candidates::Candidates;
+use cruiser::engine::detection::brute_force::BruteForce;
+use cruiser::engine::detection::detector::Detector;
+use cruiser::engine::forces::{accumulate, Breakdown, LawContext};
+use cruiser::io::scenario::Scenario;
+use cruiser::io::state_file;
+use cruiser::model::system::System;
 use cruiser::protocol::campaign::{self, RunId, Shard};
-use cruiser::protocol::{config_rng, fire, placement, prepare, run as runmod, simulation};
-use cruiser::scenario::Scenario;
-use cruiser::state_io;
-use cruiser::system::System;
+use cruiser::protocol::{config_rng, fire, layout, placement, prepare, simulation};
 use std::f64::consts::PI;
 use std::process::Command;
 
@@ -211,7 +213,7 @@ fn weight(sys: &System, g: f64) -> f64 {
 }
 
 fn prepared_state(c: u32) -> System {
-    state_io::read(&prepared_cache().join(format!("prepared/config_{c:03}.csv"))).unwrap()
+    state_file::read(&prepared_cache().join(format!("prepared/config_{c:03}.csv"))).unwrap()
 }
 
 #[test]
@@ -370,7 +372,7 @@ fn resumed_campaign_is_bit_identical() {
     // ...this time between writes of ejection 3: its series and state are on disk
     // (here stale garbage, which must not be trusted), its summary row is not.
     for d in &sc.protocol.deltas {
-        let rd = runmod::run_dir(b, 0, *d);
+        let rd = layout::run_dir(b, 0, *d);
         assert!(rd.join("ejection_002.csv").exists() && rd.join("state_002.csv").exists());
         assert!(
             !rd.join("state_001.csv").exists(),
@@ -386,7 +388,7 @@ fn resumed_campaign_is_bit_identical() {
     assert_same_files(&a_runs, &files(b, "runs"), "resumed after kills");
 
     // A completed run whose last summary row is deleted: rerun, identical again.
-    let rd = runmod::run_dir(b, 0, 3.5);
+    let rd = layout::run_dir(b, 0, 3.5);
     std::fs::remove_file(rd.join("ejection_003.csv")).unwrap();
     let agg = campaign::aggregate(&sc, b);
     assert_eq!(agg.incomplete.len(), 1);
@@ -473,11 +475,11 @@ fn one_ejection_moves_the_cruiser_forward() {
         );
         assert!(r.ejected >= 1, "nothing in the pocket: {r:?}");
         // The cruiser's own position, independently of the summary row.
-        let st = state_io::read(
-            &runmod::run_dir(t.path(), r.configuration, r.delta).join("state_001.csv"),
+        let st = state_file::read(
+            &layout::run_dir(t.path(), r.configuration, r.delta).join("state_001.csv"),
         )
         .unwrap();
-        let x0 = state_io::read(
+        let x0 = state_file::read(
             &t.path()
                 .join(format!("prepared/config_{:03}.csv", r.configuration)),
         )
@@ -566,7 +568,7 @@ fn cli_scenario_writes_results_and_names_bad_keys() {
     }
     let summary = text(&out, "summary.csv");
     assert_eq!(summary.lines().count(), 2, "{summary}");
-    assert!(summary.lines().next().unwrap() == runmod::SUMMARY_HEADER);
+    assert!(summary.lines().next().unwrap() == cruiser::analysis::ensemble::SUMMARY_HEADER);
     // Figure (b) (displacement and n against N) and figure (a) (one ejection).
     for f in ["displacement_vs_n.svg", "series_delta0.5.svg"] {
         let s = std::fs::read_to_string(out.join("plots").join(f)).unwrap();
@@ -625,11 +627,11 @@ fn a_failed_configuration_does_not_stop_the_others() {
     sc.validate().unwrap();
     let t = dir_with_cache();
     let p1 = t.path().join("prepared/config_001.csv");
-    let mut sys = state_io::read(&p1).unwrap();
+    let mut sys = state_file::read(&p1).unwrap();
     let half = 0.5 * sys.sim_box.side;
     let c = sys.cruiser.as_mut().unwrap();
     c.pos = [0.0, -half + 0.99 * c.radius];
-    state_io::write(&sys, &p1).unwrap();
+    state_file::write(&sys, &p1).unwrap();
 
     let opt = campaign::CampaignOptions {
         out: t.path().to_path_buf(),
@@ -642,7 +644,7 @@ fn a_failed_configuration_does_not_stop_the_others() {
     for f in &outcome.failures {
         assert_eq!(f.configuration, 1);
         assert!(f.reason.contains("touches the box wall"), "{f}");
-        let file = campaign::run_failure_path(t.path(), 1, f.delta.unwrap());
+        let file = layout::run_failure_path(t.path(), 1, f.delta.unwrap());
         assert!(std::fs::read_to_string(file)
             .unwrap()
             .contains("touches the box wall"));
@@ -689,8 +691,8 @@ fn a_failed_preparation_is_recorded_and_skipped() {
     for (c, f) in rows.failures.iter().enumerate() {
         assert_eq!((f.configuration, f.delta), (c as u32, None));
         assert!(f.reason.contains("overlap removal did not converge"), "{f}");
-        assert!(campaign::prepared_failure_path(t.path(), c as u32).exists());
-        assert!(!campaign::prepared_path(t.path(), c as u32).exists());
+        assert!(layout::prepared_failure_path(t.path(), c as u32).exists());
+        assert!(!layout::prepared_path(t.path(), c as u32).exists());
     }
     let agg = campaign::aggregate(&sc, t.path());
     assert_eq!(agg.failures, rows.failures);

@@ -6,18 +6,20 @@
 //! force) evaluated through the same shared force loop; nothing is hard-coded from
 //! the code under test.
 
-use cruiser::cruiser::{Cruiser, Notch};
-use cruiser::detection::native::VerletList;
-use cruiser::detection::rapier::{
+use cruiser::engine::candidates::Candidates;
+use cruiser::engine::detection::brute_force::BruteForce;
+use cruiser::engine::detection::detector::Detector;
+use cruiser::engine::detection::native::VerletList;
+use cruiser::engine::detection::rapier::{
     missing_contacts, CruiserPart, RapierContact, RapierDetector, RapierMode,
 };
-use cruiser::detection::{BruteForce, Detector};
-use cruiser::forces::{accumulate, Breakdown, Candidates, LawContext};
-use cruiser::params::ModelParams;
-use cruiser::particles::Particles;
-use cruiser::simulation::Simulation;
-use cruiser::system::System;
-use cruiser::walls::SimBox;
+use cruiser::engine::forces::{accumulate, Breakdown, LawContext};
+use cruiser::engine::simulation::Simulation;
+use cruiser::model::cruiser::{Cruiser, Notch};
+use cruiser::model::params::ModelParams;
+use cruiser::model::particles::Particles;
+use cruiser::model::system::System;
+use cruiser::model::walls::SimBox;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -504,8 +506,9 @@ fn trajectories_agree_with_native() {
 #[test]
 #[ignore = "heavy: a full relaxation with an O(N^2) check at every step"]
 fn amortised_candidates_never_miss_over_a_full_horizontal_relaxation() {
+    use cruiser::engine::detection::Backend;
+    use cruiser::io::scenario::Scenario;
     use cruiser::protocol::{ejection, relax};
-    use cruiser::scenario::{Backend, Scenario};
     let mut sc = Scenario::load(std::path::Path::new("scenarios/small-horizontal.toml")).unwrap();
     sc.backend = Backend::Native;
     let (mut sys, _) = cruiser::protocol::prepare(&sc, 0, &mut |_, _, _| {}).unwrap();

@@ -6,16 +6,16 @@
 
 use std::time::Instant;
 
-use cruiser::cruiser::{Cruiser, Notch};
-use cruiser::detection::native::VerletList;
-use cruiser::detection::rapier::{RapierDetector, RapierMode};
-use cruiser::detection::Detector;
-use cruiser::forces::Candidates;
-use cruiser::params::ModelParams;
-use cruiser::particles::Particles;
-use cruiser::simulation::Simulation;
-use cruiser::system::System;
-use cruiser::walls::SimBox;
+use cruiser::engine::candidates::Candidates;
+use cruiser::engine::detection::detector::Detector;
+use cruiser::engine::detection::native::VerletList;
+use cruiser::engine::detection::rapier::{RapierDetector, RapierMode};
+use cruiser::engine::simulation::Simulation;
+use cruiser::model::cruiser::{Cruiser, Notch};
+use cruiser::model::params::ModelParams;
+use cruiser::model::particles::Particles;
+use cruiser::model::system::System;
+use cruiser::model::walls::SimBox;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

@@ -12,8 +12,9 @@
 //! errors, `validation/paper/REPRODUCTION.md`), so the example assertion
 //! would test a claim our model does not reproduce.
 
+use cruiser::engine::detection::Backend;
+use cruiser::io::scenario::Scenario;
 use cruiser::protocol::campaign::{self, CampaignOptions};
-use cruiser::scenario::{Backend, Scenario};
 use std::path::Path;
 
 #[test]

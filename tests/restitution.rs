@@ -12,8 +12,8 @@
 mod common;
 
 use common::{m_eff, model, order, rel_err, simulation, system, Disc};
-use cruiser::params::ContactTimescale;
-use cruiser::units::{D_LARGE, D_SMALL, EPS};
+use cruiser::model::params::ContactTimescale;
+use cruiser::model::units::{D_LARGE, D_SMALL, EPS};
 
 const B: f64 = 0.5;
 
@@ -101,7 +101,8 @@ fn collide(di: f64, dj: f64, dt: f64, phase: f64) -> (f64, f64) {
     );
     let mut sim = simulation(sys, model(B, 0.0, dt));
     let v_before = sim.sys.particles.vx[1] - sim.sys.particles.vx[0];
-    let sep = |s: &cruiser::simulation::Simulation| s.sys.particles.x[1] - s.sys.particles.x[0];
+    let sep =
+        |s: &cruiser::engine::simulation::Simulation| s.sys.particles.x[1] - s.sys.particles.x[0];
 
     let mut r_prev = sep(&sim);
     let mut t_prev = sim.sys.time;

@@ -1,7 +1,7 @@
 //! Scenario parsing: every shipped scene loads, and every file of the bad-input
 //! corpus (tests/bad_scenarios) fails with the error its `# expect:` line names.
 
-use cruiser::scenario::Scenario;
+use cruiser::io::scenario::Scenario;
 use std::path::Path;
 
 #[test]
@@ -33,10 +33,14 @@ fn paper_scenes_have_the_papers_setup() {
         assert_eq!(s.protocol.deltas, vec![0.5, 2.0, 3.5], "{name}");
         // The default run is cut to fit a 2-core machine; `--paper` restores N = 1..20.
         assert!(s.protocol.ejections >= 10, "{name}");
-        assert_eq!(s.model, cruiser::params::ModelParams::default(), "{name}");
+        assert_eq!(
+            s.model,
+            cruiser::model::params::ModelParams::default(),
+            "{name}"
+        );
         assert_eq!(
             s.packing,
-            cruiser::scenario::PackingSpec::default(),
+            cruiser::io::scenario::PackingSpec::default(),
             "{name}"
         );
     }

@@ -8,7 +8,7 @@
 //! `*_100k` tests run 100,000 (`cargo test --release --test tools_fuzz_scenario
 //! -- --ignored`).
 
-use cruiser::scenario::Scenario;
+use cruiser::io::scenario::Scenario;
 use proptest::prelude::*;
 use std::path::Path;
 
@@ -371,7 +371,7 @@ fn generator_hits_valid_scenarios_too() {
         let t = strat.new_tree(&mut runner).unwrap().current();
         match Scenario::parse(&t, Path::new("g.toml")) {
             Ok(_) => ok += 1,
-            Err(cruiser::scenario::ScenarioError::Range { .. }) => range += 1,
+            Err(cruiser::io::scenario::ScenarioError::Range { .. }) => range += 1,
             Err(_) => parse += 1,
         }
     }

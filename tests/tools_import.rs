@@ -1,14 +1,14 @@
 //! Import of packings made elsewhere: a LAMMPS data file written by
-//! `cruiser::lammps::export` and a LAMMPS dump written by `cruiser::dump` both
+//! `cruiser::io::lammps::export` and a LAMMPS dump written by `cruiser::io::dump` both
 //! import back to the identical state; the `import` command checks the box and the
 //! particle sizes against the scene with errors that name what differs.
 
-use cruiser::dump::{DumpOptions, TrajectoryWriter};
-use cruiser::import::{import_file, ImportOptions};
-use cruiser::lammps::{export, DumpSchedule};
-use cruiser::scenario::Scenario;
-use cruiser::state_io;
-use cruiser::system::System;
+use cruiser::io::dump::{DumpOptions, TrajectoryWriter};
+use cruiser::io::import::{import_file, ImportOptions};
+use cruiser::io::lammps::{export, DumpSchedule};
+use cruiser::io::scenario::Scenario;
+use cruiser::io::state_file;
+use cruiser::model::system::System;
 use std::path::Path;
 use std::process::Command;
 use std::sync::OnceLock;
@@ -50,7 +50,7 @@ fn lammps_data_file_round_trip_is_identical() {
     let p = dir.path().join("data.cruiser");
     std::fs::write(&p, &ex.data).unwrap();
     let back = import_file(&p, &sc, &ImportOptions::default()).unwrap();
-    assert_eq!(state_io::to_csv(&back), state_io::to_csv(sys));
+    assert_eq!(state_file::to_csv(&back), state_file::to_csv(sys));
     assert_eq!(back.cruiser, {
         let mut c = sys.cruiser.clone().unwrap();
         c.force = [0.0; 2];
@@ -82,7 +82,7 @@ fn lammps_dump_round_trip_is_identical() {
     w.write_frame(step, &sys, &[]).unwrap();
     w.finish().unwrap();
     let back = import_file(&p, &sc, &ImportOptions::default()).unwrap();
-    assert_eq!(state_io::to_csv(&back), state_io::to_csv(&sys));
+    assert_eq!(state_file::to_csv(&back), state_file::to_csv(&sys));
 }
 
 #[test]
@@ -134,7 +134,7 @@ fn import_command_checks_box_and_sizes() {
     assert!(ok, "{err}");
     assert_eq!(
         std::fs::read_to_string(&out).unwrap(),
-        state_io::to_csv(sys)
+        state_file::to_csv(sys)
     );
 
     // The paper's scene has L = 75.6: the box differs.
@@ -166,8 +166,8 @@ fn import_command_checks_box_and_sizes() {
     );
     let (ok, err) = import_cmd(&data2, TINY, &dir.path().join("y.csv"), &["--any-sizes"]);
     assert!(ok, "{err}");
-    let y = state_io::read(&dir.path().join("y.csv")).unwrap();
-    assert_eq!(state_io::to_csv(&y), state_io::to_csv(&odd));
+    let y = state_file::read(&dir.path().join("y.csv")).unwrap();
+    assert_eq!(state_file::to_csv(&y), state_file::to_csv(&odd));
 
     // A missing file and a garbage file give errors naming them.
     let (ok, err) = import_cmd(&dir.path().join("nope.data"), TINY, &out, &[]);

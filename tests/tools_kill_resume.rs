@@ -76,7 +76,7 @@ fn assert_no_corrupt_file(root: &Path) {
             p.display()
         );
         if name.ends_with(".dump") {
-            let frames = cruiser::dump::read_frames(&text, &p.display().to_string())
+            let frames = cruiser::io::dump::read_frames(&text, &p.display().to_string())
                 .unwrap_or_else(|e| panic!("{e}"));
             assert!(!frames.is_empty(), "{}", p.display());
             continue;
@@ -93,12 +93,12 @@ fn assert_no_corrupt_file(root: &Path) {
             assert_eq!(r.len(), n, "{}", p.display());
         }
         if name.starts_with("state_") || name.starts_with("config_") && !name.contains("report") {
-            cruiser::state_io::read(&p).unwrap_or_else(|e| panic!("{e}"));
+            cruiser::io::state_file::read(&p).unwrap_or_else(|e| panic!("{e}"));
         }
         if name.starts_with("ejection_") {
             let row = text.lines().nth(1).unwrap();
             assert!(
-                cruiser::protocol::run::EjectionSummary::parse(row).is_some(),
+                cruiser::analysis::ensemble::EjectionSummary::parse(row).is_some(),
                 "{}: bad row {row}",
                 p.display()
             );

@@ -7,11 +7,12 @@ const BIN: &str = env!("CARGO_BIN_EXE_cruiser");
 
 #[test]
 fn render_writes_svg_and_png() {
-    let sc = cruiser::scenario::Scenario::load(Path::new("tests/tools_data/tiny.toml")).unwrap();
+    let sc =
+        cruiser::io::scenario::Scenario::load(Path::new("tests/tools_data/tiny.toml")).unwrap();
     let (sys, _) = cruiser::protocol::prepare(&sc, 0, &mut |_, _, _| {}).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let st = dir.path().join("state.csv");
-    cruiser::state_io::write(&sys, &st).unwrap();
+    cruiser::io::state_file::write(&sys, &st).unwrap();
     for name in ["pic.svg", "pic.png"] {
         let out = dir.path().join(name);
         let o = Command::new(BIN)
@@ -50,15 +51,15 @@ fn png_onto_a_full_device_is_a_clear_error() {
     }
     let dir = tempfile::tempdir().unwrap();
     let st = dir.path().join("state.csv");
-    let mut p = cruiser::particles::Particles::default();
+    let mut p = cruiser::model::particles::Particles::default();
     p.push(1, 1.0, 1.0, [0.0, 0.0], [0.0; 2]);
-    let sys = cruiser::system::System {
-        sim_box: cruiser::walls::SimBox::new(10.0),
+    let sys = cruiser::model::system::System {
+        sim_box: cruiser::model::walls::SimBox::new(10.0),
         particles: p,
         cruiser: None,
         time: 0.0,
     };
-    cruiser::state_io::write(&sys, &st).unwrap();
+    cruiser::io::state_file::write(&sys, &st).unwrap();
     let link = dir.path().join("pic.png");
     std::os::unix::fs::symlink(full, &link).unwrap();
     let o = Command::new(BIN)

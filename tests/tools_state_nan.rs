@@ -2,11 +2,11 @@
 //! refused on load, with a message naming the file, the particle (or cruiser) id
 //! and the field; the same for the `# time` and `# box_side` header lines.
 
-use cruiser::cruiser::{Cruiser, Notch};
-use cruiser::particles::Particles;
-use cruiser::state_io;
-use cruiser::system::System;
-use cruiser::walls::SimBox;
+use cruiser::io::state_file;
+use cruiser::model::cruiser::{Cruiser, Notch};
+use cruiser::model::particles::Particles;
+use cruiser::model::system::System;
+use cruiser::model::walls::SimBox;
 
 const COLS: [&str; 13] = [
     "kind",
@@ -60,14 +60,14 @@ fn inject(text: &str, kind: &str, id: u64, col: usize, bad: &str) -> String {
 
 #[test]
 fn every_field_refuses_nan_and_inf() {
-    let text = state_io::to_csv(&sample());
+    let text = state_file::to_csv(&sample());
     let mut checked = 0;
     for bad in ["NaN", "nan", "inf", "-inf", "infinity", "-Infinity"] {
         // Particle rows: diameter .. vy; the cruiser also heading and notch.
         for (kind, id, cols) in [("particle", 12u64, 2..8), ("cruiser", 0u64, 2..12)] {
             for col in cols {
                 let t = inject(&text, kind, id, col, bad);
-                let e = state_io::from_csv(&t, "inj.csv")
+                let e = state_file::from_csv(&t, "inj.csv")
                     .expect_err(&format!("{kind} {id} {} = {bad} was accepted", COLS[col]))
                     .to_string();
                 assert!(
@@ -93,7 +93,7 @@ fn every_field_refuses_nan_and_inf() {
                 })
                 .collect::<Vec<_>>()
                 .join("\n");
-            let e = state_io::from_csv(&t, "inj.csv")
+            let e = state_file::from_csv(&t, "inj.csv")
                 .expect_err(&format!("{key} = {bad} accepted"))
                 .to_string();
             assert!(e.contains(key) && e.contains("not finite"), "{key}: {e}");
@@ -102,17 +102,17 @@ fn every_field_refuses_nan_and_inf() {
     }
     assert_eq!(checked, 6 * (6 + 10 + 2));
     // The untouched file still loads.
-    state_io::from_csv(&text, "ok.csv").unwrap();
+    state_file::from_csv(&text, "ok.csv").unwrap();
 }
 
 #[test]
 fn injected_file_on_disk_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("state.csv");
-    state_io::write(&sample(), &p).unwrap();
+    state_file::write(&sample(), &p).unwrap();
     let text = std::fs::read_to_string(&p).unwrap();
     std::fs::write(&p, inject(&text, "particle", 11, 4, "NaN")).unwrap();
-    let e = state_io::read(&p).unwrap_err().to_string();
+    let e = state_file::read(&p).unwrap_err().to_string();
     assert!(
         e.contains("state.csv") && e.contains("particle id 11") && e.contains("`x`"),
         "{e}"

@@ -4,10 +4,10 @@
 //! box, types, radii, positions, velocities, forces, pocket/ejected flags), and
 //! switching the trajectory on changes no result.
 
-use cruiser::dump::{read_frames, FLAG_EJECTED, TYPE_CRUISER, TYPE_LARGE, TYPE_SMALL};
-use cruiser::protocol::{self, ejection, run};
-use cruiser::scenario::Scenario;
-use cruiser::system::System;
+use cruiser::io::dump::{read_frames, FLAG_EJECTED, TYPE_CRUISER, TYPE_LARGE, TYPE_SMALL};
+use cruiser::io::scenario::Scenario;
+use cruiser::model::system::System;
+use cruiser::protocol::{self, ejection, layout, run};
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -19,7 +19,7 @@ fn scene() -> Scenario {
 
 /// Compare one dump frame with the state, bit for bit.
 fn assert_frame_is_state(
-    f: &cruiser::dump::DumpFrame,
+    f: &cruiser::io::dump::DumpFrame,
     sys: &System,
     ejected: &[u64],
     forces: bool,
@@ -106,8 +106,8 @@ fn trajectory_frames_equal_the_state_and_change_nothing() {
     let rows_on = run::run(&sc, &prepared, 0, 2.0, &on, &mut |_, _| {}).unwrap();
     eprintln!("run with trajectory: {:.2} s", t.elapsed().as_secs_f64());
     assert_eq!(rows_on, rows_off, "the trajectory changed the results");
-    let d_on = run::run_dir(&on, 0, 2.0);
-    let d_off = run::run_dir(&off, 0, 2.0);
+    let d_on = layout::run_dir(&on, 0, 2.0);
+    let d_off = layout::run_dir(&off, 0, 2.0);
     for n in 1..=2 {
         let name = format!("series_{n:03}.csv");
         assert_eq!(
@@ -143,10 +143,10 @@ fn trajectory_frames_equal_the_state_and_change_nothing() {
         sys = sim.sys;
     }
     // The re-simulated end state is the run's final state.
-    let fin = cruiser::state_io::read(&d_on.join("state_002.csv")).unwrap();
+    let fin = cruiser::io::state_file::read(&d_on.join("state_002.csv")).unwrap();
     assert_eq!(
-        cruiser::state_io::to_csv(&fin),
-        cruiser::state_io::to_csv(&sys)
+        cruiser::io::state_file::to_csv(&fin),
+        cruiser::io::state_file::to_csv(&sys)
     );
 }
 

@@ -2,7 +2,7 @@
 //! checks must pass. The full study is `cargo run --release -- validate`, whose
 //! output is committed as `validation/REPORT.md`.
 
-use cruiser::validation::{self, Settings};
+use cruiser::commands::validation::{self, check::Settings};
 
 fn run(section: u8) {
     let dir = tempfile::tempdir().expect("temp dir");

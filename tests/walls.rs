@@ -11,7 +11,7 @@
 mod common;
 
 use common::{model, rel_err, simulation, system, Disc};
-use cruiser::units::{disc_mass, D_LARGE, D_SMALL, EPS};
+use cruiser::model::units::{disc_mass, D_LARGE, D_SMALL, EPS};
 
 const SIDE: f64 = 20.0;
 const HALF: f64 = 0.5 * SIDE;

@@ -13,20 +13,20 @@
 //!   model; the timed phase follows a short warm-up (first detection, caches).
 //! - `--lammps`: the same particles (cruiser as one more atom type without notch)
 //!   in LAMMPS `pair_style granular hooke`, timed by LAMMPS' own "Loop time".
-//! - `--scaling`: packings of 1e3..1e6 discs at phi = 0.833 (see [`scaling_system`]).
+//! - `--scaling`: packings of 1e3..1e6 discs at phi = 0.833 (see [`jittered_lattice`](crate::model::lattice::jittered_lattice)).
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use crate::detection::native::VerletList;
-use crate::detection::rapier::{RapierDetector, RapierMode};
-use crate::detection::Detector;
-use crate::params::ModelParams;
-use crate::particles::Particles;
-use crate::scenario::{Backend, Scenario};
-use crate::simulation::Simulation;
-use crate::system::System;
-use crate::walls::SimBox;
+use crate::engine::detection::detector::Detector;
+use crate::engine::detection::native::VerletList;
+use crate::engine::detection::rapier::{RapierDetector, RapierMode};
+use crate::engine::detection::Backend;
+use crate::engine::simulation::Simulation;
+use crate::io::scenario::Scenario;
+use crate::model::lattice::jittered_lattice;
+use crate::model::params::ModelParams;
+use crate::model::system::System;
 
 /// Where the prepared bench state is cached (relative to the crate root).
 pub const BENCH_STATE: &str = "validation/bench_state.csv";
@@ -134,7 +134,7 @@ pub fn timed<T>(f: impl FnOnce() -> T) -> (Timing, T) {
 /// `scenarios/upward.toml` with the native backend and save it to `path`.
 pub fn bench_state(path: &Path, scenario: &Path) -> anyhow::Result<System> {
     if path.exists() {
-        return Ok(crate::state_io::read(path)?);
+        return Ok(crate::io::state_file::read(path)?);
     }
     let mut sc = Scenario::load(scenario)?;
     sc.backend = Backend::Native;
@@ -163,7 +163,7 @@ pub fn bench_state(path: &Path, scenario: &Path) -> anyhow::Result<System> {
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir)?;
     }
-    crate::state_io::write(&sys, path)?;
+    crate::io::state_file::write(&sys, path)?;
     Ok(sys)
 }
 
@@ -268,11 +268,12 @@ pub fn run_backends(
 }
 
 /// CPU microseconds per call of the integrator's force pass
-/// ([`crate::forces::forces_only`]) and of the reference loop
-/// ([`crate::forces::accumulate`] with a `SumSink<false>`) on the fixed state `sys`
+/// ([`crate::engine::forces::forces_only`]) and of the reference loop
+/// ([`crate::engine::forces::accumulate`] with a `SumSink<false>`) on the fixed state `sys`
 /// (candidates from a native Verlet list), best of 5 rounds of `reps` calls.
 pub fn kernel_us(sys: &System, model: &ModelParams, reps: u32) -> (f64, f64) {
-    use crate::forces::{accumulate, forces_only, Candidates, LawContext, PairTable, SumSink};
+    use crate::engine::candidates::Candidates;
+    use crate::engine::forces::{accumulate, forces_only, LawContext, PairTable, SumSink};
     let n = sys.particles.len();
     let mut cand = Candidates::default();
     VerletList::new(VerletList::DEFAULT_SKIN).update(sys, &mut cand);
@@ -308,45 +309,6 @@ pub fn on_path(name: &str) -> Option<PathBuf> {
     std::env::split_paths(&path)
         .map(|d| d.join(name))
         .find(|p| p.is_file())
-}
-
-/// A packing of `n` discs (half small, half large, alternating) at phi = 0.833 in
-/// a square box, no cruiser, placed on a jittered square lattice (spacing
-/// `L / ceil(sqrt(n))`, ~1.09 d_s at phi = 0.833: the large discs overlap their
-/// neighbours by up to ~0.3 d_s at first, so the timed phase is a packing that
-/// expands and settles, with a contact count close to the relaxed one).
-pub fn scaling_system(n: usize, seed: u64) -> System {
-    use rand::{Rng, SeedableRng};
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let (ds, dl) = (crate::units::D_SMALL, crate::units::D_LARGE);
-    let ns = n / 2;
-    let sum_d2 = ns as f64 * ds * ds + (n - ns) as f64 * dl * dl;
-    let side = SimBox::side_for_packing_fraction(sum_d2, 0.833);
-    let k = (n as f64).sqrt().ceil() as usize;
-    let a = side / k as f64;
-    let half = 0.5 * side;
-    let mut p = Particles::default();
-    let mut id = 0u64;
-    'outer: for row in 0..k {
-        for col in 0..k {
-            if id as usize == n {
-                break 'outer;
-            }
-            let d = if (row + col) % 2 == 0 { ds } else { dl };
-            let jx = rng.random_range(-0.05..0.05) * a;
-            let jy = rng.random_range(-0.05..0.05) * a;
-            let x = -half + (col as f64 + 0.5) * a + jx;
-            let y = -half + (row as f64 + 0.5) * a + jy;
-            p.push(id + 1, d, crate::units::disc_mass(d), [x, y], [0.0; 2]);
-            id += 1;
-        }
-    }
-    System {
-        sim_box: SimBox::new(side),
-        particles: p,
-        cruiser: None,
-        time: 0.0,
-    }
 }
 
 /// Options of the `bench` command.
@@ -627,7 +589,7 @@ fn scaling_run(
         .build()?;
     pool.install(|| {
         let rss0 = rss_bytes().unwrap_or(0.0);
-        let sys = scaling_system(n, 1);
+        let sys = jittered_lattice(n, 1);
         let mut sim = Simulation::new(
             sys,
             model.clone(),
@@ -646,13 +608,13 @@ fn scaling_run(
     })
 }
 
-/// The scaling study: N = 1e3, 1e4, ... up to `max` (see [`scaling_system`]).
+/// The scaling study: N = 1e3, 1e4, ... up to `max` (see [`jittered_lattice`](crate::model::lattice::jittered_lattice)).
 pub fn scaling(max: usize, model: &ModelParams) -> anyhow::Result<Vec<ScalingRow>> {
     let mut rows = Vec::new();
     let mut n = 1000;
     while n <= max {
         let (t, steps, bytes, ppp, det) = scaling_run(n, 1, model)?;
-        let wall_2 = if n >= crate::forces::PairTable::PARALLEL_MIN {
+        let wall_2 = if n >= crate::engine::forces::PairTable::PARALLEL_MIN {
             Some(scaling_run(n, 2, model)?.0.wall)
         } else {
             None
@@ -718,7 +680,7 @@ pub fn run(o: &BenchOptions) -> anyhow::Result<()> {
         return Ok(());
     }
     let sys = match o.particles {
-        Some(n) => scaling_system(n, 1),
+        Some(n) => jittered_lattice(n, 1),
         None => bench_state(&o.state, Path::new("scenarios/upward.toml"))?,
     };
     if o.kernel_reps > 0 {

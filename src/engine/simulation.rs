@@ -1,6 +1,6 @@
 //! The time step: velocity Verlet (kick-drift-kick) over the shared force loop.
 //!
-//! One step, top to bottom:
+//! One step, top to bottom ([`Simulation::step`], the reference to read first):
 //! 1. half kick   `v += F / m * dt/2`   (particles, and the cruiser unless held)
 //! 2. drift       `x += v * dt`
 //! 3. detect      the backend refreshes the contact candidates if needed
@@ -8,18 +8,18 @@
 //!    velocity, as in LAMMPS
 //! 5. half kick   `v += F / m * dt/2`
 //!
+//! [`Simulation::run`] takes many such steps through the optimised, fused path of
+//! [`crate::engine::fused_step`], bit-identical to repeated [`Simulation::step`].
 //! Every [`Simulation::check_every`] steps the force pass also sums the energy
 //! terms (same arithmetic for the forces, so observing never changes a trajectory)
 //! and a health check stops the run on NaN, runaway overlap or a cruiser at a wall.
 
-use crate::detection::{Detector, Moved};
-use crate::forces::{
-    accumulate, forces_only_prepared, kick_drift_pass, Candidates, Energies, LawContext, PairTable,
-    SumSink,
-};
-use crate::friction::FrictionState;
-use crate::params::ModelParams;
-use crate::system::System;
+use crate::engine::candidates::Candidates;
+use crate::engine::detection::detector::{Detector, Moved};
+use crate::engine::forces::{accumulate, Energies, LawContext, PairTable, SumSink};
+use crate::engine::friction::FrictionState;
+use crate::model::params::ModelParams;
+use crate::model::system::{cell_order, System};
 
 /// Why a run was stopped.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -77,35 +77,17 @@ pub struct StepStats {
     pub cruiser_contacts: usize,
 }
 
-/// Storage order by cell: row-major cells of width ~1.7 (the native cell list's
-/// size for the paper's discs), ascending storage index within a cell.
-pub fn cell_order(sys: &System) -> Vec<usize> {
-    let p = &sys.particles;
-    let side = sys.sim_box.side;
-    let half = sys.sim_box.half();
-    let range = p.max_diameter().max(1e-9) + 0.3;
-    let nc = ((side / range).floor() as usize).clamp(1, 1 << 15);
-    let w = side / nc as f64;
-    let cell = |v: f64| (((v + half) / w).floor().max(0.0) as usize).min(nc - 1);
-    let key: Vec<usize> = (0..p.len())
-        .map(|i| cell(p.y[i]) * nc + cell(p.x[i]))
-        .collect();
-    let mut order: Vec<usize> = (0..p.len()).collect();
-    order.sort_by_key(|&i| key[i]);
-    order
-}
-
 /// A system, its model, a detection backend and the integrator state.
 pub struct Simulation {
     /// The state being integrated.
     pub sys: System,
     /// The model parameters (validated).
     pub model: ModelParams,
-    ctx: LawContext,
-    detector: Box<dyn Detector>,
-    cand: Candidates,
-    table: PairTable,
-    table_valid: bool,
+    pub(super) ctx: LawContext,
+    pub(super) detector: Box<dyn Detector>,
+    pub(super) cand: Candidates,
+    pub(super) table: PairTable,
+    pub(super) table_valid: bool,
     /// Steps taken since construction.
     pub steps: u64,
     /// Health-check and energy interval in steps.
@@ -124,7 +106,7 @@ pub struct Simulation {
     scratch_fy: Vec<f64>,
     /// The last force pass left the particle forces in the pair kernel's
     /// accumulators (`p.fx`, `p.fy` stale; only inside [`Simulation::run`]).
-    forces_in_acc: bool,
+    pub(super) forces_in_acc: bool,
     /// Rotation and tangential history; `None` in frictionless scenes.
     pub friction: Option<FrictionState>,
 }
@@ -164,7 +146,7 @@ impl Simulation {
         if let Some(f) = &mut s.friction {
             f.remap(&s.sys, &s.cand);
         }
-        s.compute_forces::<true>();
+        s.compute_forces(true);
         s.add_friction(false);
         s
     }
@@ -178,7 +160,7 @@ impl Simulation {
     /// [`Simulation::detect`], with the displacement summary of the drift pass if
     /// it made one. Returns whether the storage was reordered.
     #[inline]
-    fn detect_moved(&mut self, moved: Option<Moved>) -> bool {
+    pub(super) fn detect_moved(&mut self, moved: Option<Moved>) -> bool {
         let rebuilt = match moved {
             Some(m) => self.detector.update_moved(&self.sys, &mut self.cand, m),
             None => self.detector.update(&self.sys, &mut self.cand),
@@ -254,7 +236,7 @@ impl Simulation {
     pub fn positions_changed(&mut self) {
         self.detector.invalidate();
         self.detect();
-        self.compute_forces::<true>();
+        self.compute_forces(true);
         self.add_friction(false);
     }
 
@@ -262,7 +244,7 @@ impl Simulation {
     /// decide whether to re-detect, then recompute forces.
     pub fn refresh_forces(&mut self) {
         self.detect();
-        self.compute_forces::<true>();
+        self.compute_forces(true);
         self.add_friction(false);
     }
 
@@ -271,178 +253,79 @@ impl Simulation {
         self.ctx = LawContext::new(&model);
         self.model = model;
         self.table_valid = false;
-        self.compute_forces::<true>();
+        self.compute_forces(true);
         self.add_friction(false);
     }
 
-    /// One velocity-Verlet step (see the module doc).
-    #[inline]
+    /// One velocity-Verlet step, the reference implementation (see the module doc):
+    /// half kick, drift, detect, forces, half kick. [`Simulation::run`] takes the
+    /// same steps through the fused path of [`crate::engine::fused_step`], tested
+    /// bit-identical to this one.
     pub fn step(&mut self) {
-        self.step_deferred(false, false);
-        self.particle_half_kick(self.model.dt);
-    }
-
-    /// One step without the particles' closing half kick (friction and cruiser get
-    /// theirs). `pending`: the previous step's closing particle half kick was
-    /// deferred to this step's drift pass. `defer`: this step's will be (so its
-    /// forces may stay in the pair kernel's accumulators).
-    #[inline]
-    fn step_deferred(&mut self, pending: bool, defer: bool) {
         let dt = self.model.dt;
-        let (mut rows_ready, moved) = self.kick_drift(dt, pending);
-        if self.detect_moved(moved) {
-            rows_ready = false;
-        }
+        self.half_kick(dt);
+        self.drift(dt);
+        self.detect();
         self.steps += 1;
-        if self.steps.is_multiple_of(self.check_every) {
-            self.compute_forces::<true>();
-        } else {
-            self.compute_forces_fast(rows_ready, defer && self.friction.is_none());
-        }
+        let observe = self.steps.is_multiple_of(self.check_every);
+        self.compute_forces(observe);
         self.add_friction(true);
-        if let Some(f) = &mut self.friction {
-            f.half_kick(dt);
-        }
-        if let Some(c) = &mut self.sys.cruiser {
-            if !c.fixed {
-                let s = 0.5 * dt / c.mass;
-                c.vel[0] += s * c.force[0];
-                c.vel[1] += s * c.force[1];
-            }
-        }
+        self.half_kick(dt);
         self.sys.time += dt;
     }
 
-    /// Run `n` steps, stopping at the first failed health check.
-    ///
-    /// Between two steps nobody looks at the velocities, so the particles' closing
-    /// half kick `v += s F` of a step is deferred into the next step's drift pass,
-    /// which then adds `s F` twice in the same order (`(v + s F) + s F`): the same
-    /// bits, one pass over the particles fewer. It is not deferred after the last
-    /// step, before a health check, or with friction. A deferred step's forces stay
-    /// in the pair kernel's accumulators, where the drift pass reads them (`p.fx`,
-    /// `p.fy` are stale until the end of the run).
-    pub fn run(&mut self, n: u64) -> Result<(), BlowUp> {
-        let mut pending = false;
-        for k in 0..n {
-            let check = (self.steps + 1).is_multiple_of(self.check_every);
-            let defer = !(check || k + 1 == n || self.friction.is_some());
-            self.step_deferred(pending, defer);
-            if !defer {
-                self.particle_half_kick(self.model.dt);
-            }
-            pending = defer;
-            if check {
-                self.health()?;
-            }
-        }
-        Ok(())
-    }
-
-    /// The particles' part of the closing half kick.
-    fn particle_half_kick(&mut self, dt: f64) {
-        fn kick(h: f64, vx: &mut [f64], vy: &mut [f64], fx: &[f64], fy: &[f64], inv_m: &[f64]) {
-            let n = vx.len();
-            let (vy, fx, fy, inv_m) = (&mut vy[..n], &fx[..n], &fy[..n], &inv_m[..n]);
-            for i in 0..n {
-                let s = h * inv_m[i];
-                vx[i] += s * fx[i];
-                vy[i] += s * fy[i];
-            }
-        }
+    /// `v += F / m * dt/2` for the particles, their spins (frictional scenes) and
+    /// the cruiser unless it is held.
+    fn half_kick(&mut self, dt: f64) {
         let h = 0.5 * dt;
-        let p = &mut self.sys.particles;
-        let n = p.len();
-        let (vx, vy) = (&mut p.vx[..n], &mut p.vy[..n]);
-        let (fx, fy, inv_m) = (&p.fx[..n], &p.fy[..n], &p.inv_m[..n]);
-        if PairTable::parallel(n) {
-            // Element-wise: the same bits on any number of threads.
-            let k = n / 2;
-            let ((vx0, vx1), (vy0, vy1)) = (vx.split_at_mut(k), vy.split_at_mut(k));
-            let ((fx0, fx1), (fy0, fy1)) = (fx.split_at(k), fy.split_at(k));
-            let (m0, m1) = inv_m.split_at(k);
-            rayon::join(
-                || kick(h, vx0, vy0, fx0, fy0, m0),
-                || kick(h, vx1, vy1, fx1, fy1, m1),
-            );
-        } else {
-            kick(h, vx, vy, fx, fy, inv_m);
-        }
-    }
-
-    /// Half kick then drift, in one pass over the particles (the same arithmetic as
-    /// [`Simulation::half_kick`] followed by a drift), fused with the detector's
-    /// displacement summary and the pair kernel's rows (see
-    /// [`forces::kick_drift_pass`](crate::forces)). Returns whether the rows are
-    /// ready and the summary, if the detector takes one.
-    /// `pending`: first complete the previous step's deferred particle half kick.
-    fn kick_drift(&mut self, dt: f64, pending: bool) -> (bool, Option<Moved>) {
         if let Some(f) = &mut self.friction {
             f.half_kick(dt);
-            f.drift(&mut self.sys, dt);
         }
-        let h = 0.5 * dt;
-        let n = self.sys.particles.len();
-        let refs = self.detector.reference(n);
-        let out = kick_drift_pass(
-            &mut self.sys.particles,
-            h,
-            dt,
-            self.ctx.g,
-            pending,
-            self.forces_in_acc,
-            &mut self.table,
-            refs,
-        );
-        self.forces_in_acc = false;
+        let p = &mut self.sys.particles;
+        for i in 0..p.len() {
+            let s = h * p.inv_m[i];
+            p.vx[i] += s * p.fx[i];
+            p.vy[i] += s * p.fy[i];
+        }
         if let Some(c) = &mut self.sys.cruiser {
             if !c.fixed {
                 let s = h / c.mass;
                 c.vel[0] += s * c.force[0];
                 c.vel[1] += s * c.force[1];
+            }
+        }
+    }
+
+    /// `x += v dt` for the particles (and their angles), and the cruiser unless held.
+    fn drift(&mut self, dt: f64) {
+        if let Some(f) = &mut self.friction {
+            f.drift(&mut self.sys, dt);
+        }
+        let p = &mut self.sys.particles;
+        for i in 0..p.len() {
+            p.x[i] += dt * p.vx[i];
+            p.y[i] += dt * p.vy[i];
+        }
+        if let Some(c) = &mut self.sys.cruiser {
+            if !c.fixed {
                 c.pos[0] += dt * c.vel[0];
                 c.pos[1] += dt * c.vel[1];
             }
         }
-        out
     }
 
-    /// The force pass without energies ([`forces::forces_only`](crate::forces::forces_only)).
-    /// `keep_in_acc`: the forces may stay in the kernel's accumulators (for the
-    /// next drift pass; see [`Simulation::run`]).
-    fn compute_forces_fast(&mut self, rows_ready: bool, keep_in_acc: bool) {
-        let n = self.sys.particles.len();
-        if !self.table_valid || !self.table.fits(&self.cand, n, self.ctx.eps) {
-            self.table
-                .build(&self.cand, &self.sys.particles.d, self.ctx.eps);
-            self.table_valid = true;
-        }
-        let p = &mut self.sys.particles;
-        let mut fx = std::mem::take(&mut p.fx);
-        let mut fy = std::mem::take(&mut p.fy);
-        let (fc, in_acc) = forces_only_prepared(
-            &self.sys,
-            &self.cand,
-            &mut self.table,
-            &self.ctx,
-            &mut fx,
-            &mut fy,
-            rows_ready,
-            keep_in_acc,
-        );
-        self.forces_in_acc = in_acc;
-        self.sys.particles.fx = fx;
-        self.sys.particles.fy = fy;
-        if let Some(c) = &mut self.sys.cruiser {
-            c.force = fc;
+    /// `F(x(t + dt), v(t + dt/2))` by the law loop; with `observe`, also the energy
+    /// terms and health figures of [`Simulation::stats`] (the same arithmetic for
+    /// the forces, so observing never changes a trajectory).
+    pub(super) fn compute_forces(&mut self, observe: bool) {
+        if observe {
+            self.compute_forces_with::<true>();
+        } else {
+            self.compute_forces_with::<false>();
         }
     }
 
-    fn compute_forces<const E: bool>(&mut self) {
-        if !E {
-            self.compute_forces_fast(false, false);
-            return;
-        }
+    fn compute_forces_with<const E: bool>(&mut self) {
         let p = &mut self.sys.particles;
         let mut fx = std::mem::take(&mut p.fx);
         let mut fy = std::mem::take(&mut p.fy);
@@ -474,7 +357,7 @@ impl Simulation {
 
     /// Add the tangential forces and torques (frictional scenes only). `advance`:
     /// this is the step's force evaluation, so the contact histories move on.
-    fn add_friction(&mut self, advance: bool) {
+    pub(super) fn add_friction(&mut self, advance: bool) {
         if let Some(f) = &mut self.friction {
             let p = &mut self.sys.particles;
             let mut fx = std::mem::take(&mut p.fx);
@@ -510,7 +393,7 @@ impl Simulation {
     pub fn restore_friction(&mut self, text: &str) -> Result<(), String> {
         if let Some(f) = &mut self.friction {
             f.load_csv(text, &self.sys, &self.cand)?;
-            self.compute_forces::<true>();
+            self.compute_forces(true);
             self.add_friction(false);
         }
         Ok(())
@@ -626,13 +509,13 @@ impl Simulation {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::detection::native::VerletList;
+    use crate::engine::detection::native::VerletList;
 
     #[test]
     fn two_threads_give_the_same_bits_as_one() {
         // Above `PairTable::PARALLEL_MIN`: the drift pass, the unpacking and the half
         // kick split in two (any storage order), the pair loop too when sorted.
-        let mut sys = crate::bench::scaling_system(60_000, 5);
+        let mut sys = crate::model::lattice::jittered_lattice(60_000, 5);
         // Fast enough for a few rebuilds in 30 steps.
         for (i, v) in sys.particles.vx.iter_mut().enumerate() {
             *v = if i % 3 == 0 { 2.0 } else { -0.7 };
@@ -670,7 +553,7 @@ mod tests {
 
     #[test]
     fn sort_by_cell_keeps_the_state_and_the_dynamics() {
-        let sys = crate::bench::scaling_system(900, 3);
+        let sys = crate::model::lattice::jittered_lattice(900, 3);
         let model = ModelParams::default();
         let mk = |s: System| Simulation::new(s, model.clone(), Box::new(VerletList::new(0.3)));
         let mut a = mk(sys.clone());

@@ -29,10 +29,10 @@
 //!
 //! Frames are streamed through a `BufWriter`: writing costs a formatted line per
 //! atom per frame and no allocation per frame. [`read_frames`] parses any LAMMPS
-//! text dump (any columns); `crate::lammps::parse_dump` only reads the fixed
+//! text dump (any columns); `crate::io::lammps::parse_dump` only reads the fixed
 //! `id x y vx vy fx fy [omegaz tqz]` columns of the LAMMPS cross-check, so it is not reused here.
 
-use crate::system::System;
+use crate::model::system::System;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -310,7 +310,7 @@ impl EjectionTrajectory {
     /// Start the trajectory of ejection `n` in `dir`, or `None` when the scenario
     /// has `output.trajectory_stride = 0` (off).
     pub fn start(
-        sc: &crate::scenario::Scenario,
+        sc: &crate::io::scenario::Scenario,
         dir: &Path,
         n: u32,
     ) -> Result<Option<Self>, DumpError> {
@@ -531,9 +531,9 @@ pub fn read_frames(text: &str, file: &str) -> Result<Vec<DumpFrame>, DumpError> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cruiser::{Cruiser, Notch};
-    use crate::particles::Particles;
-    use crate::walls::SimBox;
+    use crate::model::cruiser::{Cruiser, Notch};
+    use crate::model::particles::Particles;
+    use crate::model::walls::SimBox;
 
     fn sample() -> System {
         let mut p = Particles::default();

@@ -7,7 +7,7 @@
 //! - the box must be square with side `L` of the scene within a relative tolerance;
 //!   the state takes the scene's `L` exactly, and positions are shifted so the box
 //!   is centred on the origin (an exact no-op for centred files). A data file
-//!   written by [`crate::lammps::export`] (recognised by its title line) has its
+//!   written by [`crate::io::lammps::export`] (recognised by its title line) has its
 //!   box enlarged by `max(d_max, 1)` on every side, which is taken off again;
 //! - the cruiser is the atom whose diameter is the scene's `2R` (relative 1e-6); it
 //!   gets the scene's heading, notch and mass (`(2R)^2 * mass_factor`); at most one;
@@ -18,16 +18,16 @@
 //!   default to zero; `z` and angular velocities are ignored;
 //! - a dump's `TIMESTEP` gives the time `step * dt`; a data file starts at 0.
 
-use crate::cruiser::{Cruiser, Notch};
-use crate::particles::Particles;
-use crate::scenario::Scenario;
-use crate::system::System;
-use crate::units::disc_mass;
-use crate::walls::SimBox;
+use crate::io::scenario::Scenario;
+use crate::model::cruiser::{Cruiser, Notch};
+use crate::model::particles::Particles;
+use crate::model::system::System;
+use crate::model::units::disc_mass;
+use crate::model::walls::SimBox;
 use std::collections::{BTreeMap, HashSet};
 use std::path::Path;
 
-/// The title line [`crate::lammps::export`] writes into its data files.
+/// The title line [`crate::io::lammps::export`] writes into its data files.
 pub const LAMMPS_EXPORT_TITLE: &str = "LAMMPS data file written by cruiser::lammps";
 
 /// An import failed.
@@ -107,7 +107,7 @@ pub struct Packing {
     pub atoms: Vec<Atom>,
     /// The dump's timestep (data files: none).
     pub step: Option<u64>,
-    /// Written by [`crate::lammps::export`] (its box has a margin).
+    /// Written by [`crate::io::lammps::export`] (its box has a margin).
     pub from_cruiser_export: bool,
 }
 
@@ -307,13 +307,13 @@ pub fn read_data(text: &str, file: &str) -> Result<Packing, ImportError> {
 
 /// Parse the last frame of a LAMMPS text dump.
 pub fn read_dump(text: &str, file: &str) -> Result<Packing, ImportError> {
-    let frames = crate::dump::read_frames(text, file).map_err(|e| match e {
-        crate::dump::DumpError::Parse { line, message, .. } => ImportError::Format {
+    let frames = crate::io::dump::read_frames(text, file).map_err(|e| match e {
+        crate::io::dump::DumpError::Parse { line, message, .. } => ImportError::Format {
             file: file.into(),
             line,
             message,
         },
-        crate::dump::DumpError::Io { source, .. } => ImportError::Io {
+        crate::io::dump::DumpError::Io { source, .. } => ImportError::Io {
             file: file.into(),
             source,
         },
@@ -331,7 +331,10 @@ pub fn read_dump(text: &str, file: &str) -> Result<Packing, ImportError> {
     if fr.bounds.len() < 2 {
         return Err(fmt(0, "box bounds need x and y".into()));
     }
-    fn col(fr: &crate::dump::DumpFrame, names: &[&'static str]) -> Option<(usize, &'static str)> {
+    fn col(
+        fr: &crate::io::dump::DumpFrame,
+        names: &[&'static str],
+    ) -> Option<(usize, &'static str)> {
         names.iter().find_map(|n| fr.column(n).map(|k| (k, *n)))
     }
     let col = |names: &[&'static str]| col(fr, names);

@@ -1,6 +1,6 @@
 //! SVG plots of campaign results (plotters, SVG backend only).
 
-use crate::protocol::campaign::Aggregate;
+use crate::analysis::ensemble::NStats;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -34,19 +34,19 @@ fn range_of(v: impl Iterator<Item = f64>) -> (f64, f64) {
 /// (bottom), one curve per delta, error bars one standard deviation over
 /// configurations. The deltas are offset a little along `N` so that their error
 /// bars do not hide each other.
-pub fn ensemble_vs_n(agg: &Aggregate, deltas: &[f64], title: &str, path: &Path) -> PlotResult {
+pub fn ensemble_vs_n(stats: &[NStats], deltas: &[f64], title: &str, path: &Path) -> PlotResult {
     let root = SVGBackend::new(path, (720, 760)).into_drawing_area();
     root.fill(&WHITE)?;
     let root = root.titled(title, ("sans-serif", 20))?;
     let (top, bottom) = root.split_vertically(440);
-    ensemble_panel(agg, deltas, false, &top)?;
-    ensemble_panel(agg, deltas, true, &bottom)?;
+    ensemble_panel(stats, deltas, false, &top)?;
+    ensemble_panel(stats, deltas, true, &bottom)?;
     root.present()?;
     Ok(())
 }
 
 fn ensemble_panel<DB: DrawingBackend>(
-    agg: &Aggregate,
+    stats: &[NStats],
     deltas: &[f64],
     ejected: bool,
     area: &DrawingArea<DB, plotters::coord::Shift>,
@@ -54,15 +54,15 @@ fn ensemble_panel<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let val = |t: &crate::protocol::campaign::NStats| {
+    let val = |t: &NStats| {
         if ejected {
             (t.mean_ejected, t.std_ejected)
         } else {
             (t.mean_displacement, t.std_displacement)
         }
     };
-    let nmax = agg.stats.iter().map(|t| t.ejection).max().unwrap_or(1) as f64;
-    let (ylo, yhi) = range_of(agg.stats.iter().flat_map(|t| {
+    let nmax = stats.iter().map(|t| t.ejection).max().unwrap_or(1) as f64;
+    let (ylo, yhi) = range_of(stats.iter().flat_map(|t| {
         let (m, s) = val(t);
         [m - s, m + s]
     }));
@@ -88,8 +88,7 @@ where
         } else {
             0.0
         };
-        let pts: Vec<(f64, f64, f64)> = agg
-            .stats
+        let pts: Vec<(f64, f64, f64)> = stats
             .iter()
             .filter(|t| t.delta == d)
             .map(|t| {

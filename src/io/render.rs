@@ -8,7 +8,7 @@
 //! radii and positions keep full precision) or as PNG (plotters' bitmap backend,
 //! which rounds to whole pixels: render PNGs large enough, the default is 1200 px).
 
-use crate::system::System;
+use crate::model::system::System;
 use plotters::prelude::*;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -122,7 +122,7 @@ pub enum RenderError {
 
 /// The cruiser's outline (disc minus notch) in world coordinates: the arc from the
 /// `+t` side wall's end around the back to the `-t` one, then the three notch walls.
-pub fn cruiser_outline(c: &crate::cruiser::Cruiser, arc_points: usize) -> Vec<[f64; 2]> {
+pub fn cruiser_outline(c: &crate::model::cruiser::Cruiser, arc_points: usize) -> Vec<[f64; 2]> {
     let r = c.radius;
     let hw = 0.5 * c.notch.width;
     let u0 = r - c.notch.depth;
@@ -414,7 +414,7 @@ pub fn render_to_file(sys: &System, path: &Path, opt: &RenderOptions) -> Result<
     match ext.as_str() {
         "svg" => {
             let pic = picture(sys, opt);
-            crate::output::atomic_write(path, to_svg(&pic).as_bytes())
+            crate::io::output::atomic_write(path, to_svg(&pic).as_bytes())
                 .map_err(|e| werr(e.to_string()))
         }
         "png" => {
@@ -432,9 +432,9 @@ pub fn render_to_file(sys: &System, path: &Path, opt: &RenderOptions) -> Result<
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cruiser::{Cruiser, Notch};
-    use crate::particles::Particles;
-    use crate::walls::SimBox;
+    use crate::model::cruiser::{Cruiser, Notch};
+    use crate::model::particles::Particles;
+    use crate::model::walls::SimBox;
 
     #[test]
     fn outline_is_disc_minus_notch() {

@@ -5,8 +5,10 @@
 //! range; every error names the file, the key, the value and what is allowed.
 //! Lengths are in `d_s`, positions of the cruiser in units of the box side `L`.
 
-use crate::cruiser::{Cruiser, Notch};
-use crate::params::{check_range, ModelParams, RangeError};
+use crate::engine::detection::{Backend, DetectionSpec};
+use crate::model::cruiser::{Cruiser, Notch};
+use crate::model::params::ModelParams;
+use crate::model::range::{check_range, RangeError};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -44,28 +46,6 @@ pub enum ScenarioError {
     },
 }
 
-/// Which contact-detection backend runs the scene.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum Backend {
-    /// rapier2d detects contacts; the paper's laws replace rapier's contacts.
-    #[default]
-    Rapier,
-    /// The native cell-list / Verlet-list backend (the reference).
-    Native,
-}
-
-/// How often the rapier backend re-runs its detection.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum DetectionMode {
-    /// Detect with a prediction distance (skin) and reuse candidates (default).
-    #[default]
-    Amortised,
-    /// Detect every step.
-    EveryStep,
-}
-
 /// `[packing]`: the granular medium.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -87,8 +67,8 @@ impl Default for PackingSpec {
         Self {
             n_small: 2048,
             n_large: 2048,
-            d_small: crate::units::D_SMALL,
-            d_large: crate::units::D_LARGE,
+            d_small: crate::model::units::D_SMALL,
+            d_large: crate::model::units::D_LARGE,
             packing_fraction: 0.833,
         }
     }
@@ -99,7 +79,7 @@ impl PackingSpec {
     pub fn box_side(&self) -> f64 {
         let sum_d2 =
             self.n_small as f64 * self.d_small.powi(2) + self.n_large as f64 * self.d_large.powi(2);
-        crate::walls::SimBox::side_for_packing_fraction(sum_d2, self.packing_fraction)
+        crate::model::walls::SimBox::side_for_packing_fraction(sum_d2, self.packing_fraction)
     }
 }
 
@@ -159,18 +139,6 @@ impl CruiserSpec {
         c.mass *= self.mass_factor;
         c
     }
-}
-
-/// `[detection]`: contact-detection settings.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
-#[serde(deny_unknown_fields, default)]
-pub struct DetectionSpec {
-    /// Verlet skin / rapier prediction distance (length). Omitted: each backend's
-    /// tuned value (native 0.3, rapier 0.6, measured by `bench`); the skin never
-    /// changes a result, only the cost.
-    pub skin: Option<f64>,
-    /// Rapier only: amortised (default) or every step.
-    pub mode: DetectionMode,
 }
 
 /// `[fire]`: FIRE minimisation for overlap removal (LAMMPS defaults).
@@ -293,8 +261,8 @@ pub struct RunSpec {
 impl Default for RunSpec {
     fn default() -> Self {
         Self {
-            check_every: crate::simulation::Simulation::DEFAULT_CHECK_EVERY,
-            max_overlap: crate::simulation::Simulation::DEFAULT_MAX_OVERLAP,
+            check_every: crate::engine::simulation::Simulation::DEFAULT_CHECK_EVERY,
+            max_overlap: crate::engine::simulation::Simulation::DEFAULT_MAX_OVERLAP,
         }
     }
 }
@@ -307,8 +275,8 @@ pub struct OutputSpec {
     pub dir: String,
     /// Time-series stride in steps.
     pub series_stride: u64,
-    /// **(choice)** How the end of phase I is found; see [`crate::phases`].
-    pub phase_rule: crate::phases::PhaseRule,
+    /// **(choice)** How the end of phase I is found; see [`crate::analysis::phases`].
+    pub phase_rule: crate::analysis::phases::PhaseRule,
     /// Trajectory (LAMMPS text dump, `runs/.../trajectory_NNN.dump` per ejection)
     /// stride in steps; 0 (the default) writes none. See `src/dump.rs`.
     pub trajectory_stride: u64,
@@ -321,7 +289,7 @@ impl Default for OutputSpec {
         Self {
             dir: String::new(),
             series_stride: 100,
-            phase_rule: crate::phases::PhaseRule::Force,
+            phase_rule: crate::analysis::phases::PhaseRule::Force,
             trajectory_stride: 0,
             trajectory_forces: false,
         }

@@ -12,10 +12,10 @@
 //! Floats are written in Rust's shortest round-trip form: reading a file back
 //! gives the bit-identical state. Particles are written in id order.
 
-use crate::cruiser::{Cruiser, Notch};
-use crate::particles::Particles;
-use crate::system::System;
-use crate::walls::SimBox;
+use crate::model::cruiser::{Cruiser, Notch};
+use crate::model::particles::Particles;
+use crate::model::system::System;
+use crate::model::walls::SimBox;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -82,7 +82,7 @@ pub fn to_csv(sys: &System) -> String {
 
 /// Write a state file atomically.
 pub fn write(sys: &System, path: &Path) -> Result<(), StateError> {
-    crate::output::atomic_write(path, to_csv(sys).as_bytes()).map_err(|source| StateError::Io {
+    crate::io::output::atomic_write(path, to_csv(sys).as_bytes()).map_err(|source| StateError::Io {
         file: path.display().to_string(),
         source,
     })

@@ -55,7 +55,7 @@ pub fn pair(rij: [f64; 2], vij: [f64; 2], dij: f64, eps: f64, b: f64) -> LawOut 
 ///
 /// `delta = d_i - 2h` with `h` the centre-to-wall distance, `n` the unit normal from
 /// the wall to the centre: `F_i = eps_W / d_i^2 * delta * n`,
-/// `V = c eps_W / d_i^2 * delta^2` with `c` the [`crate::params::WallEnergy`] factor
+/// `V = c eps_W / d_i^2 * delta^2` with `c` the [`crate::model::params::WallEnergy`] factor
 /// (1/4 makes `F = -dV/dh`; MODEL.md's literal table has 1/2).
 #[inline(always)]
 pub fn wall(h: f64, n: [f64; 2], d: f64, eps_w: f64, energy_factor: f64) -> LawOut {

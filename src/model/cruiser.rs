@@ -155,8 +155,11 @@ impl Cruiser {
     }
 
     /// Check the notch fits inside the disc; names the offending scenario key.
-    pub fn validate_geometry(radius: f64, notch: &Notch) -> Result<(), crate::params::RangeError> {
-        use crate::params::check_range;
+    pub fn validate_geometry(
+        radius: f64,
+        notch: &Notch,
+    ) -> Result<(), crate::model::range::RangeError> {
+        use crate::model::range::check_range;
         check_range(
             "cruiser.notch_width",
             notch.width,

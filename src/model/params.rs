@@ -1,11 +1,13 @@
 //! Model parameters: one validated struct, every default from the paper (MODEL.md).
 //!
-//! Units are the reduced units of [`crate::units`]. Each field documents its
+//! Units are the reduced units of [`crate::model::units`]. Each field documents its
 //! meaning, unit and default; each **(choice)** of MODEL.md is a named field here.
 //! [`ModelParams::validate`] is the only gate: a value that passes it cannot make the
 //! force law produce NaN.
 
 use serde::{Deserialize, Serialize};
+
+use super::range::{check_range, RangeError};
 
 /// Which potential the box-wall and notch-wall image laws report.
 ///
@@ -53,13 +55,13 @@ pub struct ModelParams {
     /// Tangential friction per pair type (`[model.friction.pair]`, `.wall`,
     /// `.cruiser`, `.notch`: `mu`, `kt_ratio`, `gt_ratio`; and `cruiser_rotates`).
     /// Default: frictionless, the paper's model.
-    pub friction: crate::friction::FrictionModel,
+    pub friction: crate::model::friction::FrictionModel,
 }
 
 impl Default for ModelParams {
     fn default() -> Self {
         Self {
-            eps: crate::units::EPS,
+            eps: crate::model::units::EPS,
             wall_stiffness_ratio: 2.0,
             damping: 0.5,
             notch_damping_ratio: 50.0,
@@ -67,47 +69,8 @@ impl Default for ModelParams {
             gravity_tilt: 0.0,
             dt: 0.01,
             wall_energy: WallEnergy::Consistent,
-            friction: crate::friction::FrictionModel::default(),
+            friction: crate::model::friction::FrictionModel::default(),
         }
-    }
-}
-
-/// A value outside its allowed range: names the key, the value and the range.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("key `{key}` = {value} is out of range: allowed {allowed}")]
-pub struct RangeError {
-    /// Dotted key as written in a scenario file, e.g. `model.dt`.
-    pub key: String,
-    /// The offending value, as text.
-    pub value: String,
-    /// Human-readable allowed range.
-    pub allowed: String,
-}
-
-/// Check `lo <= v <= hi` (with `lo_open`/`hi_open` making an end strict), finite.
-pub fn check_range(
-    key: &str,
-    v: f64,
-    lo: f64,
-    lo_open: bool,
-    hi: f64,
-    hi_open: bool,
-) -> Result<(), RangeError> {
-    let ok_lo = if lo_open { v > lo } else { v >= lo };
-    let ok_hi = if hi_open { v < hi } else { v <= hi };
-    if v.is_finite() && ok_lo && ok_hi {
-        Ok(())
-    } else {
-        let l = if lo_open { "<" } else { "<=" };
-        let h = if hi_open { "<" } else { "<=" };
-        Err(RangeError {
-            key: key.to_string(),
-            value: format!("{v}"),
-            allowed: format!(
-                "{lo} {l} {} {h} {hi}",
-                key.rsplit('.').next().unwrap_or(key)
-            ),
-        })
     }
 }
 

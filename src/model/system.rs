@@ -1,8 +1,8 @@
 //! The simulated system: box, particles, optional cruiser and the clock.
 
-use crate::cruiser::Cruiser;
-use crate::particles::Particles;
-use crate::walls::SimBox;
+use crate::model::cruiser::Cruiser;
+use crate::model::particles::Particles;
+use crate::model::walls::SimBox;
 
 /// Everything that defines a state (and what a state file holds).
 #[derive(Debug, Clone, PartialEq)]
@@ -41,4 +41,22 @@ impl System {
         }
         m
     }
+}
+
+/// Storage order by cell: row-major cells of width ~1.7 (the native cell list's
+/// size for the paper's discs), ascending storage index within a cell.
+pub fn cell_order(sys: &System) -> Vec<usize> {
+    let p = &sys.particles;
+    let side = sys.sim_box.side;
+    let half = sys.sim_box.half();
+    let range = p.max_diameter().max(1e-9) + 0.3;
+    let nc = ((side / range).floor() as usize).clamp(1, 1 << 15);
+    let w = side / nc as f64;
+    let cell = |v: f64| (((v + half) / w).floor().max(0.0) as usize).min(nc - 1);
+    let key: Vec<usize> = (0..p.len())
+        .map(|i| cell(p.y[i]) * nc + cell(p.x[i]))
+        .collect();
+    let mut order: Vec<usize> = (0..p.len()).collect();
+    order.sort_by_key(|&i| key[i]);
+    order
 }

@@ -12,12 +12,16 @@
 //! recorded failure (the run is deterministic, it would fail again); delete the
 //! file to retry. File errors still stop the campaign.
 
-use super::run::{self, EjectionSummary, SUMMARY_HEADER};
+use super::layout::{
+    prepared_failure_path, prepared_friction_path, prepared_path, run_dir, run_failure_path,
+};
+use super::run;
 use super::{prepare, ProtocolError};
-use crate::output::atomic_write;
-use crate::scenario::Scenario;
-use crate::state_io;
-use crate::system::System;
+use crate::analysis::ensemble::{ensemble_stats, EjectionSummary, NStats, SUMMARY_HEADER};
+use crate::io::output::atomic_write;
+use crate::io::scenario::Scenario;
+use crate::io::state_file;
+use crate::model::system::System;
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use std::fmt::Write as _;
@@ -113,29 +117,6 @@ fn say(bar: &ProgressBar, msg: String) {
     }
 }
 
-/// Path of a prepared configuration.
-pub fn prepared_path(out: &Path, configuration: u32) -> PathBuf {
-    out.join("prepared")
-        .join(format!("config_{configuration:03}.csv"))
-}
-
-/// Path of a prepared configuration's friction state (frictional scenes only).
-pub fn prepared_friction_path(out: &Path, configuration: u32) -> PathBuf {
-    out.join("prepared")
-        .join(format!("config_{configuration:03}.friction.csv"))
-}
-
-/// Where a configuration's preparation failure is recorded.
-pub fn prepared_failure_path(out: &Path, configuration: u32) -> PathBuf {
-    out.join("prepared")
-        .join(format!("config_{configuration:03}.failed.txt"))
-}
-
-/// Where a run's failure is recorded.
-pub fn run_failure_path(out: &Path, configuration: u32, delta: f64) -> PathBuf {
-    run::run_dir(out, configuration, delta).join("failed.txt")
-}
-
 /// A failure of one configuration or run, as recorded on disk.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Failure {
@@ -190,7 +171,7 @@ pub fn prepared(
 ) -> Result<System, ProtocolError> {
     let path = prepared_path(out, configuration);
     if path.exists() {
-        return state_io::read(&path).map_err(|e| ProtocolError::Io(e.to_string()));
+        return state_file::read(&path).map_err(|e| ProtocolError::Io(e.to_string()));
     }
     let t = std::time::Instant::now();
     let (sys, rep) = prepare(sc, configuration, &mut |stage, k, total| {
@@ -204,7 +185,7 @@ pub fn prepared(
             .map_err(|e| ProtocolError::Io(format!("{}: {e}", fp.display())))?;
     }
     // The state last: its presence marks the preparation done.
-    state_io::write(&sys, &path).map_err(|e| ProtocolError::Io(e.to_string()))?;
+    state_file::write(&sys, &path).map_err(|e| ProtocolError::Io(e.to_string()))?;
     // Where the settling left the cruiser: it is denser than the loose packing
     // and sinks (`cruiser_sink`: distance fallen below its start point, in d_s).
     let (cx, cy, sink) = match &sys.cruiser {
@@ -266,7 +247,7 @@ pub struct Outcome {
 
 /// Run the campaign (or its shard), resuming whatever is already done.
 pub fn run_campaign(sc: &Scenario, opt: &CampaignOptions) -> Result<Outcome, ProtocolError> {
-    crate::output::ensure_writable_dir(&opt.out).map_err(|e| {
+    crate::io::output::ensure_writable_dir(&opt.out).map_err(|e| {
         ProtocolError::Io(format!(
             "output directory {} is not writable: {e}",
             opt.out.display()
@@ -393,7 +374,7 @@ pub fn run_campaign(sc: &Scenario, opt: &CampaignOptions) -> Result<Outcome, Pro
                 };
                 let fp = run_failure_path(&opt.out, r.configuration, r.delta);
                 // A failed run keeps the ejections it finished before failing.
-                let finished = || run::completed(&run::run_dir(&opt.out, r.configuration, r.delta));
+                let finished = || run::completed(&run_dir(&opt.out, r.configuration, r.delta));
                 let rows = if skip_recorded(r.configuration, Some(r.delta), &fp) {
                     finished()
                 } else {
@@ -481,36 +462,6 @@ pub struct Aggregate {
     pub stats: Vec<NStats>,
 }
 
-/// Ensemble statistics at one `(delta, N)`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct NStats {
-    /// Shift parameter.
-    pub delta: f64,
-    /// Ejection number.
-    pub ejection: u32,
-    /// Configurations contributing.
-    pub count: usize,
-    /// Mean displacement.
-    pub mean_displacement: f64,
-    /// Standard deviation of the displacement over configurations.
-    pub std_displacement: f64,
-    /// Mean number ejected.
-    pub mean_ejected: f64,
-    /// Standard deviation of the number ejected.
-    pub std_ejected: f64,
-}
-
-fn mean_std(v: &[f64]) -> (f64, f64) {
-    let n = v.len() as f64;
-    let m = v.iter().sum::<f64>() / n;
-    let var = if v.len() > 1 {
-        v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)
-    } else {
-        0.0
-    };
-    (m, var.sqrt())
-}
-
 /// Read every run of the scenario in `out` and aggregate.
 pub fn aggregate(sc: &Scenario, out: &Path) -> Aggregate {
     let mut rows = Vec::new();
@@ -533,36 +484,14 @@ pub fn aggregate(sc: &Scenario, out: &Path) -> Aggregate {
                 reason,
             });
         }
-        let done = run::completed(&run::run_dir(out, r.configuration, r.delta));
+        let done = run::completed(&run_dir(out, r.configuration, r.delta));
         if done.len() < sc.protocol.ejections as usize {
             incomplete.push((r, done.len()));
         }
         rows.extend(done);
     }
     sort_rows(&mut rows);
-    let mut stats = Vec::new();
-    for &d in &sc.protocol.deltas {
-        for n in 1..=sc.protocol.ejections {
-            let sel: Vec<&EjectionSummary> = rows
-                .iter()
-                .filter(|s| s.delta == d && s.ejection == n)
-                .collect();
-            if sel.is_empty() {
-                continue;
-            }
-            let (md, sd) = mean_std(&sel.iter().map(|s| s.displacement).collect::<Vec<_>>());
-            let (mn, sn) = mean_std(&sel.iter().map(|s| s.ejected as f64).collect::<Vec<_>>());
-            stats.push(NStats {
-                delta: d,
-                ejection: n,
-                count: sel.len(),
-                mean_displacement: md,
-                std_displacement: sd,
-                mean_ejected: mn,
-                std_ejected: sn,
-            });
-        }
-    }
+    let stats = ensemble_stats(&rows, &sc.protocol.deltas, sc.protocol.ejections);
     sort_failures(&mut failures);
     Aggregate {
         rows,

@@ -2,7 +2,7 @@
 //! is moved by `-(R + delta) e`, into the rear half of the cruiser's body, from
 //! where the body spring ejects it.
 
-use crate::system::System;
+use crate::model::system::System;
 
 /// Storage indices of the particles whose centres are in the pocket.
 pub fn pocketed(sys: &System) -> Vec<usize> {
@@ -35,9 +35,9 @@ pub fn shift_pocketed(sys: &mut System, delta: f64) -> Vec<u64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cruiser::{Cruiser, Notch};
-    use crate::particles::Particles;
-    use crate::walls::SimBox;
+    use crate::model::cruiser::{Cruiser, Notch};
+    use crate::model::particles::Particles;
+    use crate::model::walls::SimBox;
 
     #[test]
     fn pocket_and_shift_for_all_three_headings() {

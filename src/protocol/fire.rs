@@ -5,8 +5,8 @@
 //! `v <- (1 - alpha) v + alpha |v| F/|F|` while the power `P = F.v` is positive;
 //! on `P <= 0` the velocities are zeroed, `dt` shrinks and `alpha` resets.
 
-use crate::scenario::FireSpec;
-use crate::simulation::Simulation;
+use crate::engine::simulation::Simulation;
+use crate::io::scenario::FireSpec;
 
 /// What a minimisation did.
 #[derive(Debug, Clone, Copy, PartialEq)]

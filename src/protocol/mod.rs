@@ -11,13 +11,14 @@
 pub mod campaign;
 pub mod ejection;
 pub mod fire;
+pub mod layout;
 pub mod placement;
 pub mod relax;
 pub mod run;
 
-use crate::scenario::Scenario;
-use crate::simulation::{BlowUp, Simulation};
-use crate::system::System;
+use crate::engine::simulation::{BlowUp, Simulation};
+use crate::io::scenario::Scenario;
+use crate::model::system::System;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -42,7 +43,7 @@ pub enum ProtocolError {
 
 /// Build a simulation of `sys` with the scenario's model, backend and checks.
 pub fn simulation(sc: &Scenario, sys: System) -> Result<Simulation, ProtocolError> {
-    let det = crate::detection::for_scenario(sc.backend, &sc.detection, &sys)
+    let det = crate::engine::detection::for_spec(sc.backend, &sc.detection, &sys)
         .map_err(ProtocolError::Setup)?;
     let mut model = sc.model.clone();
     model.friction.cruiser_rotates = sc.cruiser.rotates;

@@ -1,11 +1,11 @@
 //! Protocol steps 1-2: random placement and cruiser insertion.
 
-use crate::cruiser::Cruiser;
-use crate::particles::Particles;
-use crate::scenario::PackingSpec;
-use crate::system::System;
-use crate::units::disc_mass;
-use crate::walls::SimBox;
+use crate::io::scenario::PackingSpec;
+use crate::model::cruiser::Cruiser;
+use crate::model::particles::Particles;
+use crate::model::system::System;
+use crate::model::units::disc_mass;
+use crate::model::walls::SimBox;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
@@ -53,7 +53,7 @@ pub fn insert_cruiser(sys: &mut System, cruiser: Cruiser) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scenario::CruiserSpec;
+    use crate::io::scenario::CruiserSpec;
     use rand::SeedableRng;
 
     #[test]

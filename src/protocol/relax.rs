@@ -9,7 +9,7 @@
 //! counts as converged if also the net external force `|sum F| / W` stayed below
 //! it at every sample (each [`FORCE_SAMPLE`] steps) of the interval just ended.
 
-use crate::simulation::{BlowUp, Simulation};
+use crate::engine::simulation::{BlowUp, Simulation};
 
 /// The `eta` criterion on a series of potential energies, one per interval.
 #[derive(Debug, Clone, PartialEq)]

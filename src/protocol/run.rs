@@ -7,110 +7,18 @@
 //! A rerun resumes after the last complete ejection with identical results: after
 //! a shift the simulation is rebuilt from the state either way.
 
+use super::layout::{prepared_friction_path, run_dir};
 use super::{ejection, relax, simulation, ProtocolError};
-use crate::contact_laws;
-use crate::output::atomic_write;
-use crate::phases::{self, Sample};
-use crate::scenario::Scenario;
-use crate::simulation::Simulation;
-use crate::state_io;
-use crate::system::System;
+use crate::analysis::ensemble::{EjectionSummary, SUMMARY_HEADER};
+use crate::analysis::phases::{self, Sample};
+use crate::engine::simulation::Simulation;
+use crate::io::output::atomic_write;
+use crate::io::scenario::Scenario;
+use crate::io::state_file;
+use crate::model::contact_laws;
+use crate::model::system::System;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
-
-/// The summary of one ejection.
-#[derive(Debug, Clone, PartialEq)]
-pub struct EjectionSummary {
-    /// Configuration index.
-    pub configuration: u32,
-    /// Shift parameter.
-    pub delta: f64,
-    /// Ejection number `N` (from 1).
-    pub ejection: u32,
-    /// Particles ejected (`n`).
-    pub ejected: usize,
-    /// `(X_C - X_C^0) . e / d_s` after the relaxation.
-    pub displacement: f64,
-    /// Displacement gained in this ejection.
-    pub step_displacement: f64,
-    /// Relaxation time.
-    pub relax_time: f64,
-    /// Relaxation steps.
-    pub relax_steps: u64,
-    /// Whether `eta < tolerance` was reached.
-    pub converged: bool,
-    /// Final `eta`.
-    pub eta: f64,
-    /// Peak velocity along `e` during the relaxation.
-    pub peak_velocity: f64,
-    /// Time of the peak velocity (since the shift).
-    pub peak_time: f64,
-    /// End of phase I by the scene's `output.phase_rule` (see [`crate::phases`]).
-    pub phase_i_end: f64,
-    /// End of phase I by the contact rule: no ejected particle touches the cruiser.
-    pub phase_i_end_contact: f64,
-    /// End of phase II: the velocity along `e` first drops to zero or below.
-    pub phase_ii_end: f64,
-    /// Displacement gained in phases I, II, III.
-    pub gained: [f64; 3],
-}
-
-/// Column names of the summary CSV (documented in the README).
-pub const SUMMARY_HEADER: &str = "configuration,delta,ejection,ejected,displacement,step_displacement,relax_time,relax_steps,converged,eta,peak_velocity,peak_time,phase_i_end,phase_i_end_contact,phase_ii_end,gained_i,gained_ii,gained_iii";
-
-impl EjectionSummary {
-    /// One CSV row (no newline).
-    pub fn csv_row(&self) -> String {
-        format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            self.configuration,
-            self.delta,
-            self.ejection,
-            self.ejected,
-            self.displacement,
-            self.step_displacement,
-            self.relax_time,
-            self.relax_steps,
-            self.converged,
-            self.eta,
-            self.peak_velocity,
-            self.peak_time,
-            self.phase_i_end,
-            self.phase_i_end_contact,
-            self.phase_ii_end,
-            self.gained[0],
-            self.gained[1],
-            self.gained[2]
-        )
-    }
-
-    /// Parse a row written by [`EjectionSummary::csv_row`].
-    pub fn parse(row: &str) -> Option<Self> {
-        let f: Vec<&str> = row.trim().split(',').collect();
-        if f.len() != 18 {
-            return None;
-        }
-        let x = |k: usize| f[k].parse::<f64>().ok();
-        Some(Self {
-            configuration: f[0].parse().ok()?,
-            delta: x(1)?,
-            ejection: f[2].parse().ok()?,
-            ejected: f[3].parse().ok()?,
-            displacement: x(4)?,
-            step_displacement: x(5)?,
-            relax_time: x(6)?,
-            relax_steps: f[7].parse().ok()?,
-            converged: f[8].parse().ok()?,
-            eta: x(9)?,
-            peak_velocity: x(10)?,
-            peak_time: x(11)?,
-            phase_i_end: x(12)?,
-            phase_i_end_contact: x(13)?,
-            phase_ii_end: x(14)?,
-            gained: [x(15)?, x(16)?, x(17)?],
-        })
-    }
-}
+use std::path::Path;
 
 /// Column names of a time series (documented in the README).
 pub const SERIES_HEADER: &str = "t,force_e,force_perp,contact_force_e,contact_force_perp,velocity_e,velocity_perp,displacement_e,kinetic,v_pair,v_wall,v_cruiser,v_notch,v_gravity,touching,ejected_touching";
@@ -189,12 +97,6 @@ fn series_row(
     }
 }
 
-/// Directory name of a run.
-pub fn run_dir(out: &Path, configuration: u32, delta: f64) -> PathBuf {
-    out.join("runs")
-        .join(format!("c{configuration:03}_d{delta}"))
-}
-
 /// Summaries already on disk for a run, in ejection order (stops at a gap).
 pub fn completed(dir: &Path) -> Vec<EjectionSummary> {
     let mut v = Vec::new();
@@ -248,19 +150,19 @@ pub fn run(
         None => prepared.clone(),
         Some(s) => {
             let f = dir.join(format!("state_{:03}.csv", s.ejection));
-            state_io::read(&f).map_err(|e| ProtocolError::Io(e.to_string()))?
+            state_file::read(&f).map_err(|e| ProtocolError::Io(e.to_string()))?
         }
     };
     // Spins and tangential histories of a frictional run, carried from one
     // ejection to the next through the same text that is saved for resuming.
     let friction_file = match done.last() {
         Some(s) => dir.join(format!("friction_{:03}.csv", s.ejection)),
-        None => super::campaign::prepared_friction_path(out, configuration),
+        None => prepared_friction_path(out, configuration),
     };
     let mut friction: Option<String> = std::fs::read_to_string(friction_file).ok();
     let mut settings = super::relax_settings(sc);
     // Trajectory output (issue 9): observe often enough for both strides.
-    settings.stride = crate::dump::EjectionTrajectory::observer_stride(
+    settings.stride = crate::io::dump::EjectionTrajectory::observer_stride(
         sc.output.series_stride,
         sc.output.trajectory_stride,
     );
@@ -287,7 +189,7 @@ pub fn run(
         series.push_str(SERIES_HEADER);
         series.push('\n');
         let mut samples = Vec::new();
-        let mut traj = crate::dump::EjectionTrajectory::start(sc, &dir, n)
+        let mut traj = crate::io::dump::EjectionTrajectory::start(sc, &dir, n)
             .map_err(|e| ProtocolError::Io(e.to_string()))?;
         let rep = relax::relax(&mut sim, &settings, &mut |s, k| {
             if let Some(t) = &mut traj {
@@ -304,7 +206,7 @@ pub fn run(
             Err(cause) => {
                 // Keep the state at the stop for inspection (`cruiser forces FILE`).
                 let bf = dir.join(format!("blowup_{n:03}.csv"));
-                let _ = state_io::write(&sim.sys, &bf);
+                let _ = state_file::write(&sim.sys, &bf);
                 return Err(ProtocolError::BlowUp {
                     stage: format!(
                         "configuration {configuration}, delta {delta}, ejection {n} (state at the stop: {})",
@@ -348,7 +250,7 @@ pub fn run(
             atomic_write(&ff, text.as_bytes()).map_err(|e| io_err(&ff, e))?;
         }
         let st = dir.join(format!("state_{n:03}.csv"));
-        state_io::write(&sys, &st).map_err(|e| ProtocolError::Io(e.to_string()))?;
+        state_file::write(&sys, &st).map_err(|e| ProtocolError::Io(e.to_string()))?;
         let ef = dir.join(format!("ejection_{n:03}.csv"));
         atomic_write(
             &ef,
@@ -368,6 +270,6 @@ pub fn run(
 
 /// A picture of a state (`before.svg` / `after.svg` of a run).
 fn picture(path: &Path, sys: &System) -> Result<(), ProtocolError> {
-    crate::render::render_to_file(sys, path, &crate::render::RenderOptions::default())
+    crate::io::render::render_to_file(sys, path, &crate::io::render::RenderOptions::default())
         .map_err(|e| ProtocolError::Io(e.to_string()))
 }

@@ -5,14 +5,14 @@
 //! different subset of it, hence the `dead_code` allowance.
 #![allow(dead_code)]
 
-use cruiser::cruiser::{Cruiser, Notch};
-use cruiser::detection::native::VerletList;
-use cruiser::params::ModelParams;
-use cruiser::particles::Particles;
-use cruiser::simulation::Simulation;
-use cruiser::system::System;
-use cruiser::units::disc_mass;
-use cruiser::walls::SimBox;
+use cruiser::engine::detection::native::VerletList;
+use cruiser::engine::simulation::Simulation;
+use cruiser::model::cruiser::{Cruiser, Notch};
+use cruiser::model::params::ModelParams;
+use cruiser::model::particles::Particles;
+use cruiser::model::system::System;
+use cruiser::model::units::disc_mass;
+use cruiser::model::walls::SimBox;
 
 /// One disc to put into a system: diameter, position, velocity.
 #[derive(Debug, Clone, Copy)]

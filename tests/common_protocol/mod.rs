@@ -4,10 +4,10 @@
 //! file helpers for comparing output directories byte for byte.
 #![allow(dead_code)]
 
+use cruiser::analysis::ensemble::EjectionSummary;
+use cruiser::io::scenario::Scenario;
 use cruiser::protocol::campaign::{self, CampaignOptions, Shard};
-use cruiser::protocol::run::EjectionSummary;
 use cruiser::protocol::ProtocolError;
-use cruiser::scenario::Scenario;
 use indicatif::ProgressBar;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

@@ -2,18 +2,20 @@
 //! versions of `tests/rapier_agreement.rs`, `restitution.rs`, `energy.rs`,
 //! `walls.rs`; the library cannot call test code).
 
-use super::{fmt_num, Check, SectionResult, Settings};
-use crate::cruiser::{Cruiser, Notch};
-use crate::detection::native::VerletList;
-use crate::detection::rapier::{RapierDetector, RapierMode};
-use crate::detection::{BruteForce, Detector};
-use crate::forces::{accumulate, Breakdown, Candidates, LawContext};
-use crate::params::{ContactTimescale, ModelParams};
-use crate::particles::Particles;
-use crate::simulation::Simulation;
-use crate::system::System;
-use crate::units::disc_mass;
-use crate::walls::SimBox;
+use super::check::{fmt_num, Check, SectionResult, Settings};
+use crate::engine::candidates::Candidates;
+use crate::engine::detection::brute_force::BruteForce;
+use crate::engine::detection::detector::Detector;
+use crate::engine::detection::native::VerletList;
+use crate::engine::detection::rapier::{RapierDetector, RapierMode};
+use crate::engine::forces::{accumulate, Breakdown, LawContext};
+use crate::engine::simulation::Simulation;
+use crate::model::cruiser::{Cruiser, Notch};
+use crate::model::params::{ContactTimescale, ModelParams};
+use crate::model::particles::Particles;
+use crate::model::system::System;
+use crate::model::units::disc_mass;
+use crate::model::walls::SimBox;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::fmt::Write as _;

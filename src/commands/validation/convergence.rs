@@ -4,7 +4,7 @@
 //! relaxation, and the force and velocity time series of that ejection. Each
 //! variant (time step, backend and detection mode, relaxation tolerance, check
 //! interval) starts from the same prepared state (prepared once, saved with
-//! [`crate::state_io`], reused), makes one ejection and relaxes it; its results are
+//! [`crate::io::state_file`], reused), makes one ejection and relaxes it; its results are
 //! compared with a converged reference (smallest `dt`, tightest tolerance), and its
 //! wall time is measured.
 //!
@@ -13,12 +13,13 @@
 //! discretisation error. The noise floor is measured directly: the paper's settings
 //! from initial states perturbed by 1e-9 d_s.
 
+use super::check::{fmt_num, Check, SectionResult, Settings};
 use super::plot::{chart, pareto, Series};
-use super::{fmt_num, Check, SectionResult, Settings};
+use crate::engine::detection::{Backend, DetectionMode};
+use crate::io::scenario::Scenario;
+use crate::io::state_file;
+use crate::model::system::System;
 use crate::protocol::{self, ejection, relax};
-use crate::scenario::{Backend, DetectionMode, Scenario};
-use crate::state_io;
-use crate::system::System;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::fmt::Write as _;
@@ -152,7 +153,7 @@ pub fn scene(quick: bool) -> Scenario {
 /// configuration whose pocket is not empty.
 pub fn prepared(sc: &Scenario, s: &Settings) -> Result<System, String> {
     let path = s.work_dir.join(format!("prepared_{}.csv", sc.name));
-    if let Ok(sys) = state_io::read(&path) {
+    if let Ok(sys) = state_file::read(&path) {
         return Ok(sys);
     }
     for config in 0..6 {
@@ -161,7 +162,7 @@ pub fn prepared(sc: &Scenario, s: &Settings) -> Result<System, String> {
             protocol::prepare(sc, config, &mut |_, _, _| {}).map_err(|e| e.to_string())?;
         if !ejection::pocketed(&sys).is_empty() {
             std::fs::create_dir_all(&s.work_dir).map_err(|e| e.to_string())?;
-            state_io::write(&sys, &path).map_err(|e| e.to_string())?;
+            state_file::write(&sys, &path).map_err(|e| e.to_string())?;
             return Ok(sys);
         }
     }
@@ -481,7 +482,8 @@ fn scale_study(r: &mut SectionResult, s: &Settings, delta: f64, window: f64) {
             e.velocity
         );
     }
-    let _ = crate::output::atomic_write(&s.out_dir.join("convergence_scale.csv"), csv.as_bytes());
+    let _ =
+        crate::io::output::atomic_write(&s.out_dir.join("convergence_scale.csv"), csv.as_bytes());
     let ds: Vec<f64> = outs
         .iter()
         .filter(|o| o.variant.dt == 0.01)
@@ -579,7 +581,7 @@ fn report(
     for (o, e) in outs.iter().zip(&errs) {
         row(o, Some(e));
     }
-    let _ = crate::output::atomic_write(&s.out_dir.join("convergence.csv"), csv.as_bytes());
+    let _ = crate::io::output::atomic_write(&s.out_dir.join("convergence.csv"), csv.as_bytes());
 
     // Checks.
     let all_ok = reference.error.is_none()

@@ -1,4 +1,4 @@
-//! Section 1: the LAMMPS cross-check, through [`crate::lammps`].
+//! Section 1: the LAMMPS cross-check, through [`crate::io::lammps`].
 //!
 //! Quick: a 324-disc lattice under gravity and a 600-disc packing with a cruiser
 //! body, 2000 steps each: forces at step 0 and trajectories to round-off. Full: in
@@ -6,15 +6,15 @@
 //! difference against the step count with its exponential growth rate, and the
 //! energies of both codes over the run. If `lmp` is missing every check fails.
 
+use super::check::{Check, SectionResult, Settings};
 use super::plot::{chart, Series};
-use super::{Check, SectionResult, Settings};
-use crate::cruiser::{Cruiser, Notch};
-use crate::lammps::{self, Comparison, DumpSchedule};
-use crate::params::ModelParams;
-use crate::particles::Particles;
-use crate::system::System;
-use crate::units::{disc_mass, D_LARGE, D_SMALL};
-use crate::walls::SimBox;
+use crate::io::lammps::{self, Comparison, DumpSchedule};
+use crate::model::cruiser::{Cruiser, Notch};
+use crate::model::params::ModelParams;
+use crate::model::particles::Particles;
+use crate::model::system::System;
+use crate::model::units::{disc_mass, D_LARGE, D_SMALL};
+use crate::model::walls::SimBox;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::fmt::Write as _;
@@ -222,7 +222,7 @@ pub fn run(s: &Settings) -> SectionResult {
 
 fn long_run(r: &mut SectionResult, s: &Settings, c: &Comparison, steps: u64) {
     let csv = s.out_dir.join("lammps_divergence.csv");
-    let _ = crate::output::atomic_write(&csv, c.to_csv().as_bytes());
+    let _ = crate::io::output::atomic_write(&csv, c.to_csv().as_bytes());
     let lambda = c.growth_rate(1e-14, 1e-4).unwrap_or(f64::NAN);
     // Energies while the trajectories still agree to round-off (dx < 1e-9).
     let erel = c
@@ -274,7 +274,7 @@ fn long_run(r: &mut SectionResult, s: &Settings, c: &Comparison, steps: u64) {
     let _ = writeln!(md, "\nGrowth rate of the difference: lambda = {lambda:.4} per time unit (e-folding time {:.1}); \
         the paper-size run of `validation/lammps/README.md` measured 0.052 (19 time units). \
         Energies agree to {erel:.1e} while the trajectories agree; at the end the potential energies differ by {pend:.1e}.\n", 1.0 / lambda);
-    let pts = |f: &dyn Fn(&crate::lammps::CompareRow) -> f64| -> Vec<(f64, f64)> {
+    let pts = |f: &dyn Fn(&crate::io::lammps::CompareRow) -> f64| -> Vec<(f64, f64)> {
         c.rows
             .iter()
             .filter(|x| x.step > 0)

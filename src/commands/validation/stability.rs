@@ -8,17 +8,17 @@
 //! (b) Extreme cases: each runs to completion or stops with a [`BlowUp`] message.
 //! (c) The energy jump where a centre crosses a notch-channel edge outside the body.
 
-use super::{fmt_num, Check, SectionResult, Settings};
-use crate::contact_laws;
-use crate::cruiser::{Cruiser, Notch};
-use crate::detection::native::VerletList;
-use crate::params::{ContactTimescale, ModelParams};
-use crate::particles::Particles;
+use super::check::{fmt_num, Check, SectionResult, Settings};
+use crate::engine::detection::native::VerletList;
+use crate::engine::simulation::Simulation;
+use crate::model::contact_laws;
+use crate::model::cruiser::{Cruiser, Notch};
+use crate::model::params::{ContactTimescale, ModelParams};
+use crate::model::particles::Particles;
+use crate::model::system::System;
+use crate::model::units::disc_mass;
+use crate::model::walls::SimBox;
 use crate::protocol::{self, ejection, relax};
-use crate::simulation::Simulation;
-use crate::system::System;
-use crate::units::disc_mass;
-use crate::walls::SimBox;
 use std::fmt::Write as _;
 
 fn sys_of(side: f64, discs: &[(f64, [f64; 2], [f64; 2])], cruiser: Option<Cruiser>) -> System {

@@ -1,133 +1,63 @@
-//! Contact detection: the only thing a backend supplies.
+//! Contact detection: the backends that fill the force loop's candidate list.
 //!
-//! A [`Detector`] keeps a [`Candidates`] list that is a superset of every contact
-//! at the current positions; [`crate::forces`] evaluates the laws on it. Backends:
-//! [`native::VerletList`] (cell list + Verlet list, the reference and the fast one),
-//! [`BruteForce`] (all pairs, the test oracle) and [`rapier::RapierDetector`]
-//! (rapier2d's collision pipeline, with the paper's laws replacing its contacts).
+//! - [`detector`]: the [`Detector`](detector::Detector) trait every backend
+//!   implements, and the drift pass's displacement summary
+//! - [`native`]: cell list + Verlet list, the reference and the fast one
+//! - [`rapier`]: rapier2d's collision pipeline, with the paper's laws replacing
+//!   its contacts
+//! - [`brute_force`]: all pairs, the test oracle
+//!
+//! [`for_spec`] builds the backend a scene asks for ([`Backend`], [`DetectionSpec`]).
 
+pub mod brute_force;
+pub mod detector;
 pub mod native;
 pub mod rapier;
 
-use crate::forces::Candidates;
-use crate::system::System;
-use crate::walls::Wall;
+use crate::model::system::System;
+use detector::Detector;
+use serde::{Deserialize, Serialize};
 
-/// A contact-detection backend.
-pub trait Detector: Send {
-    /// Make `cand` cover every contact at the current positions of `sys`.
-    /// Returns true if the candidates were rebuilt.
-    fn update(&mut self, sys: &System, cand: &mut Candidates) -> bool;
-    /// Positions were changed by hand (or the particle set changed): the next
-    /// [`Detector::update`] must detect from scratch.
-    fn invalidate(&mut self);
-    /// Short name for reports (`native`, `rapier-amortised`, ...).
-    fn name(&self) -> String;
-    /// Number of full detections so far.
-    fn detections(&self) -> u64;
-    /// The reference positions `(x, y)` of the detector's displacement check, if
-    /// it has a valid one for `n` particles. The integrator then computes the
-    /// [`Moved`] summary in its drift pass and calls [`Detector::update_moved`],
-    /// which saves the detector a pass over the particles.
-    fn reference(&self, n: usize) -> Option<(&[f64], &[f64])> {
-        let _ = n;
-        None
-    }
-    /// [`Detector::update`], given the squared displacements from
-    /// [`Detector::reference`] (computed at the current positions). Must decide
-    /// exactly as `update` would.
-    fn update_moved(&mut self, sys: &System, cand: &mut Candidates, moved: Moved) -> bool {
-        let _ = moved;
-        self.update(sys, cand)
-    }
+/// Which contact-detection backend runs the scene.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Backend {
+    /// rapier2d detects contacts; the paper's laws replace rapier's contacts.
+    #[default]
+    Rapier,
+    /// The native cell-list / Verlet-list backend (the reference).
+    Native,
 }
 
-/// The two largest squared displacements `dx^2 + dy^2` of the particles from the
-/// detector's [`Detector::reference`] (`m1 >= m2 >= 0`; NaN displacements are
-/// ignored, as by the detectors' own checks).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Moved {
-    /// Largest squared displacement.
-    pub m1: f64,
-    /// Second largest squared displacement.
-    pub m2: f64,
+/// How often the rapier backend re-runs its detection.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum DetectionMode {
+    /// Detect with a prediction distance (skin) and reuse candidates (default).
+    #[default]
+    Amortised,
+    /// Detect every step.
+    EveryStep,
 }
 
-impl Moved {
-    /// Account for one more squared displacement `d2` (NaN is ignored).
-    #[inline]
-    pub fn insert(&mut self, d2: f64) {
-        if d2 > self.m2 {
-            if d2 > self.m1 {
-                self.m2 = self.m1;
-                self.m1 = d2;
-            } else {
-                self.m2 = d2;
-            }
-        }
-    }
-
-    /// The summary of `x, y` against the reference `rx, ry`, by the detectors'
-    /// scalar arithmetic (the reference for the fused drift pass).
-    pub fn of(x: &[f64], y: &[f64], rx: &[f64], ry: &[f64]) -> Self {
-        let mut out = Self::default();
-        let n = x.len().min(y.len()).min(rx.len()).min(ry.len());
-        for i in 0..n {
-            let dx = x[i] - rx[i];
-            let dy = y[i] - ry[i];
-            out.insert(dx * dx + dy * dy);
-        }
-        out
-    }
+/// Contact-detection settings (the scenario's `[detection]` table).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct DetectionSpec {
+    /// Verlet skin / rapier prediction distance (length). Omitted: each backend's
+    /// tuned value (native 0.3, rapier 0.6, measured by `bench`); the skin never
+    /// changes a result, only the cost.
+    pub skin: Option<f64>,
+    /// Rapier only: amortised (default) or every step.
+    pub mode: DetectionMode,
 }
 
-/// Every pair, every wall, every particle against the cruiser: O(N^2), for tests.
-#[derive(Debug, Default)]
-pub struct BruteForce {
-    built_for: Option<usize>,
-    detections: u64,
-}
-
-impl Detector for BruteForce {
-    fn update(&mut self, sys: &System, cand: &mut Candidates) -> bool {
-        let n = sys.particles.len();
-        if self.built_for == Some(n) {
-            return false;
-        }
-        cand.clear();
-        for i in 0..n as u32 {
-            for j in i + 1..n as u32 {
-                cand.pairs.push([i, j]);
-            }
-            for w in Wall::ALL {
-                cand.walls.push((i, w));
-            }
-            if sys.cruiser.is_some() {
-                cand.cruiser.push(i);
-            }
-        }
-        self.built_for = Some(n);
-        self.detections += 1;
-        true
-    }
-    fn invalidate(&mut self) {
-        self.built_for = None;
-    }
-    fn name(&self) -> String {
-        "brute-force".into()
-    }
-    fn detections(&self) -> u64 {
-        self.detections
-    }
-}
-
-/// The detector a scenario asks for.
-pub fn for_scenario(
-    backend: crate::scenario::Backend,
-    spec: &crate::scenario::DetectionSpec,
+/// The detector a scene asks for.
+pub fn for_spec(
+    backend: Backend,
+    spec: &DetectionSpec,
     sys: &System,
 ) -> Result<Box<dyn Detector>, String> {
-    use crate::scenario::{Backend, DetectionMode};
     Ok(match backend {
         Backend::Native => Box::new(native::VerletList::new(
             spec.skin.unwrap_or(native::VerletList::DEFAULT_SKIN),

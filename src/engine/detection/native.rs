@@ -6,10 +6,10 @@
 //! contact is missed while `2 max|dx_i| <= skin`; for the cruiser, while
 //! `|dx_C| + max|dx_i| <= skin`.
 
-use super::{Detector, Moved};
-use crate::forces::Candidates;
-use crate::system::System;
-use crate::walls::Wall;
+use super::detector::{Detector, Moved};
+use crate::engine::candidates::Candidates;
+use crate::model::system::System;
+use crate::model::walls::Wall;
 
 /// Cell list + Verlet list detector (the native backend).
 #[derive(Debug)]

@@ -1,7 +1,7 @@
 //! Contact detection by the rapier engine (`rapier2d-f64` 0.36, `parry2d-f64` 0.31).
 //!
 //! Architecture rule: this backend only *detects*. The force laws, the integrator and
-//! the state stay ours ([`crate::forces`], [`crate::simulation`], [`System`]); rapier
+//! the state stay ours ([`crate::engine::forces`], [`crate::engine::simulation`], [`System`]); rapier
 //! never integrates anything and its impulse solver never acts.
 //!
 //! The rapier world mirrors the [`System`]:
@@ -10,7 +10,7 @@
 //! - the cruiser is ONE dynamic body (mass `m_C`, inertia `m_C R^2 / 2`, rotation
 //!   locked unless built with `cruiser_rotates`) with a compound collider: sub-shape 0
 //!   is the ball of radius `R`, sub-shapes 1, 2, 3 are the notch walls in the order of
-//!   [`crate::cruiser::Cruiser::notch_segments`] (bottom, side `+t`, side `-t`), in the body frame;
+//!   [`crate::model::cruiser::Cruiser::notch_segments`] (bottom, side `+t`, side `-t`), in the body frame;
 //! - the four box walls are fixed (parent-less) THICK cuboids, one box side `L` thick,
 //!   their inner faces exactly on `x, y = +-L/2`. (A half-space has an infinite AABB and
 //!   pairs with everything; a thin cuboid flips its normal once a centre passes its
@@ -84,12 +84,12 @@ use rapier2d_f64::pipeline::{
     ActiveHooks, CollisionPipeline, ContactModificationContext, PairFilterContext, PhysicsHooks,
 };
 
-use super::{Detector, Moved};
-use crate::contact_laws;
-use crate::cruiser::Notch;
-use crate::forces::Candidates;
-use crate::system::System;
-use crate::walls::Wall;
+use super::detector::{Detector, Moved};
+use crate::engine::candidates::Candidates;
+use crate::model::contact_laws;
+use crate::model::cruiser::Notch;
+use crate::model::system::System;
+use crate::model::walls::Wall;
 
 /// When the rapier detector runs a detection.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -119,7 +119,7 @@ impl Default for RapierMode {
 pub enum CruiserPart {
     /// Sub-shape 0: the ball of radius `R` (also covers the notch region).
     Body,
-    /// Sub-shape `k + 1`: notch wall `k` of [`crate::cruiser::Cruiser::notch_segments`]
+    /// Sub-shape `k + 1`: notch wall `k` of [`crate::model::cruiser::Cruiser::notch_segments`]
     /// (0 bottom, 1 side `+t`, 2 side `-t`).
     NotchWall(u8),
 }
@@ -298,7 +298,7 @@ impl VerifyStats {
 }
 
 /// Every contact that is actually active at the current positions of `sys` (by the
-/// same arithmetic as [`crate::forces::accumulate`]) but absent from `cand`, by brute
+/// same arithmetic as [`crate::engine::forces::accumulate`]) but absent from `cand`, by brute
 /// force, O(N^2). Descriptions such as `pair [3, 17] overlap 0.02`.
 pub fn missing_contacts(sys: &System, cand: &Candidates) -> Vec<String> {
     let p = &sys.particles;

@@ -32,7 +32,7 @@
 //!   rebuild as soon as any atom has moved half the skin: no contact is missed);
 //! - output: `dump custom ... id x y vx vy fx fy omegaz tqz`, `format float %.17g`,
 //!   `sort id`: positions read back bit for bit;
-//! - friction ([`crate::friction`], when some `mu > 0`): `tangential linear_history
+//! - friction ([`crate::engine::friction`], when some `mu > 0`): `tangential linear_history
 //!   k_t x_gammat mu` on every pair coefficient and box wall, `k_t = kt_ratio k_n`
 //!   (LAMMPS wants it absolute, per type pair; at a wall on LAMMPS's overlap scale,
 //!   `kt_ratio 2 eps_W / d_i^2`, so the tangential displacement is the same),
@@ -46,12 +46,12 @@
 //!   history into the tangent plane keeping its length and rescale it on sliding.
 //!   LAMMPS's lever arms and first (`setup`) evaluation are not ours: our law
 //!   adopts them with `convention = "lammps"`
-//!   ([`crate::friction::Convention::Lammps`]); in our default convention the
+//!   ([`crate::model::friction::Convention::Lammps`]); in our default convention the
 //!   trajectories differ beyond round-off ([`Export::convention_differs`]).
 //!
 //! Convention differences that remain (none acts in a well-posed scene):
 //! - a centre that crosses a box wall: LAMMPS's `wall/gran` takes `|h|` and pushes
-//!   it further out; ours keeps pushing it back in (see [`crate::walls::SimBox`]).
+//!   it further out; ours keeps pushing it back in (see [`crate::model::walls::SimBox`]).
 //!   The LAMMPS box is made one diameter larger than the walls so such an atom is
 //!   not lost at once, but the trajectories then differ;
 //! - LAMMPS computes no potential energy for `granular` or `wall/gran`; energies
@@ -66,14 +66,16 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use crate::cruiser::Cruiser;
-use crate::detection::native::VerletList;
-use crate::detection::{BruteForce, Detector};
-use crate::forces::{accumulate, Breakdown, Candidates, Energies, LawContext};
-use crate::friction::{ContactCounts, Convention};
-use crate::params::ModelParams;
-use crate::simulation::{BlowUp, Simulation};
-use crate::system::System;
+use crate::engine::candidates::Candidates;
+use crate::engine::detection::brute_force::BruteForce;
+use crate::engine::detection::detector::Detector;
+use crate::engine::detection::native::VerletList;
+use crate::engine::forces::{accumulate, Breakdown, Energies, LawContext};
+use crate::engine::simulation::{BlowUp, Simulation};
+use crate::model::cruiser::Cruiser;
+use crate::model::friction::{ContactCounts, Convention};
+use crate::model::params::ModelParams;
+use crate::model::system::System;
 
 /// Environment variable that overrides the `lmp` executable.
 pub const LMP_ENV: &str = "CRUISER_LMP";
@@ -209,7 +211,7 @@ pub fn export(
 }
 
 /// As [`export`], with the particles' initial angular velocities `omega` (by
-/// storage index, as [`crate::friction::FrictionState::omega`]).
+/// storage index, as [`crate::engine::friction::FrictionState::omega`]).
 pub fn export_state(
     sys: &System,
     omega: Option<&[f64]>,

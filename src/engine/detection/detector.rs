@@ -1,0 +1,74 @@
+//! The one thing a backend supplies: a [`Detector`] keeps a
+//! [`Candidates`] list that is a superset of every contact at the current
+//! positions; [`crate::engine::forces`] evaluates the laws on it.
+
+use crate::engine::candidates::Candidates;
+use crate::model::system::System;
+
+/// A contact-detection backend.
+pub trait Detector: Send {
+    /// Make `cand` cover every contact at the current positions of `sys`.
+    /// Returns true if the candidates were rebuilt.
+    fn update(&mut self, sys: &System, cand: &mut Candidates) -> bool;
+    /// Positions were changed by hand (or the particle set changed): the next
+    /// [`Detector::update`] must detect from scratch.
+    fn invalidate(&mut self);
+    /// Short name for reports (`native`, `rapier-amortised`, ...).
+    fn name(&self) -> String;
+    /// Number of full detections so far.
+    fn detections(&self) -> u64;
+    /// The reference positions `(x, y)` of the detector's displacement check, if
+    /// it has a valid one for `n` particles. The integrator then computes the
+    /// [`Moved`] summary in its drift pass and calls [`Detector::update_moved`],
+    /// which saves the detector a pass over the particles.
+    fn reference(&self, n: usize) -> Option<(&[f64], &[f64])> {
+        let _ = n;
+        None
+    }
+    /// [`Detector::update`], given the squared displacements from
+    /// [`Detector::reference`] (computed at the current positions). Must decide
+    /// exactly as `update` would.
+    fn update_moved(&mut self, sys: &System, cand: &mut Candidates, moved: Moved) -> bool {
+        let _ = moved;
+        self.update(sys, cand)
+    }
+}
+
+/// The two largest squared displacements `dx^2 + dy^2` of the particles from the
+/// detector's [`Detector::reference`] (`m1 >= m2 >= 0`; NaN displacements are
+/// ignored, as by the detectors' own checks).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Moved {
+    /// Largest squared displacement.
+    pub m1: f64,
+    /// Second largest squared displacement.
+    pub m2: f64,
+}
+
+impl Moved {
+    /// Account for one more squared displacement `d2` (NaN is ignored).
+    #[inline]
+    pub fn insert(&mut self, d2: f64) {
+        if d2 > self.m2 {
+            if d2 > self.m1 {
+                self.m2 = self.m1;
+                self.m1 = d2;
+            } else {
+                self.m2 = d2;
+            }
+        }
+    }
+
+    /// The summary of `x, y` against the reference `rx, ry`, by the detectors'
+    /// scalar arithmetic (the reference for the fused drift pass).
+    pub fn of(x: &[f64], y: &[f64], rx: &[f64], ry: &[f64]) -> Self {
+        let mut out = Self::default();
+        let n = x.len().min(y.len()).min(rx.len()).min(ry.len());
+        for i in 0..n {
+            let dx = x[i] - rx[i];
+            let dy = y[i] - ry[i];
+            out.insert(dx * dx + dy * dy);
+        }
+        out
+    }
+}

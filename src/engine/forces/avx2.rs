@@ -1,0 +1,439 @@
+//! The AVX2 pair kernel on particle rows: the same arithmetic as [`pair_force`]
+//! (IEEE lane-wise, no FMA), the same scatter order, so the same bits as the
+//! portable kernel and [`accumulate`]. Each pair reads two aligned 256-bit rows
+//! `[x, y, vx, vy]` (instead of eight scalar gathers) and adds to two 128-bit
+//! `[fx, fy]` accumulators (instead of four scalar read-modify-writes): a
+//! component sees exactly the operations of the scalar scatter, in order.
+
+use super::law_loop::LawContext;
+use super::pair_table::{pair_force, PairTable, Row, F2};
+use crate::engine::candidates::Candidates;
+use crate::engine::detection::detector::Moved;
+use crate::model::particles::Particles;
+use std::arch::x86_64::*;
+
+/// Inputs of [`kernel`] (a contiguous part of the candidate list).
+struct Kernel<'a> {
+    pairs: &'a [[u32; 2]],
+    dij: &'a [f64],
+    kij: &'a [f64],
+    rows: &'a [Row],
+    b: f64,
+}
+
+impl<'a> Kernel<'a> {
+    fn range(&self, a: usize, b: usize) -> Kernel<'a> {
+        Kernel {
+            pairs: &self.pairs[a..b],
+            dij: &self.dij[a..b],
+            kij: &self.kij[a..b],
+            ..*self
+        }
+    }
+}
+
+/// Gravity plus pair forces into the accumulators `t.acc` (overwritten). The
+/// caller checked AVX2 support, the table and the array lengths.
+pub(super) fn pair_forces(
+    cand: &Candidates,
+    t: &mut PairTable,
+    p: &Particles,
+    ctx: &LawContext,
+    rows_ready: bool,
+) {
+    let n = p.len();
+    if !(rows_ready && t.rows.len() == n && t.acc.len() == n) {
+        t.rows.resize(n, Row::default());
+        t.acc.resize(n, F2::default());
+        // SAFETY: the caller checked AVX2 support.
+        unsafe { load_rows(p, ctx.g, &mut t.rows, &mut t.acc) };
+    }
+    let pairs = &cand.pairs[..];
+    let k = Kernel {
+        pairs,
+        dij: &t.dij[..pairs.len()],
+        kij: &t.k[..pairs.len()],
+        rows: &t.rows,
+        b: ctx.b,
+    };
+    let acc = &mut t.acc[..];
+    if let Some(s) = t.split {
+        // Owner computes, as in `super::pair_forces`: bit-identical to one thread.
+        let (a0, a1) = acc.split_at_mut(s.split);
+        let (k0, k1) = (k.range(0, s.end0), k.range(s.start1, pairs.len()));
+        rayon::join(
+            // SAFETY: the caller checked AVX2 support.
+            || unsafe { kernel::<true>(&k0, 0, a0) },
+            || unsafe { kernel::<true>(&k1, s.split, a1) },
+        );
+    } else {
+        // SAFETY: the caller checked AVX2 support.
+        unsafe { kernel::<false>(&k, 0, acc) };
+    }
+}
+
+/// The accumulators back to the force arrays (two threads for large `n`).
+pub(super) fn unpack_all(acc: &[F2], fx: &mut [f64], fy: &mut [f64]) {
+    let n = acc.len();
+    let (fx, fy) = (&mut fx[..n], &mut fy[..n]);
+    if PairTable::parallel(n) {
+        let k = n / 2;
+        let (a0, a1) = acc.split_at(k);
+        let (fx0, fx1) = fx.split_at_mut(k);
+        let (fy0, fy1) = fy.split_at_mut(k);
+        rayon::join(
+            // SAFETY: the caller checked AVX2 support.
+            || unsafe { unpack(a0, fx0, fy0) },
+            || unsafe { unpack(a1, fx1, fy1) },
+        );
+    } else {
+        // SAFETY: the caller checked AVX2 support.
+        unsafe { unpack(acc, fx, fy) };
+    }
+}
+
+/// The particle arrays of [`kick_drift`] (one contiguous range of particles).
+pub(super) struct Drift<'a> {
+    pub x: &'a mut [f64],
+    pub y: &'a mut [f64],
+    pub vx: &'a mut [f64],
+    pub vy: &'a mut [f64],
+    pub fx: &'a [f64],
+    pub fy: &'a [f64],
+    pub inv_m: &'a [f64],
+    pub m: &'a [f64],
+    pub rows: &'a mut [Row],
+    pub acc: &'a mut [F2],
+    pub refs: Option<(&'a [f64], &'a [f64])>,
+}
+
+impl<'a> Drift<'a> {
+    /// Particles `..k` and `k..`.
+    pub fn split_at(self, k: usize) -> (Drift<'a>, Drift<'a>) {
+        let (x0, x1) = self.x.split_at_mut(k);
+        let (y0, y1) = self.y.split_at_mut(k);
+        let (vx0, vx1) = self.vx.split_at_mut(k);
+        let (vy0, vy1) = self.vy.split_at_mut(k);
+        let (fx0, fx1) = self.fx.split_at(k);
+        let (fy0, fy1) = self.fy.split_at(k);
+        let (im0, im1) = self.inv_m.split_at(k);
+        let (m0, m1) = self.m.split_at(k);
+        let (r0, r1) = self.rows.split_at_mut(k);
+        let (a0, a1) = self.acc.split_at_mut(k);
+        let (f0, f1) = match self.refs {
+            Some((rx, ry)) => {
+                let ((rx0, rx1), (ry0, ry1)) = (rx.split_at(k), ry.split_at(k));
+                (Some((rx0, ry0)), Some((rx1, ry1)))
+            }
+            None => (None, None),
+        };
+        (
+            Drift {
+                x: x0,
+                y: y0,
+                vx: vx0,
+                vy: vy0,
+                fx: fx0,
+                fy: fy0,
+                inv_m: im0,
+                m: m0,
+                rows: r0,
+                acc: a0,
+                refs: f0,
+            },
+            Drift {
+                x: x1,
+                y: y1,
+                vx: vx1,
+                vy: vy1,
+                fx: fx1,
+                fy: fy1,
+                inv_m: im1,
+                m: m1,
+                rows: r1,
+                acc: a1,
+                refs: f1,
+            },
+        )
+    }
+}
+
+/// [`super::kick_drift_pass`] on AVX2: four particles per iteration, the same
+/// IEEE operations lane by lane (no FMA), then the rows, the accumulators and
+/// the per-lane two largest squared displacements, merged at the end (the
+/// two largest of a set are among the two largest of each of its parts).
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+pub(super) fn kick_drift<const PENDING: bool, const FROM_ACC: bool>(
+    d: Drift,
+    h: f64,
+    dt: f64,
+    g: f64,
+) -> Option<Moved> {
+    let Drift {
+        x,
+        y,
+        vx,
+        vy,
+        fx,
+        fy,
+        inv_m,
+        m,
+        rows,
+        acc,
+        refs,
+    } = d;
+    let n = x.len();
+    assert!(rows.len() == n && acc.len() == n);
+    let (x, y, vx, vy) = (&mut x[..n], &mut y[..n], &mut vx[..n], &mut vy[..n]);
+    let (fx, fy, inv_m, m) = (&fx[..n], &fy[..n], &inv_m[..n], &m[..n]);
+    let (rx, ry) = match refs {
+        Some((rx, ry)) => (&rx[..n], &ry[..n]),
+        None => (&[][..], &[][..]),
+    };
+    let with_refs = refs.is_some();
+    let full = n / 4 * 4;
+    let (hv, dtv, gv) = (_mm256_set1_pd(h), _mm256_set1_pd(dt), _mm256_set1_pd(g));
+    let zero = _mm256_setzero_pd();
+    let sign = _mm256_set1_pd(-0.0);
+    let (mut m1, mut m2) = (zero, zero);
+    let rp = rows.as_mut_ptr() as *mut f64;
+    let ap = acc.as_mut_ptr() as *mut f64;
+    let mut i = 0;
+    while i < full {
+        // SAFETY: i + 4 <= n = the length of every array (checked above);
+        // rows are 32-byte aligned (the accumulators only 16: unaligned stores).
+        unsafe {
+            let s = _mm256_mul_pd(hv, _mm256_loadu_pd(inv_m.as_ptr().add(i)));
+            let (fxv, fyv) = if FROM_ACC {
+                // [fx0, fy0, fx1, fy1], [fx2, fy2, fx3, fy3] -> [fx0..fx3], [fy0..fy3]
+                let a01 = _mm256_loadu_pd(ap.add(2 * i));
+                let a23 = _mm256_loadu_pd(ap.add(2 * i + 4));
+                (
+                    _mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_unpacklo_pd(a01, a23)),
+                    _mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_unpackhi_pd(a01, a23)),
+                )
+            } else {
+                (
+                    _mm256_loadu_pd(fx.as_ptr().add(i)),
+                    _mm256_loadu_pd(fy.as_ptr().add(i)),
+                )
+            };
+            let sfx = _mm256_mul_pd(s, fxv);
+            let sfy = _mm256_mul_pd(s, fyv);
+            let mut u = _mm256_loadu_pd(vx.as_ptr().add(i));
+            let mut w = _mm256_loadu_pd(vy.as_ptr().add(i));
+            if PENDING {
+                u = _mm256_add_pd(u, sfx);
+                w = _mm256_add_pd(w, sfy);
+            }
+            let u = _mm256_add_pd(u, sfx);
+            let w = _mm256_add_pd(w, sfy);
+            _mm256_storeu_pd(vx.as_mut_ptr().add(i), u);
+            _mm256_storeu_pd(vy.as_mut_ptr().add(i), w);
+            let xn = _mm256_add_pd(_mm256_loadu_pd(x.as_ptr().add(i)), _mm256_mul_pd(dtv, u));
+            let yn = _mm256_add_pd(_mm256_loadu_pd(y.as_ptr().add(i)), _mm256_mul_pd(dtv, w));
+            _mm256_storeu_pd(x.as_mut_ptr().add(i), xn);
+            _mm256_storeu_pd(y.as_mut_ptr().add(i), yn);
+            if with_refs {
+                let dx = _mm256_sub_pd(xn, _mm256_loadu_pd(rx.as_ptr().add(i)));
+                let dy = _mm256_sub_pd(yn, _mm256_loadu_pd(ry.as_ptr().add(i)));
+                let d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+                // maxpd returns its second operand for NaN: NaN -> 0, ignored.
+                let d2 = _mm256_max_pd(d2, zero);
+                m2 = _mm256_max_pd(m2, _mm256_min_pd(m1, d2));
+                m1 = _mm256_max_pd(m1, d2);
+            }
+            let t0 = _mm256_unpacklo_pd(xn, yn);
+            let t1 = _mm256_unpackhi_pd(xn, yn);
+            let t2 = _mm256_unpacklo_pd(u, w);
+            let t3 = _mm256_unpackhi_pd(u, w);
+            let r = rp.add(4 * i);
+            _mm256_store_pd(r, _mm256_permute2f128_pd::<0x20>(t0, t2));
+            _mm256_store_pd(r.add(4), _mm256_permute2f128_pd::<0x20>(t1, t3));
+            _mm256_store_pd(r.add(8), _mm256_permute2f128_pd::<0x31>(t0, t2));
+            _mm256_store_pd(r.add(12), _mm256_permute2f128_pd::<0x31>(t1, t3));
+            let a = ap.add(2 * i);
+            if g != 0.0 {
+                // `0.0 + (-m g)`, as `load_rows`.
+                let mv = _mm256_loadu_pd(m.as_ptr().add(i));
+                let gm = _mm256_add_pd(zero, _mm256_mul_pd(_mm256_xor_pd(mv, sign), gv));
+                let lo = _mm256_unpacklo_pd(zero, gm);
+                let hi = _mm256_unpackhi_pd(zero, gm);
+                _mm256_storeu_pd(a, _mm256_permute2f128_pd::<0x20>(lo, hi));
+                _mm256_storeu_pd(a.add(4), _mm256_permute2f128_pd::<0x31>(lo, hi));
+            } else {
+                _mm256_storeu_pd(a, zero);
+                _mm256_storeu_pd(a.add(4), zero);
+            }
+        }
+        i += 4;
+    }
+    for i in full..n {
+        let s = h * inv_m[i];
+        let [fxi, fyi] = if FROM_ACC { acc[i].0 } else { [fx[i], fy[i]] };
+        let (mut u, mut w) = (vx[i], vy[i]);
+        if PENDING {
+            (u, w) = (u + s * fxi, w + s * fyi);
+        }
+        let (u, w) = (u + s * fxi, w + s * fyi);
+        vx[i] = u;
+        vy[i] = w;
+        x[i] += dt * u;
+        y[i] += dt * w;
+        rows[i] = Row([x[i], y[i], u, w]);
+        acc[i] = if g != 0.0 {
+            F2([0.0, 0.0 + -m[i] * g])
+        } else {
+            F2::default()
+        };
+    }
+    if !with_refs {
+        return None;
+    }
+    let (mut l1, mut l2) = ([0.0; 4], [0.0; 4]);
+    // SAFETY: stores into local arrays of four f64.
+    unsafe {
+        _mm256_storeu_pd(l1.as_mut_ptr(), m1);
+        _mm256_storeu_pd(l2.as_mut_ptr(), m2);
+    }
+    let mut out = Moved::of(&x[full..], &y[full..], &rx[full..], &ry[full..]);
+    for d2 in l1.into_iter().chain(l2) {
+        out.insert(d2);
+    }
+    Some(out)
+}
+
+/// Rows `[x, y, vx, vy]` of `p`, and the accumulators set to gravity,
+/// `[0.0, 0.0 + (-m g)]` (exactly the zeroed arrays plus the gravity term), or
+/// zero when `g = 0`.
+#[target_feature(enable = "avx2")]
+fn load_rows(p: &Particles, g: f64, rows: &mut [Row], acc: &mut [F2]) {
+    let n = rows.len();
+    assert!(acc.len() == n && p.len() == n);
+    let (x, y, vx, vy, m) = (&p.x[..n], &p.y[..n], &p.vx[..n], &p.vy[..n], &p.m[..n]);
+    for i in 0..n {
+        rows[i] = Row([x[i], y[i], vx[i], vy[i]]);
+    }
+    if g != 0.0 {
+        for i in 0..n {
+            acc[i] = F2([0.0, 0.0 + -m[i] * g]);
+        }
+    } else {
+        acc.fill(F2::default());
+    }
+}
+
+/// Accumulators back to the force arrays.
+#[target_feature(enable = "avx2")]
+fn unpack(acc: &[F2], fx: &mut [f64], fy: &mut [f64]) {
+    let n = acc.len();
+    let (fx, fy) = (&mut fx[..n], &mut fy[..n]);
+    for i in 0..n {
+        fx[i] = acc[i].0[0];
+        fy[i] = acc[i].0[1];
+    }
+}
+
+/// `acc` holds particles `lo..lo + acc.len()`; with `OWNED` contributions to
+/// other particles are skipped, without it `lo = 0` and `acc` holds them all.
+#[target_feature(enable = "avx2")]
+unsafe fn kernel<const OWNED: bool>(k: &Kernel, lo: usize, acc: &mut [F2]) {
+    let n = k.rows.len();
+    let nf = acc.len();
+    // Every index was checked against the particle count when the table was
+    // built, and the rows were sized to it.
+    assert!(OWNED || (lo == 0 && nf == n));
+    let (pairs, dij, kij) = (k.pairs, k.dij, k.kij);
+    assert!(dij.len() == pairs.len() && kij.len() == pairs.len());
+    let sp = k.rows.as_ptr() as *const f64;
+    let ap = acc.as_mut_ptr() as *mut f64;
+    let bv = _mm256_set1_pd(k.b);
+    let zero = _mm256_setzero_pd();
+    let one = _mm256_set1_pd(1.0);
+    // SAFETY (both macros): indices < n = rows.len() (checked at table build);
+    // rows are 32-byte and accumulators 16-byte aligned; an accumulator index
+    // is < nf (OWNED: checked; else nf = n).
+    macro_rules! row {
+        ($q:expr) => {
+            _mm256_load_pd(sp.add($q as usize * 4))
+        };
+    }
+    macro_rules! add_to {
+        ($q:expr, $f:expr, $op:ident) => {{
+            let q = ($q as usize).wrapping_sub(lo);
+            if !OWNED || q < nf {
+                let a = ap.add(2 * q);
+                _mm_store_pd(a, $op(_mm_load_pd(a), $f));
+            }
+        }};
+    }
+    let full = pairs.len() / 4 * 4;
+    let mut c = 0;
+    while c < full {
+        let pc = pairs.as_ptr().add(c);
+        let ([i0, j0], [i1, j1], [i2, j2], [i3, j3]) = (*pc, *pc.add(1), *pc.add(2), *pc.add(3));
+        // Rows of differences [dx, dy, dvx, dvy] per pair, then transposed.
+        let d0 = _mm256_sub_pd(row!(i0), row!(j0));
+        let d1 = _mm256_sub_pd(row!(i1), row!(j1));
+        let d2 = _mm256_sub_pd(row!(i2), row!(j2));
+        let d3 = _mm256_sub_pd(row!(i3), row!(j3));
+        let t0 = _mm256_unpacklo_pd(d0, d1);
+        let t1 = _mm256_unpackhi_pd(d0, d1);
+        let t2 = _mm256_unpacklo_pd(d2, d3);
+        let t3 = _mm256_unpackhi_pd(d2, d3);
+        let dx = _mm256_permute2f128_pd::<0x20>(t0, t2);
+        let dvx = _mm256_permute2f128_pd::<0x31>(t0, t2);
+        let dy = _mm256_permute2f128_pd::<0x20>(t1, t3);
+        let dvy = _mm256_permute2f128_pd::<0x31>(t1, t3);
+        let d = _mm256_loadu_pd(dij.as_ptr().add(c));
+        let kk = _mm256_loadu_pd(kij.as_ptr().add(c));
+        // The arithmetic of `pair_force`, operation for operation.
+        let r2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+        let r = _mm256_sqrt_pd(r2);
+        let pos = _mm256_cmp_pd::<_CMP_GT_OQ>(r, zero);
+        let n0 = _mm256_blendv_pd(one, _mm256_div_pd(dx, r), pos);
+        let n1 = _mm256_blendv_pd(zero, _mm256_div_pd(dy, r), pos);
+        let delta = _mm256_sub_pd(d, r);
+        let vn = _mm256_add_pd(_mm256_mul_pd(dvx, n0), _mm256_mul_pd(dvy, n1));
+        let fmag = _mm256_sub_pd(_mm256_mul_pd(kk, delta), _mm256_mul_pd(bv, vn));
+        let touch = _mm256_and_pd(
+            _mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(d, d)),
+            _mm256_cmp_pd::<_CMP_GT_OQ>(delta, zero),
+        );
+        let f0 = _mm256_and_pd(_mm256_mul_pd(fmag, n0), touch);
+        let f1 = _mm256_and_pd(_mm256_mul_pd(fmag, n1), touch);
+        // [f0, f1] per lane, then the scatter in pair order.
+        let u0 = _mm256_unpacklo_pd(f0, f1);
+        let u1 = _mm256_unpackhi_pd(f0, f1);
+        let l0 = _mm256_castpd256_pd128(u0);
+        let l1 = _mm256_castpd256_pd128(u1);
+        let l2 = _mm256_extractf128_pd::<1>(u0);
+        let l3 = _mm256_extractf128_pd::<1>(u1);
+        add_to!(i0, l0, _mm_add_pd);
+        add_to!(j0, l0, _mm_sub_pd);
+        add_to!(i1, l1, _mm_add_pd);
+        add_to!(j1, l1, _mm_sub_pd);
+        add_to!(i2, l2, _mm_add_pd);
+        add_to!(j2, l2, _mm_sub_pd);
+        add_to!(i3, l3, _mm_add_pd);
+        add_to!(j3, l3, _mm_sub_pd);
+        c += 4;
+    }
+    for c in full..pairs.len() {
+        let [i, j] = pairs[c];
+        let (a, b) = (k.rows[i as usize].0, k.rows[j as usize].0);
+        let (f0, f1) = pair_force(
+            a[0] - b[0],
+            a[1] - b[1],
+            a[2] - b[2],
+            a[3] - b[3],
+            dij[c],
+            kij[c],
+            k.b,
+        );
+        let l = _mm_set_pd(f1, f0);
+        add_to!(i, l, _mm_add_pd);
+        add_to!(j, l, _mm_sub_pd);
+    }
+}

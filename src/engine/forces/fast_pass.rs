@@ -1,0 +1,152 @@
+//! The integrator's force pass without energies: gravity, the pair kernel (AVX2
+//! where the CPU has it, else portable), then walls and cruiser through the law
+//! loop's own code, bit-identical to [`accumulate`] with a `SumSink<false>`.
+
+#[cfg(target_arch = "x86_64")]
+use super::avx2;
+#[cfg(doc)]
+use super::law_loop::accumulate;
+use super::law_loop::{walls_and_cruiser, ForceSink, LawContext};
+use super::pair_table::{pair_forces, PairTable, F2};
+use super::sinks::SumSink;
+use crate::engine::candidates::Candidates;
+use crate::model::contact_laws::LawOut;
+use crate::model::system::System;
+
+/// The integrator's force pass without energies: the same terms, the same order and
+/// bit-identical sums as [`accumulate`] with a `SumSink<false>`, written for speed
+/// (gravity fused with the zeroing, a branch-free, chunked pair kernel on the
+/// precomputed [`PairTable`], compiled for AVX2 when the CPU has it). Overwrites
+/// `fx`, `fy` and returns the force on the cruiser.
+///
+/// Bit-identity: a pair that does not touch adds `+0.0`, which leaves every sum
+/// unchanged (a force sum starting from `+0.0` is never `-0.0` in round-to-nearest).
+pub fn forces_only(
+    sys: &System,
+    cand: &Candidates,
+    table: &mut PairTable,
+    ctx: &LawContext,
+    fx: &mut [f64],
+    fy: &mut [f64],
+) -> [f64; 2] {
+    forces_only_prepared(sys, cand, table, ctx, fx, fy, false, false).0
+}
+
+/// [`forces_only`]; `rows_ready`: the kernel's rows and accumulators were filled
+/// from the current state by [`kick_drift_pass`] (which said so). `keep_in_acc`:
+/// leave the particle forces in the kernel's accumulators (`fx`, `fy` untouched),
+/// for the next [`kick_drift_pass`] to read; the second value returned says whether
+/// that happened (only on the AVX2 path).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn forces_only_prepared(
+    sys: &System,
+    cand: &Candidates,
+    table: &mut PairTable,
+    ctx: &LawContext,
+    fx: &mut [f64],
+    fy: &mut [f64],
+    rows_ready: bool,
+    keep_in_acc: bool,
+) -> ([f64; 2], bool) {
+    let p = &sys.particles;
+    let n = p.len();
+    assert!(table.fits(cand, n, ctx.eps), "pair table out of date");
+    assert!(fx.len() == n && fy.len() == n);
+    assert!(p.vx.len() == n && p.vy.len() == n && p.y.len() == n && p.m.len() == n);
+    let g = ctx.g;
+    let mut fc = [0.0; 2];
+    if g != 0.0 {
+        if let Some(c) = &sys.cruiser {
+            match ctx.tilt {
+                None => fc[1] += -c.mass * g,
+                Some([sn, cs]) => {
+                    let mg = c.mass * g;
+                    fc[0] += mg * sn;
+                    fc[1] += -(mg * cs);
+                }
+            }
+        }
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        // The AVX2 kernel knows gravity along -y only; a tilted gravity (an
+        // option for tests and inclines) takes the portable path.
+        if ctx.tilt.is_none() && std::arch::is_x86_feature_detected!("avx2") {
+            avx2::pair_forces(cand, table, p, ctx, rows_ready);
+            // The walls and the cruiser into the accumulators: each component sees
+            // the operations of `SumSink`, in the same order.
+            let mut sink = AccSink {
+                acc: &mut table.acc[..n],
+                fc,
+            };
+            walls_and_cruiser(sys, cand, ctx, &mut sink);
+            let fc = sink.fc;
+            if !keep_in_acc {
+                avx2::unpack_all(&table.acc, fx, fy);
+            }
+            return (fc, keep_in_acc);
+        }
+    }
+    fx.fill(0.0);
+    if let (true, Some([s, c])) = (g != 0.0, ctx.tilt) {
+        // Tilted gravity: the terms of `contact_laws::gravity_tilted`.
+        for i in 0..n {
+            let mg = p.m[i] * g;
+            fx[i] = 0.0 + mg * s;
+            fy[i] = 0.0 + -(mg * c);
+        }
+    } else if g != 0.0 {
+        // `0.0 + (-m g)`: exactly the zeroed array plus the gravity term.
+        for (f, &m) in fy.iter_mut().zip(&p.m) {
+            *f = 0.0 + -m * g;
+        }
+    } else {
+        fy.fill(0.0);
+    }
+    pair_forces(cand, table, p, ctx.b, fx, fy);
+    let mut sink = SumSink::<false>::new(fx, fy);
+    sink.fc = fc;
+    walls_and_cruiser(sys, cand, ctx, &mut sink);
+    (sink.fc, false)
+}
+
+/// [`SumSink<false>`] on the AVX2 kernel's `[fx, fy]` accumulators.
+struct AccSink<'a> {
+    acc: &'a mut [F2],
+    fc: [f64; 2],
+}
+
+impl ForceSink for AccSink<'_> {
+    const ENERGY: bool = false;
+    #[inline(always)]
+    fn pair(&mut self, i: usize, j: usize, o: &LawOut) {
+        self.acc[i].0[0] += o.f[0];
+        self.acc[i].0[1] += o.f[1];
+        self.acc[j].0[0] -= o.f[0];
+        self.acc[j].0[1] -= o.f[1];
+    }
+    #[inline(always)]
+    fn wall(&mut self, i: usize, o: &LawOut) {
+        self.acc[i].0[0] += o.f[0];
+        self.acc[i].0[1] += o.f[1];
+    }
+    #[inline(always)]
+    fn body(&mut self, i: usize, o: &LawOut) {
+        self.acc[i].0[0] += o.f[0];
+        self.acc[i].0[1] += o.f[1];
+        self.fc[0] -= o.f[0];
+        self.fc[1] -= o.f[1];
+    }
+    #[inline(always)]
+    fn notch(&mut self, i: usize, o: &LawOut) {
+        self.body(i, o);
+    }
+    #[inline(always)]
+    fn gravity(&mut self, i: usize, o: &LawOut) {
+        self.acc[i].0[1] += o.f[1];
+    }
+    #[inline(always)]
+    fn cruiser_gravity(&mut self, o: &LawOut) {
+        self.fc[1] += o.f[1];
+    }
+}

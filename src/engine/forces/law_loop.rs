@@ -1,0 +1,219 @@
+//! The law loop: every contact candidate evaluated with the laws of
+//! [`crate::model::contact_laws`] from the exact current geometry, fed to a
+//! [`ForceSink`]. This is the reference every faster path is tested against.
+
+use crate::engine::candidates::Candidates;
+use crate::model::contact_laws::{self, LawOut};
+use crate::model::cruiser::Cruiser;
+use crate::model::params::ModelParams;
+use crate::model::system::System;
+
+/// Potential-energy terms of MODEL.md plus kinetic energy.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Energies {
+    /// Kinetic energy of particles and cruiser.
+    pub kinetic: f64,
+    /// `V_pair`: particle-particle springs.
+    pub pair: f64,
+    /// `V_wall`: particle-box wall springs.
+    pub wall: f64,
+    /// `V_cruiser`: particle-cruiser body springs.
+    pub cruiser: f64,
+    /// `V_notch`: particle-notch wall springs.
+    pub notch: f64,
+    /// `V_G`: gravity, measured from the floor.
+    pub gravity: f64,
+    /// Tangential (friction) springs; 0 in frictionless scenes.
+    pub tangential: f64,
+}
+
+impl Energies {
+    /// All springs: `V_pair + V_wall + V_cruiser + V_notch` (+ tangential springs).
+    pub fn elastic(&self) -> f64 {
+        self.pair + self.wall + self.cruiser + self.notch + self.tangential
+    }
+    /// `V_tot = V_elastic + V_G`, the relaxation criterion's energy.
+    pub fn potential(&self) -> f64 {
+        self.elastic() + self.gravity
+    }
+    /// Kinetic plus potential.
+    pub fn total(&self) -> f64 {
+        self.kinetic + self.potential()
+    }
+}
+
+/// Per-step constants, computed once from the model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LawContext {
+    /// `eps`.
+    pub eps: f64,
+    /// `eps_W`.
+    pub eps_wall: f64,
+    /// `b`.
+    pub b: f64,
+    /// `b_C`.
+    pub b_notch: f64,
+    /// `g` (0 means no gravity term at all).
+    pub g: f64,
+    /// `(sin, cos)` of a tilted gravity (`None`: along `-y`).
+    pub tilt: Option<[f64; 2]>,
+    /// Wall potential factor (1/4 or 1/2).
+    pub wall_energy_factor: f64,
+}
+
+impl LawContext {
+    /// Constants of `model`.
+    pub fn new(model: &ModelParams) -> Self {
+        Self {
+            eps: model.eps,
+            eps_wall: model.eps_wall(),
+            b: model.damping,
+            b_notch: model.notch_damping(),
+            g: model.gravity,
+            tilt: model.gravity_tilt_sin_cos(),
+            wall_energy_factor: model.wall_energy_factor(),
+        }
+    }
+}
+
+/// Receives every evaluated term. `ENERGY = false` lets the compiler drop the
+/// energy bookkeeping from the integrator's loop.
+pub trait ForceSink {
+    /// Whether energies are wanted.
+    const ENERGY: bool;
+    /// A particle pair: `o.f` acts on `i`, `-o.f` on `j`.
+    fn pair(&mut self, i: usize, j: usize, o: &LawOut);
+    /// A box wall on `i`.
+    fn wall(&mut self, i: usize, o: &LawOut);
+    /// The cruiser body on `i` (`-o.f` on the cruiser).
+    fn body(&mut self, i: usize, o: &LawOut);
+    /// A notch wall on `i` (`-o.f` on the cruiser).
+    fn notch(&mut self, i: usize, o: &LawOut);
+    /// Gravity on particle `i`.
+    fn gravity(&mut self, i: usize, o: &LawOut);
+    /// Gravity on the cruiser.
+    fn cruiser_gravity(&mut self, o: &LawOut);
+}
+
+/// Evaluate every law on the candidates, feeding `sink`. Order: gravity, pairs,
+/// walls, cruiser (a fixed order, so a run is bit-reproducible).
+pub fn accumulate<S: ForceSink>(sys: &System, cand: &Candidates, ctx: &LawContext, sink: &mut S) {
+    let p = &sys.particles;
+    let (x, y, vx, vy, d) = (&p.x[..], &p.y[..], &p.vx[..], &p.vy[..], &p.d[..]);
+    let half = sys.sim_box.half();
+
+    if ctx.g != 0.0 {
+        match ctx.tilt {
+            None => {
+                for (i, (&m, &yi)) in p.m.iter().zip(y).enumerate() {
+                    sink.gravity(i, &contact_laws::gravity(m, yi, ctx.g, half));
+                }
+                if let Some(c) = &sys.cruiser {
+                    sink.cruiser_gravity(&contact_laws::gravity(c.mass, c.pos[1], ctx.g, half));
+                }
+            }
+            Some(sc) => {
+                for i in 0..p.len() {
+                    let o = contact_laws::gravity_tilted(p.m[i], x[i], y[i], ctx.g, sc, half);
+                    sink.gravity(i, &o);
+                }
+                if let Some(c) = &sys.cruiser {
+                    let o =
+                        contact_laws::gravity_tilted(c.mass, c.pos[0], c.pos[1], ctx.g, sc, half);
+                    sink.cruiser_gravity(&o);
+                }
+            }
+        }
+    }
+
+    for &[i, j] in &cand.pairs {
+        let (i, j) = (i as usize, j as usize);
+        let dij = 0.5 * (d[i] + d[j]);
+        let o = contact_laws::pair(
+            [x[i] - x[j], y[i] - y[j]],
+            [vx[i] - vx[j], vy[i] - vy[j]],
+            dij,
+            ctx.eps,
+            ctx.b,
+        );
+        if o.overlap > 0.0 {
+            sink.pair(i, j, &o);
+        }
+    }
+
+    walls_and_cruiser(sys, cand, ctx, sink);
+}
+
+/// The wall and cruiser terms of [`accumulate`] (the last two of its four stages).
+pub(super) fn walls_and_cruiser<S: ForceSink>(
+    sys: &System,
+    cand: &Candidates,
+    ctx: &LawContext,
+    sink: &mut S,
+) {
+    let p = &sys.particles;
+    let (x, y, d) = (&p.x[..], &p.y[..], &p.d[..]);
+    for &(i, w) in &cand.walls {
+        let i = i as usize;
+        let h = sys.sim_box.distance(w, x[i], y[i]);
+        let o = contact_laws::wall(
+            h,
+            w.inward_normal(),
+            d[i],
+            ctx.eps_wall,
+            ctx.wall_energy_factor,
+        );
+        if o.overlap > 0.0 {
+            sink.wall(i, &o);
+        }
+    }
+
+    if let Some(c) = &sys.cruiser {
+        cruiser_contacts(c, sys, cand, ctx, sink);
+    }
+}
+
+/// Particle-cruiser contacts with MODEL.md's channel rule: a centre in the notch
+/// channel feels the three notch walls, any other centre the circular body.
+fn cruiser_contacts<S: ForceSink>(
+    c: &Cruiser,
+    sys: &System,
+    cand: &Candidates,
+    ctx: &LawContext,
+    sink: &mut S,
+) {
+    let p = &sys.particles;
+    let segs = c.notch_segments();
+    for &i in &cand.cruiser {
+        let i = i as usize;
+        let pos = [p.x[i], p.y[i]];
+        if c.in_channel(pos) {
+            let v_ic = [p.vx[i] - c.vel[0], p.vy[i] - c.vel[1]];
+            for s in &segs {
+                let o = contact_laws::notch_wall(
+                    s.offset_to(pos),
+                    s.normal,
+                    v_ic,
+                    p.d[i],
+                    ctx.eps_wall,
+                    ctx.b_notch,
+                    ctx.wall_energy_factor,
+                );
+                if o.overlap > 0.0 {
+                    sink.notch(i, &o);
+                }
+            }
+        } else {
+            let o = contact_laws::cruiser_body(
+                [pos[0] - c.pos[0], pos[1] - c.pos[1]],
+                p.d[i],
+                c.radius,
+                c.heading,
+                ctx.eps,
+            );
+            if o.overlap > 0.0 {
+                sink.body(i, &o);
+            }
+        }
+    }
+}

@@ -1,0 +1,255 @@
+//! The fast path against the law loop, bit for bit: the fused pass and kernels,
+//! portable and AVX2, one thread and two.
+
+use super::fast_pass::forces_only;
+use super::kick_drift::{kick_drift_pass, kick_drift_scalar};
+use super::law_loop::{accumulate, LawContext};
+use super::pair_table::{pair_kernel, Kernel, PairTable, Portable, F2};
+use super::sinks::SumSink;
+use crate::engine::candidates::Candidates;
+use crate::engine::detection::detector::Detector;
+use crate::engine::detection::native::VerletList;
+use crate::model::cruiser::{Cruiser, Notch};
+use crate::model::params::ModelParams;
+use crate::model::particles::Particles;
+use crate::model::system::System;
+use crate::model::walls::SimBox;
+use rand::{Rng, SeedableRng};
+
+/// Dense random discs (deep overlaps, some coincident centres) around a cruiser.
+fn random_system(seed: u64) -> System {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut p = Particles::default();
+    for k in 0..1500u64 {
+        let d = if k % 2 == 0 { 1.0 } else { 1.4 };
+        let pos = [rng.random_range(-19.9..19.9), rng.random_range(-19.9..19.9)];
+        let vel = [rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1)];
+        p.push(k, d, d * d, pos, vel);
+    }
+    // Coincident centres exercise the r = 0 choice.
+    p.x[1] = p.x[0];
+    p.y[1] = p.y[0];
+    let c = Cruiser::new([0.0, -5.0], 7.56, [0.0, 1.0], Notch::default());
+    System {
+        sim_box: SimBox::new(40.0),
+        particles: p,
+        cruiser: Some(c),
+        time: 0.0,
+    }
+}
+
+#[test]
+fn fast_kernel_is_bit_identical_to_accumulate() {
+    for seed in 0..4 {
+        let sys = random_system(seed);
+        let n = sys.particles.len();
+        let mut cand = Candidates::default();
+        VerletList::new(0.3).update(&sys, &mut cand);
+        // Tilted gravity (an option) takes the portable path.
+        for (g, tilt) in [(1e-3, 0.0), (0.0, 0.0), (1e-3, 20.0)] {
+            let model = ModelParams {
+                gravity: g,
+                gravity_tilt: tilt,
+                ..ModelParams::default()
+            };
+            let ctx = LawContext::new(&model);
+            let (mut ax, mut ay) = (vec![0.0; n], vec![0.0; n]);
+            let mut sink = SumSink::<false>::new(&mut ax, &mut ay);
+            accumulate(&sys, &cand, &ctx, &mut sink);
+            let fc = sink.fc;
+            let mut t = PairTable::default();
+            t.build(&cand, &sys.particles.d, ctx.eps);
+            // Garbage in the output arrays must not matter.
+            let (mut bx, mut by) = (vec![7.0; n], vec![-3.0; n]);
+            let fc2 = forces_only(&sys, &cand, &mut t, &ctx, &mut bx, &mut by);
+            for i in 0..n {
+                assert_eq!(ax[i].to_bits(), bx[i].to_bits(), "fx {i} seed {seed}");
+                assert_eq!(ay[i].to_bits(), by[i].to_bits(), "fy {i} seed {seed}");
+            }
+            assert_eq!(fc[0].to_bits(), fc2[0].to_bits());
+            assert_eq!(fc[1].to_bits(), fc2[1].to_bits());
+        }
+    }
+}
+
+fn avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+#[test]
+fn fused_drift_pass_is_bit_identical_to_the_scalar_one() {
+    for pending in [false, true] {
+        for n in [1499, 1500] {
+            let full = random_system(3).particles;
+            let mut p = Particles::default();
+            for i in 0..n {
+                let (pos, vel) = ([full.x[i], full.y[i]], [full.vx[i], full.vy[i]]);
+                p.push(full.id[i], full.d[i], full.m[i], pos, vel);
+            }
+            let p0 = {
+                let p = &mut p;
+                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+                for i in 0..n {
+                    p.fx[i] = rng.random_range(-1.0..1.0);
+                    p.fy[i] = rng.random_range(-1.0..1.0);
+                }
+                p.clone()
+            };
+            // References with a NaN, a tie for the largest, and an exact zero.
+            let mut rx: Vec<f64> = p0.x.iter().map(|v| v - 0.01).collect();
+            let mut ry = p0.y.clone();
+            rx[7] = f64::NAN;
+            rx[9] = p0.x[9] - 0.5;
+            rx[11] = p0.x[11] - 0.5;
+            ry[11] = p0.y[11];
+            let (mut a, mut b) = (p0.clone(), p0.clone());
+            let mut t = PairTable::default();
+            // Forces read from the accumulators (garbage in `a.fx`) when on AVX2.
+            let in_acc = pending && cfg!(target_arch = "x86_64") && avx2();
+            if in_acc {
+                t.acc = (0..n).map(|i| F2([p0.fx[i], p0.fy[i]])).collect();
+                a.fx.fill(f64::NAN);
+                a.fy.fill(f64::NAN);
+            }
+            let (ready, ma) = kick_drift_pass(
+                &mut a,
+                0.05,
+                0.1,
+                1e-3,
+                pending,
+                in_acc,
+                &mut t,
+                Some((&rx, &ry)),
+            );
+            if in_acc {
+                (a.fx, a.fy) = (p0.fx.clone(), p0.fy.clone());
+            }
+            let mb = kick_drift_scalar(&mut b, 0.05, 0.1, pending, Some((&rx, &ry)));
+            assert_eq!(
+                ma.map(|m| (m.m1.to_bits(), m.m2.to_bits())),
+                mb.map(|m| (m.m1.to_bits(), m.m2.to_bits()))
+            );
+            for (u, v) in [(&a.x, &b.x), (&a.y, &b.y), (&a.vx, &b.vx), (&a.vy, &b.vy)] {
+                assert!(u.iter().zip(v).all(|(u, v)| u.to_bits() == v.to_bits()));
+            }
+            if ready {
+                // The rows and accumulators are those `load_rows` makes.
+                let (rows, acc) = (t.rows.clone(), t.acc.clone());
+                let mut u = PairTable::default();
+                let ctx = LawContext::new(&ModelParams {
+                    gravity: 1e-3,
+                    ..ModelParams::default()
+                });
+                let sys2 = System {
+                    particles: a.clone(),
+                    ..random_system(3)
+                };
+                let cand = Candidates::default();
+                u.build(&cand, &sys2.particles.d, ctx.eps);
+                let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
+                forces_only(&sys2, &cand, &mut u, &ctx, &mut fx, &mut fy);
+                assert_eq!(rows, u.rows);
+                assert_eq!(
+                    acc.iter()
+                        .map(|f| f.0.map(f64::to_bits))
+                        .collect::<Vec<_>>(),
+                    u.acc
+                        .iter()
+                        .map(|f| f.0.map(f64::to_bits))
+                        .collect::<Vec<_>>()
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn portable_and_avx2_kernels_agree_bit_for_bit() {
+    // Pairs only (no gravity, walls or cruiser): the portable kernel against
+    // `forces_only`, which takes the AVX2 row kernel where available.
+    let mut sys = random_system(11);
+    sys.cruiser = None;
+    let n = sys.particles.len();
+    let mut cand = Candidates::default();
+    VerletList::new(0.3).update(&sys, &mut cand);
+    cand.walls.clear();
+    let ctx = LawContext::new(&ModelParams {
+        gravity: 0.0,
+        damping: 0.5,
+        ..ModelParams::default()
+    });
+    let mut t = PairTable::default();
+    t.build(&cand, &sys.particles.d, ctx.eps);
+    let p = &sys.particles;
+    let k = Kernel {
+        pairs: &cand.pairs,
+        dij: &t.dij,
+        kij: &t.k,
+        x: &p.x,
+        y: &p.y,
+        vx: &p.vx,
+        vy: &p.vy,
+        b: ctx.b,
+    };
+    let (mut ax, mut ay) = (vec![0.0; n], vec![0.0; n]);
+    pair_kernel::<false, Portable>(&k, 0, &mut ax, &mut ay);
+    let (mut bx, mut by) = (vec![0.0; n], vec![0.0; n]);
+    forces_only(&sys, &cand, &mut t, &ctx, &mut bx, &mut by);
+    for i in 0..n {
+        assert_eq!(ax[i].to_bits(), bx[i].to_bits(), "fx {i}");
+        assert_eq!(ay[i].to_bits(), by[i].to_bits(), "fy {i}");
+    }
+}
+
+#[test]
+fn two_thread_kernel_is_bit_identical() {
+    // A dense random packing big enough for the split, sorted by cell.
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    let side = 250.0;
+    let mut p = Particles::default();
+    for k in 0..60_000u64 {
+        let d = if k % 2 == 0 { 1.0 } else { 1.4 };
+        let h = 0.5 * side - 1.0;
+        let pos = [rng.random_range(-h..h), rng.random_range(-h..h)];
+        let vel = [rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1)];
+        p.push(k, d, d * d, pos, vel);
+    }
+    let mut sys = System {
+        sim_box: SimBox::new(side),
+        particles: p,
+        cruiser: None,
+        time: 0.0,
+    };
+    let order = crate::model::system::cell_order(&sys);
+    sys.particles.permute(&order);
+    let n = sys.particles.len();
+    let mut cand = Candidates::default();
+    VerletList::new(0.3).update(&sys, &mut cand);
+    let ctx = LawContext::new(&ModelParams::default());
+    let (mut ax, mut ay) = (vec![0.0; n], vec![0.0; n]);
+    let mut sink = SumSink::<false>::new(&mut ax, &mut ay);
+    accumulate(&sys, &cand, &ctx, &mut sink);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let (bx, by, split) = pool.install(|| {
+        let mut t = PairTable::default();
+        t.build(&cand, &sys.particles.d, ctx.eps);
+        let (mut bx, mut by) = (vec![0.0; n], vec![0.0; n]);
+        forces_only(&sys, &cand, &mut t, &ctx, &mut bx, &mut by);
+        (bx, by, t.split)
+    });
+    assert!(split.is_some(), "the split should apply to sorted storage");
+    for i in 0..n {
+        assert_eq!(ax[i].to_bits(), bx[i].to_bits(), "fx {i}");
+        assert_eq!(ay[i].to_bits(), by[i].to_bits(), "fy {i}");
+    }
+}

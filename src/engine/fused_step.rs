@@ -1,0 +1,269 @@
+//! The optimised implementation of [`Simulation::step`]: [`Simulation::run`].
+//!
+//! It takes exactly the steps of the reference step of [`crate::engine::simulation`]
+//! (half kick, drift, detect, forces, half kick) with the same arithmetic, so the
+//! same bits (`tests::run_is_bit_identical_to_the_reference_step`), fused for speed:
+//! - the half kick and the drift are one pass over the particles
+//!   ([`kick_drift_pass`]), which also fills the pair kernel's rows and the
+//!   detector's displacement summary;
+//! - the forces come from the fast pass ([`forces_only_prepared`]: pair table,
+//!   branch-free kernel, AVX2 where available) except at observed steps, where the
+//!   law loop also sums the energies;
+//! - between two steps nobody looks at the velocities, so a step's closing particle
+//!   half kick is deferred into the next step's drift pass, and its forces may stay
+//!   in the kernel's accumulators.
+
+use crate::engine::detection::detector::Moved;
+use crate::engine::forces::fast_pass::forces_only_prepared;
+use crate::engine::forces::kick_drift::kick_drift_pass;
+use crate::engine::forces::PairTable;
+use crate::engine::simulation::{BlowUp, Simulation};
+
+impl Simulation {
+    /// One step without the particles' closing half kick (friction and cruiser get
+    /// theirs). `pending`: the previous step's closing particle half kick was
+    /// deferred to this step's drift pass. `defer`: this step's will be (so its
+    /// forces may stay in the pair kernel's accumulators).
+    #[inline]
+    fn step_deferred(&mut self, pending: bool, defer: bool) {
+        let dt = self.model.dt;
+        let (mut rows_ready, moved) = self.kick_drift(dt, pending);
+        if self.detect_moved(moved) {
+            rows_ready = false;
+        }
+        self.steps += 1;
+        if self.steps.is_multiple_of(self.check_every) {
+            self.compute_forces(true);
+        } else {
+            self.compute_forces_fast(rows_ready, defer && self.friction.is_none());
+        }
+        self.add_friction(true);
+        if let Some(f) = &mut self.friction {
+            f.half_kick(dt);
+        }
+        if let Some(c) = &mut self.sys.cruiser {
+            if !c.fixed {
+                let s = 0.5 * dt / c.mass;
+                c.vel[0] += s * c.force[0];
+                c.vel[1] += s * c.force[1];
+            }
+        }
+        self.sys.time += dt;
+    }
+
+    /// Run `n` steps, stopping at the first failed health check.
+    ///
+    /// Between two steps nobody looks at the velocities, so the particles' closing
+    /// half kick `v += s F` of a step is deferred into the next step's drift pass,
+    /// which then adds `s F` twice in the same order (`(v + s F) + s F`): the same
+    /// bits, one pass over the particles fewer. It is not deferred after the last
+    /// step, before a health check, or with friction. A deferred step's forces stay
+    /// in the pair kernel's accumulators, where the drift pass reads them (`p.fx`,
+    /// `p.fy` are stale until the end of the run).
+    pub fn run(&mut self, n: u64) -> Result<(), BlowUp> {
+        let mut pending = false;
+        for k in 0..n {
+            let check = (self.steps + 1).is_multiple_of(self.check_every);
+            let defer = !(check || k + 1 == n || self.friction.is_some());
+            self.step_deferred(pending, defer);
+            if !defer {
+                self.particle_half_kick(self.model.dt);
+            }
+            pending = defer;
+            if check {
+                self.health()?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The particles' part of the closing half kick.
+    fn particle_half_kick(&mut self, dt: f64) {
+        fn kick(h: f64, vx: &mut [f64], vy: &mut [f64], fx: &[f64], fy: &[f64], inv_m: &[f64]) {
+            let n = vx.len();
+            let (vy, fx, fy, inv_m) = (&mut vy[..n], &fx[..n], &fy[..n], &inv_m[..n]);
+            for i in 0..n {
+                let s = h * inv_m[i];
+                vx[i] += s * fx[i];
+                vy[i] += s * fy[i];
+            }
+        }
+        let h = 0.5 * dt;
+        let p = &mut self.sys.particles;
+        let n = p.len();
+        let (vx, vy) = (&mut p.vx[..n], &mut p.vy[..n]);
+        let (fx, fy, inv_m) = (&p.fx[..n], &p.fy[..n], &p.inv_m[..n]);
+        if PairTable::parallel(n) {
+            // Element-wise: the same bits on any number of threads.
+            let k = n / 2;
+            let ((vx0, vx1), (vy0, vy1)) = (vx.split_at_mut(k), vy.split_at_mut(k));
+            let ((fx0, fx1), (fy0, fy1)) = (fx.split_at(k), fy.split_at(k));
+            let (m0, m1) = inv_m.split_at(k);
+            rayon::join(
+                || kick(h, vx0, vy0, fx0, fy0, m0),
+                || kick(h, vx1, vy1, fx1, fy1, m1),
+            );
+        } else {
+            kick(h, vx, vy, fx, fy, inv_m);
+        }
+    }
+
+    /// Half kick then drift, in one pass over the particles (the same arithmetic as
+    /// [`Simulation::half_kick`] followed by a drift), fused with the detector's
+    /// displacement summary and the pair kernel's rows (see
+    /// [`forces::kick_drift_pass`](crate::engine::forces)). Returns whether the rows are
+    /// ready and the summary, if the detector takes one.
+    /// `pending`: first complete the previous step's deferred particle half kick.
+    fn kick_drift(&mut self, dt: f64, pending: bool) -> (bool, Option<Moved>) {
+        if let Some(f) = &mut self.friction {
+            f.half_kick(dt);
+            f.drift(&mut self.sys, dt);
+        }
+        let h = 0.5 * dt;
+        let n = self.sys.particles.len();
+        let refs = self.detector.reference(n);
+        let out = kick_drift_pass(
+            &mut self.sys.particles,
+            h,
+            dt,
+            self.ctx.g,
+            pending,
+            self.forces_in_acc,
+            &mut self.table,
+            refs,
+        );
+        self.forces_in_acc = false;
+        if let Some(c) = &mut self.sys.cruiser {
+            if !c.fixed {
+                let s = h / c.mass;
+                c.vel[0] += s * c.force[0];
+                c.vel[1] += s * c.force[1];
+                c.pos[0] += dt * c.vel[0];
+                c.pos[1] += dt * c.vel[1];
+            }
+        }
+        out
+    }
+
+    /// The force pass without energies ([`forces::forces_only`](crate::engine::forces::forces_only)).
+    /// `keep_in_acc`: the forces may stay in the kernel's accumulators (for the
+    /// next drift pass; see [`Simulation::run`]).
+    fn compute_forces_fast(&mut self, rows_ready: bool, keep_in_acc: bool) {
+        let n = self.sys.particles.len();
+        if !self.table_valid || !self.table.fits(&self.cand, n, self.ctx.eps) {
+            self.table
+                .build(&self.cand, &self.sys.particles.d, self.ctx.eps);
+            self.table_valid = true;
+        }
+        let p = &mut self.sys.particles;
+        let mut fx = std::mem::take(&mut p.fx);
+        let mut fy = std::mem::take(&mut p.fy);
+        let (fc, in_acc) = forces_only_prepared(
+            &self.sys,
+            &self.cand,
+            &mut self.table,
+            &self.ctx,
+            &mut fx,
+            &mut fy,
+            rows_ready,
+            keep_in_acc,
+        );
+        self.forces_in_acc = in_acc;
+        self.sys.particles.fx = fx;
+        self.sys.particles.fy = fy;
+        if let Some(c) = &mut self.sys.cruiser {
+            c.force = fc;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::engine::detection::native::VerletList;
+    use crate::engine::simulation::Simulation;
+    use crate::model::cruiser::{Cruiser, Notch};
+    use crate::model::friction::FrictionModel;
+    use crate::model::lattice::jittered_lattice;
+    use crate::model::params::ModelParams;
+    use crate::model::system::System;
+
+    /// A lattice packing with a notched cruiser, particles moving, some shifted
+    /// deep into the body as an ejection leaves them, a few in the notch.
+    fn scene() -> System {
+        let mut sys = jittered_lattice(1600, 4);
+        let c = Cruiser::new([-6.0, 0.0], 7.56, [1.0, 0.0], Notch::default());
+        let (cx, cy, r) = (c.pos[0], c.pos[1], c.radius);
+        let p = &sys.particles;
+        let inside: Vec<bool> = (0..p.len())
+            .map(|i| (p.x[i] - cx).hypot(p.y[i] - cy) < r)
+            .collect();
+        sys.particles.retain(|i| !inside[i]);
+        let p = &mut sys.particles;
+        for i in 0..p.len() {
+            p.vx[i] = 0.02 * ((i % 7) as f64 - 3.0);
+            p.vy[i] = 0.015 * ((i % 5) as f64 - 2.0);
+        }
+        // Three grains where a shift puts them, one in the pocket.
+        for (k, (u, w)) in [(-1.5, 0.0), (-2.0, 0.9), (-5.5, -0.6), (6.6, 0.1)]
+            .into_iter()
+            .enumerate()
+        {
+            p.x[10 * k] = cx + u;
+            p.y[10 * k] = cy + w;
+        }
+        sys.cruiser = Some(c);
+        sys
+    }
+
+    fn bits(s: &Simulation) -> Vec<u64> {
+        let p = &s.sys.particles;
+        let mut v: Vec<u64> = [&p.x, &p.y, &p.vx, &p.vy, &p.fx, &p.fy]
+            .iter()
+            .flat_map(|a| a.iter().map(|x| x.to_bits()))
+            .collect();
+        let c = s.sys.cruiser.as_ref().unwrap();
+        v.extend(
+            c.pos
+                .iter()
+                .chain(&c.vel)
+                .chain(&c.force)
+                .map(|x| x.to_bits()),
+        );
+        v.push(s.sys.time.to_bits());
+        v
+    }
+
+    #[test]
+    fn run_is_bit_identical_to_the_reference_step() {
+        let frictional = ModelParams {
+            friction: FrictionModel::uniform(0.3),
+            ..ModelParams::default()
+        };
+        for model in [ModelParams::default(), frictional] {
+            let mk = || {
+                let mut s = Simulation::new(scene(), model.clone(), Box::new(VerletList::new(0.3)));
+                // Observed steps inside the run, and a run length that is not a
+                // multiple of the observation interval.
+                s.check_every = 37;
+                s
+            };
+            let (mut fused, mut reference) = (mk(), mk());
+            for chunk in [1, 250, 3, 500] {
+                fused.run(chunk).unwrap();
+                for _ in 0..chunk {
+                    reference.step();
+                }
+                assert_eq!(fused.steps, reference.steps);
+                assert_eq!(fused.detections(), reference.detections());
+                assert!(
+                    bits(&fused) == bits(&reference),
+                    "fused and reference steps differ after {} steps (friction {})",
+                    fused.steps,
+                    model.friction.is_on()
+                );
+                assert_eq!(fused.stats, reference.stats);
+            }
+            assert!(fused.detections() > 3, "the run should re-detect");
+        }
+    }
+}

@@ -1,0 +1,15 @@
+//! The engine: contact detection, force evaluation and the time step.
+//!
+//! - [`candidates`]: the contact candidates a detector hands to the force loop
+//! - [`detection`]: the backends (native cell + Verlet list, rapier, brute force)
+//! - [`forces`]: the law loop and its fast path (pair table, kernels, fused drift)
+//! - [`friction`]: the tangential pass and particle rotation (frictional scenes)
+//! - [`simulation`]: the velocity-Verlet step as the algorithm reads, and health
+//!   checks; [`fused_step`]: its optimised implementation, bit-identical
+
+pub mod candidates;
+pub mod detection;
+pub mod forces;
+pub mod friction;
+pub mod fused_step;
+pub mod simulation;

@@ -1,0 +1,19 @@
+//! Input and output: every file format of the program.
+//!
+//! - [`scenario`]: scenario files (TOML) into the engine's and protocol's parameters
+//! - [`state_file`]: state files (CSV, bit-exact round trip)
+//! - [`lammps`]: LAMMPS data files and inputs, running `lmp`, reading its dumps,
+//!   and the cross-check of our engine against it
+//! - [`dump`], [`import`]: trajectory dumps (LAMMPS text format), import of LAMMPS
+//!   data files and dumps
+//! - [`render`], [`plots`]: pictures of a configuration, figures of a campaign
+//! - [`output`]: atomic file writes
+
+pub mod dump;
+pub mod import;
+pub mod lammps;
+pub mod output;
+pub mod plots;
+pub mod render;
+pub mod scenario;
+pub mod state_file;

@@ -1,0 +1,33 @@
+//! Where a campaign keeps its files: the output directory's layout, one function
+//! per path, so every writer and reader agrees.
+
+use std::path::{Path, PathBuf};
+
+/// Directory name of a run.
+pub fn run_dir(out: &Path, configuration: u32, delta: f64) -> PathBuf {
+    out.join("runs")
+        .join(format!("c{configuration:03}_d{delta}"))
+}
+
+/// Path of a prepared configuration.
+pub fn prepared_path(out: &Path, configuration: u32) -> PathBuf {
+    out.join("prepared")
+        .join(format!("config_{configuration:03}.csv"))
+}
+
+/// Path of a prepared configuration's friction state (frictional scenes only).
+pub fn prepared_friction_path(out: &Path, configuration: u32) -> PathBuf {
+    out.join("prepared")
+        .join(format!("config_{configuration:03}.friction.csv"))
+}
+
+/// Where a configuration's preparation failure is recorded.
+pub fn prepared_failure_path(out: &Path, configuration: u32) -> PathBuf {
+    out.join("prepared")
+        .join(format!("config_{configuration:03}.failed.txt"))
+}
+
+/// Where a run's failure is recorded.
+pub fn run_failure_path(out: &Path, configuration: u32, delta: f64) -> PathBuf {
+    run_dir(out, configuration, delta).join("failed.txt")
+}
