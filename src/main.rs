@@ -2,13 +2,12 @@
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
+use cruiser::commands;
 use cruiser::engine::detection::Backend;
-use cruiser::engine::forces::{accumulate, Breakdown};
 use cruiser::io::scenario::Scenario;
-use cruiser::protocol::campaign::{self, CampaignOptions, Shard};
-use cruiser::{io::plots, io::state_file};
-use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use cruiser::io::state_file;
+use cruiser::protocol::campaign::Shard;
+use std::path::PathBuf;
 
 /// Simulator of a self-propelled cruiser in 2D granular media under gravity
 /// (G.-J. J. Gao's model). Reduced units: d_s = m_s = eps = 1.
@@ -204,71 +203,18 @@ fn real_main() -> Result<()> {
             output,
             shard,
             quiet,
-        } => {
-            let path = Scenario::resolve(&file);
-            let mut sc = Scenario::load(&path)?;
-            if paper {
-                sc.protocol.configurations = 10;
-                sc.protocol.deltas = vec![0.5, 2.0, 3.5];
-                sc.protocol.ejections = 20;
-            }
-            if let Some(c) = configurations {
-                sc.protocol.configurations = c;
-            }
-            if let Some(d) = deltas {
-                sc.protocol.deltas = d;
-            }
-            if let Some(n) = ejections {
-                sc.protocol.ejections = n;
-            }
-            if let Some(b) = backend {
-                sc.backend = b;
-            }
-            sc.validate()
-                .with_context(|| format!("{} (after command-line overrides)", path.display()))?;
-            let dt_crit = sc
-                .model
-                .critical_dt(sc.packing.d_small.min(sc.packing.d_large));
-            if sc.model.dt > 0.5 * dt_crit {
-                eprintln!(
-                    "warning: model.dt = {} is {:.0}% of the stability limit {dt_crit:.4} of the stiffest contact (the notch wall); results may be inaccurate or blow up",
-                    sc.model.dt,
-                    100.0 * sc.model.dt / dt_crit
-                );
-            }
-            let out = output.unwrap_or_else(|| default_out(&sc));
-            eprintln!(
-                "scene {} from {}: {} configuration(s) x deltas {:?} x {} ejections, backend {:?}, output {}",
-                sc.name,
-                path.display(),
-                sc.protocol.configurations,
-                sc.protocol.deltas,
-                sc.protocol.ejections,
-                sc.backend,
-                out.display()
-            );
-            let t = std::time::Instant::now();
-            let opt = CampaignOptions {
-                out: out.clone(),
-                threads,
-                shard,
-                progress: !quiet,
-            };
-            let outcome = campaign::run_campaign(&sc, &opt)?;
-            let text = finish(&sc, &out)?;
-            eprintln!(
-                "{text}wall time {:.1} s; results in {}",
-                t.elapsed().as_secs_f64(),
-                out.display()
-            );
-            if !outcome.failures.is_empty() {
-                bail!(
-                    "{} configuration(s) or run(s) failed; the others finished and their results are in {} (the reasons are listed above)",
-                    outcome.failures.len(),
-                    out.display()
-                );
-            }
-        }
+        } => commands::scenario::run(commands::scenario::ScenarioArgs {
+            file,
+            configurations,
+            deltas,
+            ejections,
+            backend,
+            paper,
+            threads,
+            output,
+            shard,
+            quiet,
+        })?,
         Command::Summarize { dir } => {
             let sc = Scenario::load(&dir.join("scenario.toml")).with_context(|| {
                 format!(
@@ -276,7 +222,7 @@ fn real_main() -> Result<()> {
                     dir.display()
                 )
             })?;
-            let text = finish(&sc, &dir)?;
+            let text = commands::summarize::summarize(&sc, &dir)?;
             print!("{text}");
         }
         Command::Forces {
@@ -286,7 +232,7 @@ fn real_main() -> Result<()> {
         } => {
             let sc = load_scenario(scenario.as_deref())?;
             let sys = state_file::read(&state)?;
-            let text = forces_csv(&sc, &sys)?;
+            let text = commands::forces::forces_csv(&sc, &sys)?;
             match out {
                 Some(p) => cruiser::io::output::atomic_write(&p, text.as_bytes())
                     .with_context(|| p.display().to_string())?,
@@ -446,110 +392,4 @@ fn real_main() -> Result<()> {
         }
     }
     Ok(())
-}
-
-fn default_out(sc: &Scenario) -> PathBuf {
-    if sc.output.dir.is_empty() {
-        Path::new("output").join(&sc.name)
-    } else {
-        PathBuf::from(&sc.output.dir)
-    }
-}
-
-/// Aggregate, write summary CSVs and plots, and return the summary text.
-fn finish(sc: &Scenario, out: &Path) -> Result<String> {
-    let agg = campaign::aggregate(sc, out);
-    campaign::write_aggregate(&agg, out)?;
-    let pd = out.join("plots");
-    std::fs::create_dir_all(&pd)?;
-    let deltas = &sc.protocol.deltas;
-    plots::ensemble_vs_n(
-        &agg.stats,
-        deltas,
-        &format!("{}: displacement and particles ejected vs N", sc.name),
-        &pd.join("displacement_vs_n.svg"),
-    )
-    .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
-    // One ejection's time series per delta: the first with exactly two particles
-    // ejected (as in the paper's figure), else the first ejection.
-    for &d in deltas {
-        let pick = agg
-            .rows
-            .iter()
-            .filter(|r| r.delta == d)
-            .find(|r| r.ejected == 2)
-            .or_else(|| agg.rows.iter().find(|r| r.delta == d));
-        if let Some(r) = pick {
-            let series = cruiser::protocol::layout::run_dir(out, r.configuration, d)
-                .join(format!("series_{:03}.csv", r.ejection));
-            if series.exists() {
-                plots::ejection_series(
-                    &series,
-                    &format!(
-                        "{}: config {}, delta {d}, ejection {} (n = {})",
-                        sc.name, r.configuration, r.ejection, r.ejected
-                    ),
-                    Some([r.phase_i_end, r.phase_ii_end]),
-                    &pd.join(format!("series_delta{d}.svg")),
-                )
-                .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
-            }
-        }
-    }
-    let text = campaign::summary_text(sc, &agg);
-    cruiser::io::output::atomic_write(&out.join("SUMMARY.txt"), text.as_bytes())?;
-    Ok(text)
-}
-
-fn forces_csv(sc: &Scenario, sys: &cruiser::model::system::System) -> Result<String> {
-    let mut det = cruiser::engine::detection::for_spec(sc.backend, &sc.detection, sys)
-        .map_err(anyhow::Error::msg)?;
-    let mut cand = Default::default();
-    det.update(sys, &mut cand);
-    let mut b = Breakdown::new(sys.particles.len());
-    accumulate(
-        sys,
-        &cand,
-        &cruiser::engine::forces::LawContext::new(&sc.model),
-        &mut b,
-    );
-    let p = &sys.particles;
-    let mut s = String::from(
-        "kind,id,fx,fy,pair_fx,pair_fy,wall_fx,wall_fy,body_fx,body_fy,notch_fx,notch_fy,gravity_fx,gravity_fy,energy\n",
-    );
-    for i in p.order_by_id() {
-        let f = b.total(i);
-        let _ = writeln!(
-            s,
-            "particle,{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            p.id[i],
-            f[0],
-            f[1],
-            b.pair[i][0],
-            b.pair[i][1],
-            b.wall[i][0],
-            b.wall[i][1],
-            b.body[i][0],
-            b.body[i][1],
-            b.notch[i][0],
-            b.notch[i][1],
-            b.gravity[i][0],
-            b.gravity[i][1],
-            b.energy[i]
-        );
-    }
-    if sys.cruiser.is_some() {
-        let _ = writeln!(
-            s,
-            "cruiser,0,{},{},,,,,,,,,,,",
-            b.cruiser_force[0], b.cruiser_force[1]
-        );
-    }
-    let e = b.energies;
-    let _ = writeln!(
-        s,
-        "# V_pair = {}, V_wall = {}, V_cruiser = {}, V_notch = {}, V_G = {}",
-        e.pair, e.wall, e.cruiser, e.notch, e.gravity
-    );
-    Ok(s)
 }

@@ -1,7 +1,14 @@
-//! Commands beyond running a scenario: what `main.rs` dispatches to.
+//! The commands of the CLI: what `main.rs` dispatches to (`render`, `import` and
+//! `simulate` call the library directly).
 //!
+//! - [`scenario`]: `cruiser scenario FILE` (a scene end to end)
+//! - [`summarize`]: `cruiser summarize DIR` (summaries and plots of an output)
+//! - [`forces`]: `cruiser forces STATE` (the force terms of a state)
 //! - [`bench`]: `cruiser bench` (throughput of every backend and LAMMPS)
 //! - [`validation`]: `cruiser validate` (the validation report)
 
 pub mod bench;
+pub mod forces;
+pub mod scenario;
+pub mod summarize;
 pub mod validation;

@@ -1,0 +1,126 @@
+//! `cruiser scenario FILE`: run a scene end to end (prepare, eject, relax, write
+//! the summaries, plots and the summary text), resumable.
+
+use crate::engine::detection::Backend;
+use crate::io::scenario::Scenario;
+use crate::protocol::campaign::{self, CampaignOptions, Shard};
+use anyhow::{bail, Context, Result};
+use std::path::{Path, PathBuf};
+
+use super::summarize::summarize;
+
+/// The command line of `scenario`: the file and its overrides.
+#[derive(Debug, Clone, Default)]
+pub struct ScenarioArgs {
+    /// Scenario file (a bare name resolves to `scenarios/<name>`).
+    pub file: String,
+    /// Override `protocol.configurations`.
+    pub configurations: Option<u32>,
+    /// Override `protocol.deltas`.
+    pub deltas: Option<Vec<f64>>,
+    /// Override `protocol.ejections`.
+    pub ejections: Option<u32>,
+    /// Override the backend.
+    pub backend: Option<Backend>,
+    /// The paper-sized campaign: 10 configurations, deltas 0.5, 2, 3.5, 20 ejections.
+    pub paper: bool,
+    /// Worker threads (0: all cores).
+    pub threads: usize,
+    /// Output directory (default: `output.dir`, else `output/<name>`).
+    pub output: Option<PathBuf>,
+    /// Run only one slice of the runs.
+    pub shard: Option<Shard>,
+    /// No progress bars.
+    pub quiet: bool,
+}
+
+/// The output directory of a scene: `output.dir`, else `output/<name>`.
+pub fn default_out(sc: &Scenario) -> PathBuf {
+    if sc.output.dir.is_empty() {
+        Path::new("output").join(&sc.name)
+    } else {
+        PathBuf::from(&sc.output.dir)
+    }
+}
+
+/// Run the scene of `args`; an error if a configuration or run failed (the others
+/// finish and are summarised).
+pub fn run(args: ScenarioArgs) -> Result<()> {
+    let ScenarioArgs {
+        file,
+        configurations,
+        deltas,
+        ejections,
+        backend,
+        paper,
+        threads,
+        output,
+        shard,
+        quiet,
+    } = args;
+
+    let path = Scenario::resolve(&file);
+    let mut sc = Scenario::load(&path)?;
+    if paper {
+        sc.protocol.configurations = 10;
+        sc.protocol.deltas = vec![0.5, 2.0, 3.5];
+        sc.protocol.ejections = 20;
+    }
+    if let Some(c) = configurations {
+        sc.protocol.configurations = c;
+    }
+    if let Some(d) = deltas {
+        sc.protocol.deltas = d;
+    }
+    if let Some(n) = ejections {
+        sc.protocol.ejections = n;
+    }
+    if let Some(b) = backend {
+        sc.backend = b;
+    }
+    sc.validate()
+        .with_context(|| format!("{} (after command-line overrides)", path.display()))?;
+    let dt_crit = sc
+        .model
+        .critical_dt(sc.packing.d_small.min(sc.packing.d_large));
+    if sc.model.dt > 0.5 * dt_crit {
+        eprintln!(
+            "warning: model.dt = {} is {:.0}% of the stability limit {dt_crit:.4} of the stiffest contact (the notch wall); results may be inaccurate or blow up",
+            sc.model.dt,
+            100.0 * sc.model.dt / dt_crit
+        );
+    }
+    let out = output.unwrap_or_else(|| default_out(&sc));
+    eprintln!(
+        "scene {} from {}: {} configuration(s) x deltas {:?} x {} ejections, backend {:?}, output {}",
+        sc.name,
+        path.display(),
+        sc.protocol.configurations,
+        sc.protocol.deltas,
+        sc.protocol.ejections,
+        sc.backend,
+        out.display()
+    );
+    let t = std::time::Instant::now();
+    let opt = CampaignOptions {
+        out: out.clone(),
+        threads,
+        shard,
+        progress: !quiet,
+    };
+    let outcome = campaign::run_campaign(&sc, &opt)?;
+    let text = summarize(&sc, &out)?;
+    eprintln!(
+        "{text}wall time {:.1} s; results in {}",
+        t.elapsed().as_secs_f64(),
+        out.display()
+    );
+    if !outcome.failures.is_empty() {
+        bail!(
+            "{} configuration(s) or run(s) failed; the others finished and their results are in {} (the reasons are listed above)",
+            outcome.failures.len(),
+            out.display()
+        );
+    }
+    Ok(())
+}
