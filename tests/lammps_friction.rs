@@ -2,7 +2,7 @@
 //! `lammps`): Cundall-Strack tangential springs with Coulomb's cap and disc
 //! rotation, `pair_style granular ... tangential linear_history` and `fix wall/gran
 //! granular ... tangential linear_history` in LAMMPS (the mapping is in
-//! `src/lammps.rs` and validation/lammps/README.md).
+//! `src/io/lammps/` and validation/lammps/README.md).
 //!
 //! Like `tests/lammps_crosscheck.rs`, these tests FAIL with `LammpsMissing` and
 //! the install hint when `lmp` is missing: a missing reference must never look

@@ -106,7 +106,7 @@ pub fn run(s: &Settings) -> SectionResult {
     let _ = writeln!(
         md,
         "LAMMPS binary `{}`; the export (pair `granular hooke`, `wall/gran`, the cruiser as a plain disc) \
-         is described in `src/lammps.rs` and `validation/lammps/README.md`. Our side: native Verlet list, \
+         is described in `src/io/lammps/` and `validation/lammps/README.md`. Our side: native Verlet list, \
          skin 0.3, the default model (b = 0.5, g = 1e-3, dt = 0.01).\n",
         lmp.display()
     );
