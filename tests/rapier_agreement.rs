@@ -76,9 +76,17 @@ fn random_system(
 }
 
 fn breakdown(sys: &System, det: &mut dyn Detector) -> (Breakdown, Candidates) {
+    breakdown_with(sys, det, &ModelParams::default())
+}
+
+fn breakdown_with(
+    sys: &System,
+    det: &mut dyn Detector,
+    model: &ModelParams,
+) -> (Breakdown, Candidates) {
     let mut cand = Candidates::default();
     det.update(sys, &mut cand);
-    let ctx = LawContext::new(&ModelParams::default());
+    let ctx = LawContext::new(model);
     let mut b = Breakdown::new(sys.particles.len());
     accumulate(sys, &cand, &ctx, &mut b);
     (b, cand)
@@ -141,6 +149,11 @@ fn modes() -> [RapierMode; 3] {
 /// Forces from rapier vs native and brute force; returns the worst normalised
 /// deviations `[deviation / tolerance (<= 1 passes), absolute]`.
 fn agree_on(sys: &System) -> [f64; 2] {
+    agree_on_with(sys, &ModelParams::default())
+}
+
+fn agree_on_with(sys: &System, model: &ModelParams) -> [f64; 2] {
+    let breakdown = |sys: &System, det: &mut dyn Detector| breakdown_with(sys, det, model);
     let (bf, _) = breakdown(sys, &mut BruteForce::default());
     let (nat, _) = breakdown(sys, &mut VerletList::new(VerletList::DEFAULT_SKIN));
     let mut worst = compare(sys, &nat, &bf, "native vs brute force");
@@ -541,4 +554,35 @@ fn amortised_candidates_never_miss_over_a_full_horizontal_relaxation() {
     );
     assert!(stats.checks() as f64 >= rep.steps as f64);
     assert_eq!(stats.misses(), 0, "{:?}", stats.first_miss.lock().unwrap());
+}
+
+/// The options of the delta-ordering study (issue 15) change the law, not the
+/// detection: both backends and brute force still agree to 1e-12, on random
+/// packings and on the extreme configurations around the notch.
+#[test]
+fn rapier_forces_agree_under_every_notch_rule_and_body_stiffness() {
+    use cruiser::model::params::{BodyStiffness, NotchRule};
+    let mut worst = [0.0; 2];
+    for (notch_rule, body_stiffness) in [
+        (NotchRule::Continuous, BodyStiffness::PairMean),
+        (NotchRule::Channel, BodyStiffness::Grain),
+        (NotchRule::Continuous, BodyStiffness::Grain),
+    ] {
+        let model = ModelParams {
+            notch_rule,
+            body_stiffness,
+            ..ModelParams::default()
+        };
+        for seed in 0..4 {
+            let sys = random_system(seed, 300, 0.9, 0.3, Some(4.0 + seed as f64 * 0.3), false);
+            worst = wmax(worst, agree_on_with(&sys, &model));
+        }
+        for h in [[1.0, 0.0], [0.0, -1.0], [0.6, 0.8]] {
+            worst = wmax(worst, agree_on_with(&extreme_system(h), &model));
+        }
+    }
+    println!(
+        "options: worst deviation {:.3} of tolerance, max |dF| {:e}",
+        worst[0], worst[1]
+    );
 }

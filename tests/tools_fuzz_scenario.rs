@@ -35,6 +35,8 @@ const TABLES: &[(&str, &[(&str, char)])] = &[
             ("gravity", 'f'),
             ("dt", 'f'),
             ("wall_energy", 'e'),
+            ("notch_rule", 'e'),
+            ("body_stiffness", 'e'),
         ],
     ),
     (
@@ -83,6 +85,8 @@ const TABLES: &[(&str, &[(&str, char)])] = &[
             ("tolerance", 'f'),
             ("max_time", 'f'),
             ("settle_max_time", 'f'),
+            ("hold_cruiser_while_settling", 'b'),
+            ("shift_landing", 'e'),
         ],
     ),
     ("run", &[("check_every", 'i'), ("max_overlap", 'f')]),
@@ -93,6 +97,7 @@ const TABLES: &[(&str, &[(&str, char)])] = &[
             ("series_stride", 'i'),
             ("trajectory_stride", 'i'),
             ("trajectory_forces", 'b'),
+            ("energy_budget", 'b'),
         ],
     ),
 ];
@@ -152,6 +157,9 @@ fn string_lit() -> impl Strategy<Value = String> {
         Just("\"image_pair\"".to_string()),
         Just("\"every_step\"".to_string()),
         Just("\"amortised\"".to_string()),
+        Just("\"continuous\"".to_string()),
+        Just("\"grain\"".to_string()),
+        Just("\"first_free\"".to_string()),
         any::<String>().prop_map(|s| format!("{s:?}")),
         Just("'''multi\nline'''".to_string()),
     ]

@@ -2,6 +2,8 @@
 //!
 //! - [`phases`]: phases I / II / III of one ejection
 //! - [`ensemble`]: the per-ejection record and the statistics over configurations
+//! - [`budget`]: the energy budget of an ejection (where the shift energy goes)
 
+pub mod budget;
 pub mod ensemble;
 pub mod phases;

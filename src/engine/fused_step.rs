@@ -32,12 +32,13 @@ impl Simulation {
             rows_ready = false;
         }
         self.steps += 1;
-        if self.steps.is_multiple_of(self.check_every) {
-            self.compute_forces(true);
+        let power = if self.steps.is_multiple_of(self.check_every) {
+            self.compute_forces(true)
         } else {
-            self.compute_forces_fast(rows_ready, defer && self.friction.is_none());
-        }
+            self.compute_forces_fast(rows_ready, defer && self.friction.is_none())
+        };
         self.add_friction(true);
+        self.tally_step(dt, power);
         if let Some(f) = &mut self.friction {
             f.half_kick(dt);
         }
@@ -147,8 +148,9 @@ impl Simulation {
 
     /// The force pass without energies ([`forces::forces_only`](crate::engine::forces::forces_only)).
     /// `keep_in_acc`: the forces may stay in the kernel's accumulators (for the
-    /// next drift pass; see [`Simulation::run`]).
-    fn compute_forces_fast(&mut self, rows_ready: bool, keep_in_acc: bool) {
+    /// next drift pass; see [`Simulation::run`]). Returns the dashpots' dissipated
+    /// power `[pair, notch]` (the pair part only when [`Simulation::tally`] is on).
+    fn compute_forces_fast(&mut self, rows_ready: bool, keep_in_acc: bool) -> [f64; 2] {
         let n = self.sys.particles.len();
         if !self.table_valid || !self.table.fits(&self.cand, n, self.ctx.eps) {
             self.table
@@ -158,7 +160,7 @@ impl Simulation {
         let p = &mut self.sys.particles;
         let mut fx = std::mem::take(&mut p.fx);
         let mut fy = std::mem::take(&mut p.fy);
-        let (fc, in_acc) = forces_only_prepared(
+        let out = forces_only_prepared(
             &self.sys,
             &self.cand,
             &mut self.table,
@@ -167,13 +169,15 @@ impl Simulation {
             &mut fy,
             rows_ready,
             keep_in_acc,
+            self.tally.is_some(),
         );
-        self.forces_in_acc = in_acc;
+        self.forces_in_acc = out.in_acc;
         self.sys.particles.fx = fx;
         self.sys.particles.fy = fy;
         if let Some(c) = &mut self.sys.cruiser {
-            c.force = fc;
+            c.force = out.fc;
         }
+        [out.power_pair, out.power_notch]
     }
 }
 

@@ -16,6 +16,7 @@
 
 use crate::engine::candidates::Candidates;
 use crate::engine::detection::detector::{Detector, Moved};
+use crate::engine::forces::law_loop::{cruiser_energy, cruiser_region};
 use crate::engine::forces::{accumulate, Energies, LawContext, PairTable, SumSink};
 use crate::engine::friction::FrictionState;
 use crate::model::params::ModelParams;
@@ -77,6 +78,30 @@ pub struct StepStats {
     pub cruiser_contacts: usize,
 }
 
+/// Running sums of an energy budget, kept while [`Simulation::tally`] is on: each
+/// step adds `dt` times the power at its force evaluation (positions at `t + dt`,
+/// the half-step velocities the dashpots see), so with the change of kinetic and
+/// potential energy they close the budget to the integrator's `O(dt^2)` error.
+/// Frictional scenes also dissipate in the tangential contacts, which are not
+/// summed here.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Tally {
+    /// Energy dissipated by the particle-particle dashpots, `sum dt b (v_ij . n)^2`.
+    pub pair: f64,
+    /// Energy dissipated by the notch-wall dashpots, `sum dt b_C (v_iC . n)^2`.
+    pub notch: f64,
+    /// Work of the particles' contact forces on the cruiser, `sum dt F_c . v_C`.
+    pub cruiser_work: f64,
+    /// Its positive part, `sum dt max(F_c . v_C, 0)`: the work of the thrust.
+    pub cruiser_work_positive: f64,
+    /// Energy the notch rule created where a centre changed region (see
+    /// `engine::forces::law_loop::cruiser_region`): at each change, the cruiser's
+    /// potential on that particle by the new region's laws minus by the old one's,
+    /// at the same position. MODEL.md's channel partition is not conservative: a
+    /// grain crossing into the channel beside a wall gains up to 0.5 eps at once.
+    pub partition: f64,
+}
+
 /// A system, its model, a detection backend and the integrator state.
 pub struct Simulation {
     /// The state being integrated.
@@ -109,6 +134,11 @@ pub struct Simulation {
     pub(super) forces_in_acc: bool,
     /// Rotation and tangential history; `None` in frictionless scenes.
     pub friction: Option<FrictionState>,
+    /// The energy budget's running sums; `None` (the default) sums nothing.
+    pub tally: Option<Tally>,
+    /// Per particle: the notch-rule region at the last step it was a cruiser
+    /// candidate, and that step (for [`Tally::partition`]).
+    tally_region: Vec<(bool, u64)>,
 }
 
 impl Simulation {
@@ -138,6 +168,8 @@ impl Simulation {
             scratch_fy: Vec::new(),
             forces_in_acc: false,
             friction: None,
+            tally: None,
+            tally_region: Vec::new(),
         };
         if s.model.friction.is_on() {
             s.friction = Some(FrictionState::new(s.model.friction, &s.sys));
@@ -146,7 +178,7 @@ impl Simulation {
         if let Some(f) = &mut s.friction {
             f.remap(&s.sys, &s.cand);
         }
-        s.compute_forces(true);
+        let _ = s.compute_forces(true);
         s.add_friction(false);
         s
     }
@@ -236,7 +268,7 @@ impl Simulation {
     pub fn positions_changed(&mut self) {
         self.detector.invalidate();
         self.detect();
-        self.compute_forces(true);
+        let _ = self.compute_forces(true);
         self.add_friction(false);
     }
 
@@ -244,7 +276,7 @@ impl Simulation {
     /// decide whether to re-detect, then recompute forces.
     pub fn refresh_forces(&mut self) {
         self.detect();
-        self.compute_forces(true);
+        let _ = self.compute_forces(true);
         self.add_friction(false);
     }
 
@@ -253,7 +285,7 @@ impl Simulation {
         self.ctx = LawContext::new(&model);
         self.model = model;
         self.table_valid = false;
-        self.compute_forces(true);
+        let _ = self.compute_forces(true);
         self.add_friction(false);
     }
 
@@ -268,8 +300,9 @@ impl Simulation {
         self.detect();
         self.steps += 1;
         let observe = self.steps.is_multiple_of(self.check_every);
-        self.compute_forces(observe);
+        let power = self.compute_forces(observe);
         self.add_friction(true);
+        self.tally_step(dt, power);
         self.half_kick(dt);
         self.sys.time += dt;
     }
@@ -316,16 +349,54 @@ impl Simulation {
 
     /// `F(x(t + dt), v(t + dt/2))` by the law loop; with `observe`, also the energy
     /// terms and health figures of [`Simulation::stats`] (the same arithmetic for
-    /// the forces, so observing never changes a trajectory).
-    pub(super) fn compute_forces(&mut self, observe: bool) {
+    /// the forces, so observing never changes a trajectory). Returns the power
+    /// dissipated by the dashpots, `[pair, notch]`.
+    pub(super) fn compute_forces(&mut self, observe: bool) -> [f64; 2] {
         if observe {
-            self.compute_forces_with::<true>();
+            self.compute_forces_with::<true>()
         } else {
-            self.compute_forces_with::<false>();
+            self.compute_forces_with::<false>()
         }
     }
 
-    fn compute_forces_with<const E: bool>(&mut self) {
+    /// Add one step to the energy budget (if it is kept): `dt` times the
+    /// dashpots' power and the contact forces' power on the cruiser, all at the
+    /// force evaluation just made.
+    pub(super) fn tally_step(&mut self, dt: f64, power: [f64; 2]) {
+        let Some(t) = &mut self.tally else { return };
+        t.pair += dt * power[0];
+        t.notch += dt * power[1];
+        if let Some(c) = &self.sys.cruiser {
+            // Region changes since the previous step: the energy the rule created.
+            let p = &self.sys.particles;
+            if self.tally_region.len() != p.len() {
+                self.tally_region = vec![(false, u64::MAX); p.len()];
+            }
+            let step = self.steps;
+            for &i in &self.cand.cruiser {
+                let i = i as usize;
+                let pos = [p.x[i], p.y[i]];
+                let region = cruiser_region(c, pos, self.ctx.notch_rule);
+                let (prev, seen) = self.tally_region[i];
+                if seen.wrapping_add(1) == step && prev != region {
+                    t.partition += cruiser_energy(c, pos, p.d[i], &self.ctx, region)
+                        - cruiser_energy(c, pos, p.d[i], &self.ctx, prev);
+                }
+                self.tally_region[i] = (region, step);
+            }
+            // The contact force: the total minus the cruiser's weight.
+            let mg = c.mass * self.ctx.g;
+            let gravity = match self.ctx.tilt {
+                None => [0.0, -mg],
+                Some([s, cs]) => [mg * s, -mg * cs],
+            };
+            let p = (c.force[0] - gravity[0]) * c.vel[0] + (c.force[1] - gravity[1]) * c.vel[1];
+            t.cruiser_work += dt * p;
+            t.cruiser_work_positive += dt * p.max(0.0);
+        }
+    }
+
+    fn compute_forces_with<const E: bool>(&mut self) -> [f64; 2] {
         let p = &mut self.sys.particles;
         let mut fx = std::mem::take(&mut p.fx);
         let mut fy = std::mem::take(&mut p.fy);
@@ -340,6 +411,7 @@ impl Simulation {
             sink.max_cruiser_overlap,
             sink.cruiser_contacts,
         );
+        let power = [sink.power_pair, sink.power_notch];
         self.sys.particles.fx = fx;
         self.sys.particles.fy = fy;
         if let Some(c) = &mut self.sys.cruiser {
@@ -353,6 +425,7 @@ impl Simulation {
                 cruiser_contacts: contacts,
             };
         }
+        power
     }
 
     /// Add the tangential forces and torques (frictional scenes only). `advance`:
@@ -393,7 +466,7 @@ impl Simulation {
     pub fn restore_friction(&mut self, text: &str) -> Result<(), String> {
         if let Some(f) = &mut self.friction {
             f.load_csv(text, &self.sys, &self.cand)?;
-            self.compute_forces(true);
+            let _ = self.compute_forces(true);
             self.add_friction(false);
         }
         Ok(())

@@ -1,5 +1,6 @@
 //! SVG plots of campaign results (plotters, SVG backend only).
 
+use crate::analysis::budget::BudgetStats;
 use crate::analysis::ensemble::NStats;
 use plotters::prelude::*;
 use std::path::Path;
@@ -212,6 +213,97 @@ pub fn ejection_series(
             COLORS[k].stroke_width(1),
         ))?;
     }
+    root.present()?;
+    Ok(())
+}
+
+/// Where the shift energy goes, per delta: grouped bars of the mean per ejection
+/// (with `n > 0`) of the stored energy, the pair and notch dissipation (by phase
+/// for the pairs), the thrust's work on the cruiser, its peak kinetic energy and
+/// the elastic energy left, error bars one standard error over configurations.
+pub fn energy_budget(stats: &[BudgetStats], title: &str, path: &Path) -> PlotResult {
+    const SHOWN: [(&str, &str); 9] = [
+        ("shift_total", "shift stores"),
+        ("partition", "notch rule creates"),
+        ("dissipated_pair_i", "pairs, phase I"),
+        ("dissipated_pair_ii", "pairs, to end II"),
+        ("dissipated_pair", "pairs, total"),
+        ("dissipated_notch", "notch dashpots"),
+        ("cruiser_work_positive", "thrust work"),
+        ("cruiser_peak_kinetic", "cruiser peak KE"),
+        ("elastic_left", "elastic left"),
+    ];
+    let get = |s: &BudgetStats, name: &str| {
+        s.columns
+            .iter()
+            .find(|c| c.0 == name)
+            .map_or((f64::NAN, 0.0), |c| (c.1, c.2))
+    };
+    let ymax = stats
+        .iter()
+        .flat_map(|s| SHOWN.iter().map(move |q| get(s, q.0)))
+        .map(|(m, e)| m + e)
+        .filter(|v| v.is_finite())
+        .fold(0.0f64, f64::max)
+        * 1.1;
+    let ymin = stats
+        .iter()
+        .flat_map(|s| SHOWN.iter().map(move |q| get(s, q.0).0))
+        .filter(|v| v.is_finite())
+        .fold(0.0f64, f64::min)
+        * 1.1;
+    let root = SVGBackend::new(path, (1080, 560)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(90)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..SHOWN.len() as f64, ymin..ymax.max(1e-6))?;
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_labels(4 * SHOWN.len() + 1)
+        .x_label_formatter(&|x| {
+            // One label at the middle of each group.
+            let k = (x - 0.5).round();
+            if (x - 0.5 - k).abs() < 1e-6 && k >= 0.0 {
+                SHOWN
+                    .get(k as usize)
+                    .map_or(String::new(), |q| q.1.to_string())
+            } else {
+                String::new()
+            }
+        })
+        .y_desc("energy per ejection (eps)")
+        .draw()?;
+    let nd = stats.len().max(1) as f64;
+    let w = 0.8 / nd;
+    for (k, s) in stats.iter().enumerate() {
+        let color = COLORS[k % COLORS.len()];
+        let x0 = |q: usize| q as f64 + 0.1 + k as f64 * w;
+        chart
+            .draw_series(SHOWN.iter().enumerate().map(|(q, name)| {
+                let (m, _) = get(s, name.0);
+                Rectangle::new([(x0(q), 0.0), (x0(q) + w, m)], color.filled())
+            }))?
+            .label(format!(
+                "delta = {} ({} configurations, {} ejections)",
+                s.delta, s.configurations, s.ejections
+            ))
+            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], color.filled()));
+        chart.draw_series(SHOWN.iter().enumerate().map(|(q, name)| {
+            let (m, e) = get(s, name.0);
+            let xc = x0(q) + 0.5 * w;
+            ErrorBar::new_vertical(xc, m - e, m, m + e, BLACK.stroke_width(1), 4)
+        }))?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()?;
     root.present()?;
     Ok(())
 }

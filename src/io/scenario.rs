@@ -187,6 +187,22 @@ impl Default for FireSpec {
     }
 }
 
+/// Where a shifted grain lands (`protocol.shift_landing`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ShiftLanding {
+    /// MODEL.md: every pocketed grain moves by exactly `-(R + delta) e`, whether or
+    /// not another grain is already there (default).
+    #[default]
+    Fixed,
+    /// **(option, not in MODEL.md)** A grain that would land overlapping another
+    /// grain moves on along `-e` to the first spot where it overlaps none (the
+    /// grains are shifted one after the other). In the paper-size scenes the
+    /// packing's weight presses grains 1-3 d_s deep into the soft body, and at
+    /// `delta = 3.5` the fixed shift lands on them, adding stiff pair energy.
+    FirstFree,
+}
+
 /// `[protocol]`: preparation, ejections and relaxation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -230,6 +246,16 @@ pub struct ProtocolSpec {
     /// which the paper does not report.
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub hold_cruiser_while_settling: bool,
+    /// **(option, not in MODEL.md)** Where a shifted grain lands; see
+    /// [`ShiftLanding`]. Default `"fixed"`, MODEL.md's shift.
+    #[serde(skip_serializing_if = "is_default")]
+    pub shift_landing: ShiftLanding,
+}
+
+/// Whether a value is its type's default (omitted from the effective scenario,
+/// so the files of runs made before the key existed still match).
+fn is_default<T: Default + PartialEq>(v: &T) -> bool {
+    *v == T::default()
 }
 
 impl Default for ProtocolSpec {
@@ -244,6 +270,7 @@ impl Default for ProtocolSpec {
             settle_max_time: 50_000.0,
             force_balance_tolerance: None,
             hold_cruiser_while_settling: false,
+            shift_landing: ShiftLanding::Fixed,
         }
     }
 }
@@ -282,6 +309,16 @@ pub struct OutputSpec {
     pub trajectory_stride: u64,
     /// Add the `fx fy` columns to the trajectory.
     pub trajectory_forces: bool,
+    /// Write the energy budget of every ejection (`runs/.../energy_NNN.csv`;
+    /// `energy.csv` and `energy_by_delta.csv` in the summary): the shift energy by
+    /// term and where it goes (see `analysis::budget`). Default true; it sums the
+    /// dashpots' power at every step, which costs a few per cent.
+    #[serde(skip_serializing_if = "is_true")]
+    pub energy_budget: bool,
+}
+
+fn is_true(v: &bool) -> bool {
+    *v
 }
 
 impl Default for OutputSpec {
@@ -292,6 +329,7 @@ impl Default for OutputSpec {
             phase_rule: crate::analysis::phases::PhaseRule::Force,
             trajectory_stride: 0,
             trajectory_forces: false,
+            energy_budget: true,
         }
     }
 }

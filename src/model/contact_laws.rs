@@ -18,6 +18,9 @@ pub struct LawOut {
     /// Length the overlap is measured against (`d_ij`, `d_i` or `d_iC`), for
     /// relative-overlap health checks.
     pub scale: f64,
+    /// Power dissipated by the contact's dashpot, `b (v_rel . n)^2 >= 0` (0 for an
+    /// undamped law): what the energy budget of an ejection sums over time.
+    pub power: f64,
 }
 
 /// Particle-particle spring and normal dashpot.
@@ -42,12 +45,14 @@ pub fn pair(rij: [f64; 2], vij: [f64; 2], dij: f64, eps: f64, b: f64) -> LawOut 
     };
     let delta = dij - r;
     let k = eps / (dij * dij);
-    let fmag = k * delta - b * (vij[0] * n[0] + vij[1] * n[1]);
+    let vn = vij[0] * n[0] + vij[1] * n[1];
+    let fmag = k * delta - b * vn;
     LawOut {
         f: [fmag * n[0], fmag * n[1]],
         v: 0.5 * k * delta * delta,
         overlap: delta,
         scale: dij,
+        power: b * vn * vn,
     }
 }
 
@@ -69,6 +74,7 @@ pub fn wall(h: f64, n: [f64; 2], d: f64, eps_w: f64, energy_factor: f64) -> LawO
         v: energy_factor * k * delta * delta,
         overlap: delta,
         scale: d,
+        power: 0.0,
     }
 }
 
@@ -81,6 +87,14 @@ pub fn wall(h: f64, n: [f64; 2], d: f64, eps_w: f64, energy_factor: f64) -> LawO
 #[inline(always)]
 pub fn cruiser_body(ric: [f64; 2], d: f64, radius: f64, heading: [f64; 2], eps: f64) -> LawOut {
     let dic = 0.5 * d + radius;
+    cruiser_body_k(ric, d, radius, heading, eps / (dic * dic))
+}
+
+/// [`cruiser_body`] with the stiffness `k` given (MODEL.md's is `eps / d_iC^2`;
+/// the `grain` option of [`crate::model::params::BodyStiffness`] is `eps / d_i^2`).
+#[inline(always)]
+pub fn cruiser_body_k(ric: [f64; 2], d: f64, radius: f64, heading: [f64; 2], k: f64) -> LawOut {
+    let dic = 0.5 * d + radius;
     let r2 = ric[0] * ric[0] + ric[1] * ric[1];
     if r2 >= dic * dic {
         return LawOut::default();
@@ -92,12 +106,40 @@ pub fn cruiser_body(ric: [f64; 2], d: f64, radius: f64, heading: [f64; 2], eps: 
         [-heading[0], -heading[1]]
     };
     let delta = dic - r;
-    let k = eps / (dic * dic);
     LawOut {
         f: [k * delta * n[0], k * delta * n[1]],
         v: 0.5 * k * delta * delta,
         overlap: delta,
         scale: dic,
+        power: 0.0,
+    }
+}
+
+/// The body spring measured to the rim, for a centre outside the body material
+/// (the `continuous` notch rule): `offset` is the vector from the nearest point of
+/// the rim (the circle without the notch's opening) to the centre, `h = |offset|`,
+/// `delta = d_i/2 - h`, `n = offset / h` (or `normal` at `h = 0`, **(choice)**):
+/// `F_i = k delta n`, `V = k/2 delta^2`, no damping. Outside the notch's opening
+/// `h = r - R` and this is [`cruiser_body_k`]. `scale` is `d_iC`, as the body law's.
+#[inline(always)]
+pub fn cruiser_rim(offset: [f64; 2], normal: [f64; 2], d: f64, k: f64, scale: f64) -> LawOut {
+    let h2 = offset[0] * offset[0] + offset[1] * offset[1];
+    if 4.0 * h2 >= d * d {
+        return LawOut::default();
+    }
+    let h = h2.sqrt();
+    let n = if h > 0.0 {
+        [offset[0] / h, offset[1] / h]
+    } else {
+        normal
+    };
+    let delta = 0.5 * d - h;
+    LawOut {
+        f: [k * delta * n[0], k * delta * n[1]],
+        v: 0.5 * k * delta * delta,
+        overlap: delta,
+        scale,
+        power: 0.0,
     }
 }
 
@@ -129,9 +171,13 @@ pub fn notch_wall(
         normal
     };
     let mut out = wall(h, n, d, eps_w, energy_factor);
-    let damp = -b_c * (v_ic[0] * n[0] + v_ic[1] * n[1]);
+    let vn = v_ic[0] * n[0] + v_ic[1] * n[1];
+    let damp = -b_c * vn;
     out.f[0] += damp * n[0];
     out.f[1] += damp * n[1];
+    if out.overlap > 0.0 {
+        out.power = b_c * vn * vn;
+    }
     out
 }
 
@@ -145,6 +191,7 @@ pub fn gravity_tilted(m: f64, x: f64, y: f64, g: f64, sc: [f64; 2], half_side: f
         v: mg * (sc[1] * (y + half_side) - sc[0] * x),
         overlap: 0.0,
         scale: 0.0,
+        power: 0.0,
     }
 }
 
@@ -157,6 +204,7 @@ pub fn gravity(m: f64, y: f64, g: f64, half_side: f64) -> LawOut {
         v: m * g * (y + half_side),
         overlap: 0.0,
         scale: 0.0,
+        power: 0.0,
     }
 }
 

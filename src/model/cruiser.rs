@@ -116,6 +116,43 @@ impl Cruiser {
         w.abs() < 0.5 * self.notch.width && u > self.radius - self.notch.depth
     }
 
+    /// Inside the body material: within the circle and outside the notch channel
+    /// (the `continuous` notch rule measures the body spring radially there).
+    #[inline]
+    pub fn in_body_material(&self, p: [f64; 2]) -> bool {
+        let (u, w) = self.frame(p);
+        u * u + w * w < self.radius * self.radius && !self.in_channel(p)
+    }
+
+    /// The vector from the nearest point of the rim to `p`, in world coordinates,
+    /// and the outward radial direction there. The rim is the circle without the
+    /// notch's opening: the arc between the two notch corners
+    /// `(sqrt(R^2 - width^2/4), +-width/2)` the long way round. A point whose
+    /// direction from the centre lies in the opening is nearest to a corner (the one
+    /// on its side); any other point to its radial projection. At the centre the
+    /// radial direction is `-e` **(choice)**, as the body law's.
+    pub fn rim_offset(&self, p: [f64; 2]) -> ([f64; 2], [f64; 2]) {
+        let (u, w) = self.frame(p);
+        let (e, t) = (self.heading, self.tangent());
+        let world = |a: f64, b: f64| [a * e[0] + b * t[0], a * e[1] + b * t[1]];
+        let hw = 0.5 * self.notch.width;
+        let uc = self.side_wall_end();
+        let r = (u * u + w * w).sqrt();
+        let radial = if r > 0.0 {
+            world(u / r, w / r)
+        } else {
+            [-e[0], -e[1]]
+        };
+        // In the opening's sector: u > 0 and |w| / u < hw / uc.
+        if u > 0.0 && w.abs() * uc < hw * u {
+            let q = [uc, hw.copysign(w)];
+            (world(u - q[0], w - q[1]), radial)
+        } else {
+            let s = r - self.radius;
+            ([s * radial[0], s * radial[1]], radial)
+        }
+    }
+
     /// `u` where the notch side walls meet the circle: `sqrt(R^2 - width^2/4)`.
     #[inline]
     pub fn side_wall_end(&self) -> f64 {

@@ -28,6 +28,42 @@ pub enum WallEnergy {
     ImagePair,
 }
 
+/// Which cruiser laws a particle near the notch feels (`model.notch_rule`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum NotchRule {
+    /// **(choice)** MODEL.md's partition: a centre in the notch channel
+    /// (`|w| < width/2`, `u > R - depth`) feels the notch walls only, any other
+    /// centre the circular body only (default). The force jumps where a centre
+    /// crosses a channel edge: 137x beside the notch corners outside the body, and a
+    /// grain inside the body beside a side wall, which feels no wall, can drift
+    /// into the channel and find itself inside the wall (up to 0.5 eps gained).
+    #[default]
+    Channel,
+    /// **(option, not in MODEL.md)** Continuous across the channel edge: every
+    /// centre within reach of a notch wall feels it (the walls are solid from both
+    /// sides, their ends are the notch corners), and the body spring is measured to
+    /// the notched body: radially, as MODEL.md's body law, for a centre inside the
+    /// body material (`r < R`, outside the channel); to the nearest point of the
+    /// rim, the circle without the notch's opening, for a centre outside it. Outside
+    /// the notch mouth this is MODEL.md's body law; the force is continuous
+    /// everywhere a centre can reach without passing through a wall.
+    Continuous,
+}
+
+/// The stiffness of the cruiser's body spring (`model.body_stiffness`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum BodyStiffness {
+    /// MODEL.md: the pair law with the mean diameter, `eps / d_iC^2`,
+    /// `d_iC = d_i/2 + R` (about 65x softer than a small-small contact; default).
+    #[default]
+    PairMean,
+    /// **(option, not in MODEL.md)** The grain's own length scale, `eps / d_i^2`
+    /// (the scale of the wall law): a sensitivity test of the soft body.
+    Grain,
+}
+
 /// The physical model: force-law constants, gravity and time step.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -56,6 +92,18 @@ pub struct ModelParams {
     /// `.cruiser`, `.notch`: `mu`, `kt_ratio`, `gt_ratio`; and `cruiser_rotates`).
     /// Default: frictionless, the paper's model.
     pub friction: crate::model::friction::FrictionModel,
+    /// **(choice)** The notch rule; see [`NotchRule`]. Default `"channel"`.
+    #[serde(skip_serializing_if = "is_default")]
+    pub notch_rule: NotchRule,
+    /// The body spring's stiffness; see [`BodyStiffness`]. Default `"pair_mean"`.
+    #[serde(skip_serializing_if = "is_default")]
+    pub body_stiffness: BodyStiffness,
+}
+
+/// Whether a value is its type's default (left out of a written scenario, so the
+/// scenario of a run made before the key existed still matches).
+fn is_default<T: Default + PartialEq>(v: &T) -> bool {
+    *v == T::default()
 }
 
 impl Default for ModelParams {
@@ -70,6 +118,8 @@ impl Default for ModelParams {
             dt: 0.01,
             wall_energy: WallEnergy::Consistent,
             friction: crate::model::friction::FrictionModel::default(),
+            notch_rule: NotchRule::Channel,
+            body_stiffness: BodyStiffness::PairMean,
         }
     }
 }

@@ -9,9 +9,12 @@
 
 use super::layout::{prepared_friction_path, run_dir};
 use super::{ejection, relax, simulation, ProtocolError};
+use crate::analysis::budget::{EnergyBudget, Terms, BUDGET_HEADER};
 use crate::analysis::ensemble::{EjectionSummary, SUMMARY_HEADER};
 use crate::analysis::phases::{self, Sample};
+use crate::engine::forces::Energies;
 use crate::engine::simulation::Simulation;
+use crate::engine::simulation::Tally;
 use crate::io::output::atomic_write;
 use crate::io::scenario::Scenario;
 use crate::io::state_file;
@@ -167,6 +170,7 @@ pub fn run(
         sc.output.trajectory_stride,
     );
     let series_stride = sc.output.series_stride;
+    let budget = sc.output.energy_budget;
     picture(&dir.join("before.svg"), prepared)?;
     let heading = sys
         .cruiser
@@ -176,14 +180,27 @@ pub fn run(
     let along = |p: [f64; 2]| (p[0] - x0[0]) * heading[0] + (p[1] - x0[1]) * heading[1];
     for n in (done.len() as u32 + 1)..=sc.protocol.ejections {
         let before = along(sys.cruiser.as_ref().map(|c| c.pos).unwrap_or(x0));
-        let ids = ejection::shift_pocketed(&mut sys, delta);
+        // The energy before the shift, on a copy (the run's own simulation starts
+        // after the shift, as it always did, so the trajectory is unchanged).
+        let e_before = if budget {
+            Some(state_energies(sc, &sys, friction.as_deref())?)
+        } else {
+            None
+        };
+        let ids = ejection::shift_pocketed_with(&mut sys, delta, sc.protocol.shift_landing);
         let ejected_idx: Vec<usize> = (0..sys.particles.len())
             .filter(|&i| ids.contains(&sys.particles.id[i]))
             .collect();
+        let landed = ejection::landed_on_grains(&sys, &ejected_idx);
         let mut sim = simulation(sc, sys)?;
         if let Some(text) = &friction {
             sim.restore_friction(text).map_err(ProtocolError::Io)?;
         }
+        let e_start = e_before.map(|_| sim.energies());
+        if budget {
+            sim.tally = Some(Tally::default());
+        }
+        let mut tallies: Vec<Tally> = Vec::new();
         let t0 = sim.sys.time;
         let mut series = String::with_capacity(1 << 16);
         series.push_str(SERIES_HEADER);
@@ -199,6 +216,9 @@ pub fn run(
                 return;
             }
             samples.push(series_row(s, t0, x0, &ejected_idx, &mut series));
+            if let Some(t) = s.tally {
+                tallies.push(t);
+            }
             progress(n, k);
         });
         let rep = match rep {
@@ -217,6 +237,9 @@ pub fn run(
             }
         };
         let sim_friction = sim.friction_csv();
+        let e_end = e_start.map(|_| sim.energies());
+        let tally_end = sim.tally;
+        let cruiser_mass = sim.sys.cruiser.as_ref().map_or(0.0, |c| c.mass);
         sys = sim.sys;
         let disp = along(sys.cruiser.as_ref().map(|c| c.pos).unwrap_or(x0));
         let ph = phases::detect(&samples, sc.output.phase_rule)
@@ -242,6 +265,39 @@ pub fn run(
         if let Some(t) = traj {
             t.finish().map_err(|e| ProtocolError::Io(e.to_string()))?;
         }
+        if let (Some(eb), Some(es), Some(ee), Some(te)) = (e_before, e_start, e_end, tally_end) {
+            // The running sums at the end of phases I and II (the samples the phase
+            // rule saw, at the series stride).
+            let at = |time: f64| {
+                samples
+                    .iter()
+                    .zip(&tallies)
+                    .take_while(|(s, _)| s.t <= time)
+                    .last()
+                    .map_or(Tally::default(), |(_, t)| *t)
+            };
+            let b = EnergyBudget {
+                configuration,
+                delta,
+                ejection: n,
+                ejected: ids.len(),
+                landed_on_grains: landed,
+                shift: Terms::change(&eb, &es),
+                kinetic_start: es.kinetic,
+                kinetic_end: ee.kinetic,
+                change: Terms::change(&es, &ee),
+                dissipated: te,
+                at_phase_i: at(ph.end_i),
+                at_phase_ii: at(ph.end_ii),
+                cruiser_peak_kinetic: 0.5 * cruiser_mass * ph.peak_velocity * ph.peak_velocity,
+            };
+            let bf = dir.join(format!("energy_{n:03}.csv"));
+            atomic_write(
+                &bf,
+                format!("{BUDGET_HEADER}\n{}\n", b.csv_row()).as_bytes(),
+            )
+            .map_err(|e| io_err(&bf, e))?;
+        }
         let sf = dir.join(format!("series_{n:03}.csv"));
         atomic_write(&sf, series.as_bytes()).map_err(|e| io_err(&sf, e))?;
         friction = sim_friction;
@@ -266,6 +322,36 @@ pub fn run(
     }
     picture(&dir.join("after.svg"), &sys)?;
     Ok(done)
+}
+
+/// The energy terms of a state under the scene's model (kinetic included), on a
+/// simulation of its own, so the caller's trajectory is untouched; with the
+/// friction state of a frictional run, its tangential springs too.
+fn state_energies(
+    sc: &Scenario,
+    sys: &System,
+    friction: Option<&str>,
+) -> Result<Energies, ProtocolError> {
+    let mut sim = simulation(sc, sys.clone())?;
+    if let Some(text) = friction {
+        sim.restore_friction(text).map_err(ProtocolError::Io)?;
+    }
+    Ok(sim.energies())
+}
+
+/// The energy budgets on disk for a run, in ejection order (stops at a gap).
+pub fn budgets(dir: &Path) -> Vec<EnergyBudget> {
+    let mut out = Vec::new();
+    for n in 1.. {
+        let Ok(text) = std::fs::read_to_string(dir.join(format!("energy_{n:03}.csv"))) else {
+            break;
+        };
+        match text.lines().nth(1).and_then(EnergyBudget::parse) {
+            Some(b) => out.push(b),
+            None => break,
+        }
+    }
+    out
 }
 
 /// A picture of a state (`before.svg` / `after.svg` of a run).

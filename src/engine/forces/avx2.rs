@@ -32,7 +32,8 @@ impl<'a> Kernel<'a> {
     }
 }
 
-/// Gravity plus pair forces into the accumulators `t.acc` (overwritten). The
+/// Gravity plus pair forces into the accumulators `t.acc` (overwritten); with
+/// `tally`, returns the power dissipated by the pair dashpots (else 0). The
 /// caller checked AVX2 support, the table and the array lengths.
 pub(super) fn pair_forces(
     cand: &Candidates,
@@ -40,7 +41,8 @@ pub(super) fn pair_forces(
     p: &Particles,
     ctx: &LawContext,
     rows_ready: bool,
-) {
+    tally: bool,
+) -> f64 {
     let n = p.len();
     if !(rows_ready && t.rows.len() == n && t.acc.len() == n) {
         t.rows.resize(n, Row::default());
@@ -61,14 +63,25 @@ pub(super) fn pair_forces(
         // Owner computes, as in `super::pair_forces`: bit-identical to one thread.
         let (a0, a1) = acc.split_at_mut(s.split);
         let (k0, k1) = (k.range(0, s.end0), k.range(s.start1, pairs.len()));
-        rayon::join(
-            // SAFETY: the caller checked AVX2 support.
-            || unsafe { kernel::<true>(&k0, 0, a0) },
-            || unsafe { kernel::<true>(&k1, s.split, a1) },
-        );
+        // SAFETY (every call): the caller checked AVX2 support.
+        let (p0, p1) = if tally {
+            rayon::join(
+                || unsafe { kernel::<true, true>(&k0, 0, a0) },
+                || unsafe { kernel::<true, true>(&k1, s.split, a1) },
+            )
+        } else {
+            rayon::join(
+                || unsafe { kernel::<true, false>(&k0, 0, a0) },
+                || unsafe { kernel::<true, false>(&k1, s.split, a1) },
+            )
+        };
+        p0 + p1
+    } else if tally {
+        // SAFETY: the caller checked AVX2 support.
+        unsafe { kernel::<false, true>(&k, 0, acc) }
     } else {
         // SAFETY: the caller checked AVX2 support.
-        unsafe { kernel::<false>(&k, 0, acc) };
+        unsafe { kernel::<false, false>(&k, 0, acc) }
     }
 }
 
@@ -337,8 +350,14 @@ fn unpack(acc: &[F2], fx: &mut [f64], fy: &mut [f64]) {
 
 /// `acc` holds particles `lo..lo + acc.len()`; with `OWNED` contributions to
 /// other particles are skipped, without it `lo = 0` and `acc` holds them all.
+/// With `TALLY` it returns the power dissipated by the dashpots of the pairs whose
+/// first particle it owns (each pair counted once over the threads), else 0.
 #[target_feature(enable = "avx2")]
-unsafe fn kernel<const OWNED: bool>(k: &Kernel, lo: usize, acc: &mut [F2]) {
+unsafe fn kernel<const OWNED: bool, const TALLY: bool>(
+    k: &Kernel,
+    lo: usize,
+    acc: &mut [F2],
+) -> f64 {
     let n = k.rows.len();
     let nf = acc.len();
     // Every index was checked against the particle count when the table was
@@ -368,6 +387,8 @@ unsafe fn kernel<const OWNED: bool>(k: &Kernel, lo: usize, acc: &mut [F2]) {
             }
         }};
     }
+    let owns = |q: u32| !OWNED || (q as usize).wrapping_sub(lo) < nf;
+    let mut power = zero;
     let full = pairs.len() / 4 * 4;
     let mut c = 0;
     while c < full {
@@ -403,6 +424,16 @@ unsafe fn kernel<const OWNED: bool>(k: &Kernel, lo: usize, acc: &mut [F2]) {
         );
         let f0 = _mm256_and_pd(_mm256_mul_pd(fmag, n0), touch);
         let f1 = _mm256_and_pd(_mm256_mul_pd(fmag, n1), touch);
+        if TALLY {
+            let mut pw = _mm256_and_pd(_mm256_mul_pd(_mm256_mul_pd(bv, vn), vn), touch);
+            if OWNED {
+                // Lane l is pair c + l: count it only where its first particle is ours.
+                let m = |q: u32| if owns(q) { -1i64 } else { 0 };
+                let own = _mm256_castsi256_pd(_mm256_set_epi64x(m(i3), m(i2), m(i1), m(i0)));
+                pw = _mm256_and_pd(pw, own);
+            }
+            power = _mm256_add_pd(power, pw);
+        }
         // [f0, f1] per lane, then the scatter in pair order.
         let u0 = _mm256_unpacklo_pd(f0, f1);
         let u1 = _mm256_unpackhi_pd(f0, f1);
@@ -420,10 +451,11 @@ unsafe fn kernel<const OWNED: bool>(k: &Kernel, lo: usize, acc: &mut [F2]) {
         add_to!(j3, l3, _mm_sub_pd);
         c += 4;
     }
+    let mut tail = 0.0;
     for c in full..pairs.len() {
         let [i, j] = pairs[c];
         let (a, b) = (k.rows[i as usize].0, k.rows[j as usize].0);
-        let (f0, f1) = pair_force(
+        let (f0, f1, pw) = pair_force(
             a[0] - b[0],
             a[1] - b[1],
             a[2] - b[2],
@@ -435,5 +467,15 @@ unsafe fn kernel<const OWNED: bool>(k: &Kernel, lo: usize, acc: &mut [F2]) {
         let l = _mm_set_pd(f1, f0);
         add_to!(i, l, _mm_add_pd);
         add_to!(j, l, _mm_sub_pd);
+        if TALLY && owns(i) {
+            tail += pw;
+        }
     }
+    if !TALLY {
+        return 0.0;
+    }
+    let mut lanes = [0.0; 4];
+    // SAFETY: a store into a local array of four f64.
+    unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), power) };
+    lanes.iter().sum::<f64>() + tail
 }

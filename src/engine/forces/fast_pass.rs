@@ -29,14 +29,30 @@ pub fn forces_only(
     fx: &mut [f64],
     fy: &mut [f64],
 ) -> [f64; 2] {
-    forces_only_prepared(sys, cand, table, ctx, fx, fy, false, false).0
+    forces_only_prepared(sys, cand, table, ctx, fx, fy, false, false, false).fc
+}
+
+/// What the fast pass returns besides the particle forces.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FastOut {
+    /// Total force on the cruiser.
+    pub fc: [f64; 2],
+    /// The particle forces were left in the kernel's accumulators (`fx`, `fy`
+    /// untouched; only on the AVX2 path, when asked).
+    pub in_acc: bool,
+    /// Power dissipated by the pair dashpots (when the tally was asked for, else 0).
+    pub power_pair: f64,
+    /// Power dissipated by the notch dashpots (always summed: few contacts).
+    pub power_notch: f64,
 }
 
 /// [`forces_only`]; `rows_ready`: the kernel's rows and accumulators were filled
 /// from the current state by [`kick_drift_pass`] (which said so). `keep_in_acc`:
 /// leave the particle forces in the kernel's accumulators (`fx`, `fy` untouched),
-/// for the next [`kick_drift_pass`] to read; the second value returned says whether
-/// that happened (only on the AVX2 path).
+/// for the next [`kick_drift_pass`] to read ([`FastOut::in_acc`] says whether that
+/// happened: only on the AVX2 path). `tally`: also sum the power the pair dashpots
+/// dissipate (the energy budget; a separate kernel instantiation, so without it
+/// the pass computes nothing extra).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn forces_only_prepared(
     sys: &System,
@@ -47,7 +63,8 @@ pub(crate) fn forces_only_prepared(
     fy: &mut [f64],
     rows_ready: bool,
     keep_in_acc: bool,
-) -> ([f64; 2], bool) {
+    tally: bool,
+) -> FastOut {
     let p = &sys.particles;
     let n = p.len();
     assert!(table.fits(cand, n, ctx.eps), "pair table out of date");
@@ -72,19 +89,25 @@ pub(crate) fn forces_only_prepared(
         // The AVX2 kernel knows gravity along -y only; a tilted gravity (an
         // option for tests and inclines) takes the portable path.
         if ctx.tilt.is_none() && std::arch::is_x86_feature_detected!("avx2") {
-            avx2::pair_forces(cand, table, p, ctx, rows_ready);
+            let power_pair = avx2::pair_forces(cand, table, p, ctx, rows_ready, tally);
             // The walls and the cruiser into the accumulators: each component sees
             // the operations of `SumSink`, in the same order.
             let mut sink = AccSink {
                 acc: &mut table.acc[..n],
                 fc,
+                power_notch: 0.0,
             };
             walls_and_cruiser(sys, cand, ctx, &mut sink);
-            let fc = sink.fc;
+            let (fc, power_notch) = (sink.fc, sink.power_notch);
             if !keep_in_acc {
                 avx2::unpack_all(&table.acc, fx, fy);
             }
-            return (fc, keep_in_acc);
+            return FastOut {
+                fc,
+                in_acc: keep_in_acc,
+                power_pair,
+                power_notch,
+            };
         }
     }
     fx.fill(0.0);
@@ -103,17 +126,23 @@ pub(crate) fn forces_only_prepared(
     } else {
         fy.fill(0.0);
     }
-    pair_forces(cand, table, p, ctx.b, fx, fy);
+    let power_pair = pair_forces(cand, table, p, ctx.b, fx, fy, tally);
     let mut sink = SumSink::<false>::new(fx, fy);
     sink.fc = fc;
     walls_and_cruiser(sys, cand, ctx, &mut sink);
-    (sink.fc, false)
+    FastOut {
+        fc: sink.fc,
+        in_acc: false,
+        power_pair,
+        power_notch: sink.power_notch,
+    }
 }
 
 /// [`SumSink<false>`] on the AVX2 kernel's `[fx, fy]` accumulators.
 struct AccSink<'a> {
     acc: &'a mut [F2],
     fc: [f64; 2],
+    power_notch: f64,
 }
 
 impl ForceSink for AccSink<'_> {
@@ -140,6 +169,7 @@ impl ForceSink for AccSink<'_> {
     #[inline(always)]
     fn notch(&mut self, i: usize, o: &LawOut) {
         self.body(i, o);
+        self.power_notch += o.power;
     }
     #[inline(always)]
     fn gravity(&mut self, i: usize, o: &LawOut) {

@@ -4,8 +4,8 @@
 
 use crate::engine::candidates::Candidates;
 use crate::model::contact_laws::{self, LawOut};
-use crate::model::cruiser::Cruiser;
-use crate::model::params::ModelParams;
+use crate::model::cruiser::{Cruiser, Segment};
+use crate::model::params::{BodyStiffness, ModelParams, NotchRule};
 use crate::model::system::System;
 
 /// Potential-energy terms of MODEL.md plus kinetic energy.
@@ -59,6 +59,10 @@ pub struct LawContext {
     pub tilt: Option<[f64; 2]>,
     /// Wall potential factor (1/4 or 1/2).
     pub wall_energy_factor: f64,
+    /// The notch rule.
+    pub notch_rule: NotchRule,
+    /// The body spring's stiffness rule.
+    pub body_stiffness: BodyStiffness,
 }
 
 impl LawContext {
@@ -72,6 +76,8 @@ impl LawContext {
             g: model.gravity,
             tilt: model.gravity_tilt_sin_cos(),
             wall_energy_factor: model.wall_energy_factor(),
+            notch_rule: model.notch_rule,
+            body_stiffness: model.body_stiffness,
         }
     }
 }
@@ -173,8 +179,9 @@ pub(super) fn walls_and_cruiser<S: ForceSink>(
     }
 }
 
-/// Particle-cruiser contacts with MODEL.md's channel rule: a centre in the notch
-/// channel feels the three notch walls, any other centre the circular body.
+/// Particle-cruiser contacts, by the scene's notch rule ([`NotchRule`]):
+/// MODEL.md's channel partition (a centre in the notch channel feels the three
+/// notch walls, any other centre the circular body) or the continuous rule.
 fn cruiser_contacts<S: ForceSink>(
     c: &Cruiser,
     sys: &System,
@@ -184,36 +191,170 @@ fn cruiser_contacts<S: ForceSink>(
 ) {
     let p = &sys.particles;
     let segs = c.notch_segments();
+    if ctx.notch_rule == NotchRule::Channel && ctx.body_stiffness == BodyStiffness::PairMean {
+        // MODEL.md's laws, written out: the loop every default run takes.
+        for &i in &cand.cruiser {
+            let i = i as usize;
+            let pos = [p.x[i], p.y[i]];
+            if c.in_channel(pos) {
+                let v_ic = [p.vx[i] - c.vel[0], p.vy[i] - c.vel[1]];
+                for s in &segs {
+                    let o = contact_laws::notch_wall(
+                        s.offset_to(pos),
+                        s.normal,
+                        v_ic,
+                        p.d[i],
+                        ctx.eps_wall,
+                        ctx.b_notch,
+                        ctx.wall_energy_factor,
+                    );
+                    if o.overlap > 0.0 {
+                        sink.notch(i, &o);
+                    }
+                }
+            } else {
+                let o = contact_laws::cruiser_body(
+                    [pos[0] - c.pos[0], pos[1] - c.pos[1]],
+                    p.d[i],
+                    c.radius,
+                    c.heading,
+                    ctx.eps,
+                );
+                if o.overlap > 0.0 {
+                    sink.body(i, &o);
+                }
+            }
+        }
+        return;
+    }
     for &i in &cand.cruiser {
         let i = i as usize;
         let pos = [p.x[i], p.y[i]];
-        if c.in_channel(pos) {
-            let v_ic = [p.vx[i] - c.vel[0], p.vy[i] - c.vel[1]];
-            for s in &segs {
-                let o = contact_laws::notch_wall(
-                    s.offset_to(pos),
-                    s.normal,
-                    v_ic,
-                    p.d[i],
-                    ctx.eps_wall,
-                    ctx.b_notch,
-                    ctx.wall_energy_factor,
-                );
+        let region = cruiser_region(c, pos, ctx.notch_rule);
+        cruiser_particle(
+            c,
+            &segs,
+            i,
+            pos,
+            [p.vx[i], p.vy[i]],
+            p.d[i],
+            ctx,
+            region,
+            sink,
+        );
+    }
+}
+
+/// Which side of the notch rule's boundary a centre is on: in the channel
+/// (MODEL.md's partition), or outside the body material (the continuous rule).
+/// The laws a particle feels switch only when this changes.
+#[inline]
+pub fn cruiser_region(c: &Cruiser, pos: [f64; 2], rule: NotchRule) -> bool {
+    match rule {
+        NotchRule::Channel => c.in_channel(pos),
+        NotchRule::Continuous => !c.in_body_material(pos),
+    }
+}
+
+/// The body spring's stiffness for a disc of diameter `d`.
+#[inline]
+fn body_k(c: &Cruiser, d: f64, ctx: &LawContext) -> f64 {
+    match ctx.body_stiffness {
+        BodyStiffness::PairMean => {
+            let dic = 0.5 * d + c.radius;
+            ctx.eps / (dic * dic)
+        }
+        BodyStiffness::Grain => ctx.eps / (d * d),
+    }
+}
+
+/// The cruiser's terms on particle `i` (centre `pos`, velocity `vel`, diameter
+/// `d`) in the given `region` of the notch rule ([`cruiser_region`]).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn cruiser_particle<S: ForceSink>(
+    c: &Cruiser,
+    segs: &[Segment; 3],
+    i: usize,
+    pos: [f64; 2],
+    vel: [f64; 2],
+    d: f64,
+    ctx: &LawContext,
+    region: bool,
+    sink: &mut S,
+) {
+    let walls = |sink: &mut S| {
+        let v_ic = [vel[0] - c.vel[0], vel[1] - c.vel[1]];
+        for s in segs {
+            let o = contact_laws::notch_wall(
+                s.offset_to(pos),
+                s.normal,
+                v_ic,
+                d,
+                ctx.eps_wall,
+                ctx.b_notch,
+                ctx.wall_energy_factor,
+            );
+            if o.overlap > 0.0 {
+                sink.notch(i, &o);
+            }
+        }
+    };
+    let ric = [pos[0] - c.pos[0], pos[1] - c.pos[1]];
+    match ctx.notch_rule {
+        NotchRule::Channel => {
+            if region {
+                walls(sink);
+            } else {
+                let o = match ctx.body_stiffness {
+                    // MODEL.md's law, arithmetic unchanged.
+                    BodyStiffness::PairMean => {
+                        contact_laws::cruiser_body(ric, d, c.radius, c.heading, ctx.eps)
+                    }
+                    BodyStiffness::Grain => {
+                        contact_laws::cruiser_body_k(ric, d, c.radius, c.heading, body_k(c, d, ctx))
+                    }
+                };
                 if o.overlap > 0.0 {
-                    sink.notch(i, &o);
+                    sink.body(i, &o);
                 }
             }
-        } else {
-            let o = contact_laws::cruiser_body(
-                [pos[0] - c.pos[0], pos[1] - c.pos[1]],
-                p.d[i],
-                c.radius,
-                c.heading,
-                ctx.eps,
-            );
+        }
+        NotchRule::Continuous => {
+            walls(sink);
+            let k = body_k(c, d, ctx);
+            let o = if region {
+                let (offset, radial) = c.rim_offset(pos);
+                contact_laws::cruiser_rim(offset, radial, d, k, 0.5 * d + c.radius)
+            } else {
+                contact_laws::cruiser_body_k(ric, d, c.radius, c.heading, k)
+            };
             if o.overlap > 0.0 {
                 sink.body(i, &o);
             }
         }
     }
+}
+
+/// The cruiser's potential energy on one particle in a given region of the notch
+/// rule: what the energy budget compares when a centre changes region.
+pub fn cruiser_energy(c: &Cruiser, pos: [f64; 2], d: f64, ctx: &LawContext, region: bool) -> f64 {
+    struct Energy(f64);
+    impl ForceSink for Energy {
+        const ENERGY: bool = true;
+        fn pair(&mut self, _: usize, _: usize, _: &LawOut) {}
+        fn wall(&mut self, _: usize, _: &LawOut) {}
+        fn body(&mut self, _: usize, o: &LawOut) {
+            self.0 += o.v;
+        }
+        fn notch(&mut self, _: usize, o: &LawOut) {
+            self.0 += o.v;
+        }
+        fn gravity(&mut self, _: usize, _: &LawOut) {}
+        fn cruiser_gravity(&mut self, _: &LawOut) {}
+    }
+    let mut e = Energy(0.0);
+    let segs = c.notch_segments();
+    cruiser_particle(c, &segs, 0, pos, c.vel, d, ctx, region, &mut e);
+    e.0
 }

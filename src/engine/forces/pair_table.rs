@@ -111,6 +111,8 @@ impl PairTable {
     }
 }
 
+/// The portable pair pass: forces into `fx`, `fy`; with `tally`, also returns the
+/// power dissipated by the pair dashpots (else 0).
 pub(super) fn pair_forces(
     cand: &Candidates,
     t: &PairTable,
@@ -118,7 +120,8 @@ pub(super) fn pair_forces(
     b: f64,
     fx: &mut [f64],
     fy: &mut [f64],
-) {
+    tally: bool,
+) -> f64 {
     let pairs = &cand.pairs[..];
     let k = Kernel {
         pairs,
@@ -138,12 +141,13 @@ pub(super) fn pair_forces(
         let (fx0, fx1) = fx.split_at_mut(s.split);
         let (fy0, fy1) = fy.split_at_mut(s.split);
         let (k0, k1) = (k.range(0, s.end0), k.range(s.start1, pairs.len()));
-        rayon::join(
-            || dispatch::<true>(&k0, 0, fx0, fy0),
-            || dispatch::<true>(&k1, s.split, fx1, fy1),
+        let (p0, p1) = rayon::join(
+            || dispatch::<true>(&k0, 0, fx0, fy0, tally),
+            || dispatch::<true>(&k1, s.split, fx1, fy1, tally),
         );
+        p0 + p1
     } else {
-        dispatch::<false>(&k, 0, fx, fy);
+        dispatch::<false>(&k, 0, fx, fy, tally)
     }
 }
 
@@ -170,14 +174,28 @@ impl<'a> Kernel<'a> {
     }
 }
 
-/// The portable kernel (CPUs without AVX2; AVX2 ones take [`aos`]).
-pub(super) fn dispatch<const OWNED: bool>(k: &Kernel, lo: usize, fx: &mut [f64], fy: &mut [f64]) {
-    pair_kernel::<OWNED, Portable>(k, lo, fx, fy);
+/// The portable kernel (CPUs without AVX2; AVX2 ones take `avx2`), with or
+/// without the dissipation tally (a separate instantiation, so the plain one
+/// computes nothing extra).
+pub(super) fn dispatch<const OWNED: bool>(
+    k: &Kernel,
+    lo: usize,
+    fx: &mut [f64],
+    fy: &mut [f64],
+    tally: bool,
+) -> f64 {
+    if tally {
+        pair_kernel::<OWNED, true, Portable>(k, lo, fx, fy)
+    } else {
+        pair_kernel::<OWNED, false, Portable>(k, lo, fx, fy)
+    }
 }
 
 /// Forces of one chunk of `LANES` pairs from their separations.
 pub(super) trait Chunk {
-    /// `(f_x, f_y)` on `i` per lane, as [`pair_force`] computes them.
+    /// `(f_x, f_y)` on `i` and the dashpot's dissipated power per lane, as
+    /// [`pair_force`] computes them.
+    #[allow(clippy::type_complexity)]
     fn forces(
         dx: [f64; LANES],
         dy: [f64; LANES],
@@ -186,7 +204,7 @@ pub(super) trait Chunk {
         d: [f64; LANES],
         k: [f64; LANES],
         b: f64,
-    ) -> ([f64; LANES], [f64; LANES]);
+    ) -> ([f64; LANES], [f64; LANES], [f64; LANES]);
 }
 
 /// Lane by lane with [`pair_force`].
@@ -202,13 +220,14 @@ impl Chunk for Portable {
         d: [f64; LANES],
         k: [f64; LANES],
         b: f64,
-    ) -> ([f64; LANES], [f64; LANES]) {
+    ) -> ([f64; LANES], [f64; LANES], [f64; LANES]) {
         let mut f0 = [0.0; LANES];
         let mut f1 = [0.0; LANES];
+        let mut pw = [0.0; LANES];
         for l in 0..LANES {
-            (f0[l], f1[l]) = pair_force(dx[l], dy[l], dvx[l], dvy[l], d[l], k[l], b);
+            (f0[l], f1[l], pw[l]) = pair_force(dx[l], dy[l], dvx[l], dvy[l], d[l], k[l], b);
         }
-        (f0, f1)
+        (f0, f1, pw)
     }
 }
 
@@ -219,14 +238,15 @@ pub(super) const LANES: usize = 4;
 /// then scatter in pair order (the order of [`accumulate`], so sums are identical).
 /// `fx`, `fy` hold particles `lo..lo + fx.len()`; with `OWNED` the contributions to
 /// other particles are skipped, without it `lo = 0` and the arrays hold every
-/// particle.
+/// particle. With `TALLY` it returns the power dissipated by the dashpots of the
+/// pairs whose first particle it owns (so two threads count each pair once), else 0.
 #[inline(always)]
-pub(super) fn pair_kernel<const OWNED: bool, C: Chunk>(
+pub(super) fn pair_kernel<const OWNED: bool, const TALLY: bool, C: Chunk>(
     k: &Kernel,
     lo: usize,
     fx: &mut [f64],
     fy: &mut [f64],
-) {
+) -> f64 {
     let (x, y, vx, vy) = (k.x, k.y, k.vx, k.vy);
     let n = x.len();
     // Every index was checked against the particle count when the table was built
@@ -239,6 +259,8 @@ pub(super) fn pair_kernel<const OWNED: bool, C: Chunk>(
     // variable count spills it to the stack, and narrow stores do not forward to
     // the wide loads of the vector code), then the tail one pair at a time.
     let full = pairs.len() / LANES * LANES;
+    let owns = |i: usize| !OWNED || i.wrapping_sub(lo) < nf;
+    let mut power = [0.0; LANES];
     let mut scatter = |i: usize, j: usize, f0: f64, f1: f64| {
         if OWNED {
             let (i, j) = (i.wrapping_sub(lo), j.wrapping_sub(lo));
@@ -284,15 +306,22 @@ pub(super) fn pair_kernel<const OWNED: bool, C: Chunk>(
         let mut kk = [0.0; LANES];
         dd.copy_from_slice(dc);
         kk.copy_from_slice(kc);
-        let (f0, f1) = C::forces(dx, dy, dvx, dvy, dd, kk, b);
+        let (f0, f1, pw) = C::forces(dx, dy, dvx, dvy, dd, kk, b);
         for l in 0..LANES {
             let [i, j] = pc[l];
             scatter(i as usize, j as usize, f0[l], f1[l]);
         }
+        if TALLY {
+            for l in 0..LANES {
+                if owns(pc[l][0] as usize) {
+                    power[l] += pw[l];
+                }
+            }
+        }
     }
     for (k, &[i, j]) in pairs.iter().enumerate().skip(full) {
         let (i, j) = (i as usize, j as usize);
-        let (f0, f1) = pair_force(
+        let (f0, f1, pw) = pair_force(
             x[i] - x[j],
             y[i] - y[j],
             vx[i] - vx[j],
@@ -302,11 +331,16 @@ pub(super) fn pair_kernel<const OWNED: bool, C: Chunk>(
             b,
         );
         scatter(i, j, f0, f1);
+        if TALLY && owns(i) {
+            power[0] += pw;
+        }
     }
+    power.iter().sum()
 }
 
 /// The arithmetic of [`contact_laws::pair`] with selects for its branches: the
-/// force on `i` of a touching pair, `(+0.0, +0.0)` otherwise.
+/// force on `i` of a touching pair and its dashpot's dissipated power
+/// `b (v_ij . n)^2`, `(+0.0, +0.0, +0.0)` otherwise.
 ///
 /// The selects are bit masks, not `if`: with `if`, LLVM turns them back into
 /// per-lane branches (to skip the divisions), which mispredict and stop the
@@ -321,7 +355,7 @@ pub(super) fn pair_force(
     d: f64,
     k: f64,
     b: f64,
-) -> (f64, f64) {
+) -> (f64, f64, f64) {
     #[inline(always)]
     fn mask(c: bool) -> u64 {
         (c as u64).wrapping_neg()
@@ -336,11 +370,13 @@ pub(super) fn pair_force(
     let n0 = sel(pos, dx / r, 1.0);
     let n1 = sel(pos, dy / r, 0.0);
     let delta = d - r;
-    let fmag = k * delta - b * (dvx * n0 + dvy * n1);
+    let vn = dvx * n0 + dvy * n1;
+    let fmag = k * delta - b * vn;
     let touch = mask(r2 < d * d) & mask(delta > 0.0);
     // `+0.0` has all bits clear.
     (
         f64::from_bits((fmag * n0).to_bits() & touch),
         f64::from_bits((fmag * n1).to_bits() & touch),
+        f64::from_bits((b * vn * vn).to_bits() & touch),
     )
 }

@@ -22,6 +22,10 @@ pub struct SumSink<'a, const E: bool> {
     pub max_cruiser_overlap: f64,
     /// Number of particles touching the cruiser (body or notch; only when `E`).
     pub cruiser_contacts: usize,
+    /// Power dissipated by the pair dashpots (always summed: the energy budget).
+    pub power_pair: f64,
+    /// Power dissipated by the notch dashpots (always summed).
+    pub power_notch: f64,
 }
 
 impl<'a, const E: bool> SumSink<'a, E> {
@@ -35,6 +39,8 @@ impl<'a, const E: bool> SumSink<'a, E> {
             max_overlap: 0.0,
             max_cruiser_overlap: 0.0,
             cruiser_contacts: 0,
+            power_pair: 0.0,
+            power_notch: 0.0,
         }
     }
 }
@@ -47,6 +53,7 @@ impl<const E: bool> ForceSink for SumSink<'_, E> {
         self.fy[i] += o.f[1];
         self.fx[j] -= o.f[0];
         self.fy[j] -= o.f[1];
+        self.power_pair += o.power;
         if E {
             self.energies.pair += o.v;
             self.max_overlap = self.max_overlap.max(o.overlap / o.scale);
@@ -79,6 +86,7 @@ impl<const E: bool> ForceSink for SumSink<'_, E> {
         self.fy[i] += o.f[1];
         self.fc[0] -= o.f[0];
         self.fc[1] -= o.f[1];
+        self.power_notch += o.power;
         if E {
             self.energies.notch += o.v;
             self.max_cruiser_overlap = self.max_cruiser_overlap.max(o.overlap / o.scale);

@@ -1,7 +1,7 @@
 //! The fast path against the law loop, bit for bit: the fused pass and kernels,
 //! portable and AVX2, one thread and two.
 
-use super::fast_pass::forces_only;
+use super::fast_pass::{forces_only, forces_only_prepared};
 use super::kick_drift::{kick_drift_pass, kick_drift_scalar};
 use super::law_loop::{accumulate, LawContext};
 use super::pair_table::{pair_kernel, Kernel, PairTable, Portable, F2};
@@ -199,7 +199,7 @@ fn portable_and_avx2_kernels_agree_bit_for_bit() {
         b: ctx.b,
     };
     let (mut ax, mut ay) = (vec![0.0; n], vec![0.0; n]);
-    pair_kernel::<false, Portable>(&k, 0, &mut ax, &mut ay);
+    let _ = pair_kernel::<false, false, Portable>(&k, 0, &mut ax, &mut ay);
     let (mut bx, mut by) = (vec![0.0; n], vec![0.0; n]);
     forces_only(&sys, &cand, &mut t, &ctx, &mut bx, &mut by);
     for i in 0..n {
@@ -240,16 +240,138 @@ fn two_thread_kernel_is_bit_identical() {
         .num_threads(2)
         .build()
         .unwrap();
-    let (bx, by, split) = pool.install(|| {
+    let (bx, by, split, tally2) = pool.install(|| {
         let mut t = PairTable::default();
         t.build(&cand, &sys.particles.d, ctx.eps);
         let (mut bx, mut by) = (vec![0.0; n], vec![0.0; n]);
-        forces_only(&sys, &cand, &mut t, &ctx, &mut bx, &mut by);
-        (bx, by, t.split)
+        let out = forces_only_prepared(
+            &sys, &cand, &mut t, &ctx, &mut bx, &mut by, false, false, true,
+        );
+        (bx, by, t.split, out.power_pair)
     });
+    // Each pair counted once over the two threads: the one-thread sum.
+    let one = {
+        let (mut cx, mut cy) = (vec![0.0; n], vec![0.0; n]);
+        let mut sink = SumSink::<false>::new(&mut cx, &mut cy);
+        accumulate(&sys, &cand, &ctx, &mut sink);
+        sink.power_pair
+    };
+    assert!(
+        one > 0.0 && (tally2 - one).abs() < 1e-12 * one,
+        "{tally2} vs {one}"
+    );
     assert!(split.is_some(), "the split should apply to sorted storage");
     for i in 0..n {
         assert_eq!(ax[i].to_bits(), bx[i].to_bits(), "fx {i}");
         assert_eq!(ay[i].to_bits(), by[i].to_bits(), "fy {i}");
+    }
+}
+
+/// The dissipated power the law loop sums, by brute force over every pair and
+/// notch contact: `b (v_ij . n)^2` and `b_C (v_iC . n)^2`, from the geometry alone.
+fn power_by_hand(sys: &System, ctx: &LawContext) -> [f64; 2] {
+    let p = &sys.particles;
+    let mut pair = 0.0;
+    for i in 0..p.len() {
+        for j in i + 1..p.len() {
+            let (dx, dy) = (p.x[i] - p.x[j], p.y[i] - p.y[j]);
+            let r = dx.hypot(dy);
+            let dij = 0.5 * (p.d[i] + p.d[j]);
+            if r < dij {
+                // MODEL's choice at r = 0: n = +x.
+                let n = if r > 0.0 {
+                    [dx / r, dy / r]
+                } else {
+                    [1.0, 0.0]
+                };
+                let vn = (p.vx[i] - p.vx[j]) * n[0] + (p.vy[i] - p.vy[j]) * n[1];
+                pair += ctx.b * vn * vn;
+            }
+        }
+    }
+    let mut notch = 0.0;
+    if let Some(c) = &sys.cruiser {
+        for i in 0..p.len() {
+            if !c.in_channel([p.x[i], p.y[i]]) {
+                continue;
+            }
+            for s in c.notch_segments() {
+                let o = s.offset_to([p.x[i], p.y[i]]);
+                let h = o[0].hypot(o[1]);
+                if 2.0 * h < p.d[i] && h > 0.0 {
+                    let vn = ((p.vx[i] - c.vel[0]) * o[0] + (p.vy[i] - c.vel[1]) * o[1]) / h;
+                    notch += ctx.b_notch * vn * vn;
+                }
+            }
+        }
+    }
+    [pair, notch]
+}
+
+#[test]
+fn dissipation_tally_of_every_path_matches_the_dashpot_law() {
+    for seed in 0..3 {
+        let mut sys = random_system(seed);
+        // A few grains in the notch, moving against the cruiser.
+        let c = sys.cruiser.clone().unwrap();
+        for (k, w) in [-0.5, 0.0, 0.6].into_iter().enumerate() {
+            sys.particles.x[100 + k] = c.pos[0] + w;
+            sys.particles.y[100 + k] = c.pos[1] + c.radius - 0.6;
+            sys.particles.vy[100 + k] = -0.2;
+        }
+        let n = sys.particles.len();
+        let mut cand = Candidates::default();
+        VerletList::new(0.3).update(&sys, &mut cand);
+        let ctx = LawContext::new(&ModelParams::default());
+        let want = power_by_hand(&sys, &ctx);
+        assert!(want[0] > 0.0 && want[1] > 0.0, "both dashpots must act");
+        let (mut ax, mut ay) = (vec![0.0; n], vec![0.0; n]);
+        let mut sink = SumSink::<false>::new(&mut ax, &mut ay);
+        accumulate(&sys, &cand, &ctx, &mut sink);
+        let law = [sink.power_pair, sink.power_notch];
+        let mut t = PairTable::default();
+        t.build(&cand, &sys.particles.d, ctx.eps);
+        let (mut bx, mut by) = (vec![0.0; n], vec![0.0; n]);
+        let fast = forces_only_prepared(
+            &sys, &cand, &mut t, &ctx, &mut bx, &mut by, false, false, true,
+        );
+        // The tally never changes the forces.
+        assert!(ax.iter().zip(&bx).all(|(a, b)| a.to_bits() == b.to_bits()));
+        for (k, got) in [law, [fast.power_pair, fast.power_notch]]
+            .into_iter()
+            .enumerate()
+        {
+            for c in 0..2 {
+                let rel = (got[c] - want[c]).abs() / want[c];
+                assert!(
+                    rel < 1e-12,
+                    "path {k} term {c}: {} vs {} (seed {seed})",
+                    got[c],
+                    want[c]
+                );
+            }
+        }
+        // Without the tally the pair power is not summed.
+        let mut u = PairTable::default();
+        u.build(&cand, &sys.particles.d, ctx.eps);
+        let off = forces_only_prepared(
+            &sys, &cand, &mut u, &ctx, &mut bx, &mut by, false, false, false,
+        );
+        assert_eq!(off.power_pair, 0.0);
+        // The portable kernel's tally too.
+        let p = &sys.particles;
+        let k = Kernel {
+            pairs: &cand.pairs,
+            dij: &t.dij,
+            kij: &t.k,
+            x: &p.x,
+            y: &p.y,
+            vx: &p.vx,
+            vy: &p.vy,
+            b: ctx.b,
+        };
+        let (mut cx, mut cy) = (vec![0.0; n], vec![0.0; n]);
+        let pw = pair_kernel::<false, true, Portable>(&k, 0, &mut cx, &mut cy);
+        assert!((pw - want[0]).abs() < 1e-12 * want[0]);
     }
 }
