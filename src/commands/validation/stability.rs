@@ -605,6 +605,108 @@ fn channel_edge() -> (f64, f64, f64, String) {
     (worst, dyn_jump, pred, text)
 }
 
+/// The same edge under both notch rules: the largest jump of the cruiser's
+/// potential and of its force across the edge `w = width/2` beside the mouth
+/// (`u` from the wall's end to the body's reach, both disc sizes), and the energy
+/// change of one undamped crossing. Returns `[(jump V, force ratio, crossing)]`
+/// for the channel and the continuous rule.
+fn channel_edge_rules() -> ([(f64, f64, f64); 2], String) {
+    use crate::engine::forces::law_loop::{cruiser_energy, cruiser_particle, cruiser_region};
+    use crate::engine::forces::{ForceSink, LawContext};
+    use crate::model::contact_laws::LawOut;
+    use crate::model::params::NotchRule;
+    struct F([f64; 2]);
+    impl ForceSink for F {
+        const ENERGY: bool = false;
+        fn pair(&mut self, _: usize, _: usize, _: &LawOut) {}
+        fn wall(&mut self, _: usize, _: &LawOut) {}
+        fn body(&mut self, _: usize, o: &LawOut) {
+            self.0[0] += o.f[0];
+            self.0[1] += o.f[1];
+        }
+        fn notch(&mut self, i: usize, o: &LawOut) {
+            self.body(i, o)
+        }
+        fn gravity(&mut self, _: usize, _: &LawOut) {}
+        fn cruiser_gravity(&mut self, _: &LawOut) {}
+    }
+    let r = 7.56;
+    let mut c = Cruiser::new([0.0, 0.0], r, [1.0, 0.0], Notch::default());
+    c.fixed = true;
+    let hw = 0.5 * c.notch.width;
+    let mut out = [(0.0, 0.0, 0.0); 2];
+    for (k, rule) in [NotchRule::Channel, NotchRule::Continuous]
+        .into_iter()
+        .enumerate()
+    {
+        let model = ModelParams {
+            notch_rule: rule,
+            ..Default::default()
+        };
+        let ctx = LawContext::new(&model);
+        let force = |p: [f64; 2], d: f64| {
+            let mut f = F([0.0; 2]);
+            let region = cruiser_region(&c, p, rule);
+            cruiser_particle(
+                &c,
+                &c.notch_segments(),
+                0,
+                p,
+                [0.0; 2],
+                d,
+                &ctx,
+                region,
+                &mut f,
+            );
+            f.0[0].hypot(f.0[1])
+        };
+        let energy =
+            |p: [f64; 2], d: f64| cruiser_energy(&c, p, d, &ctx, cruiser_region(&c, p, rule));
+        let (mut jv, mut ratio): (f64, f64) = (0.0, 1.0);
+        for d in [1.0, 1.4] {
+            let (u1, u2) = (c.side_wall_end(), ((r + 0.5 * d).powi(2) - hw * hw).sqrt());
+            // From just past the wall's end (on it a centre sits on the wall itself).
+            for s in 1..=400 {
+                let u = u1 + (u2 - u1) * s as f64 / 400.0;
+                let (a, b) = ([u, hw - 1e-12], [u, hw + 1e-12]);
+                jv = jv.max((energy(a, d) - energy(b, d)).abs());
+                let (fa, fb) = (force(a, d), force(b, d));
+                if fa.max(fb) > 1e-4 {
+                    ratio = ratio.max(fa.max(fb) / fa.min(fb).max(1e-300));
+                }
+            }
+        }
+        // One undamped crossing, as in `channel_edge`.
+        let d = 1.0;
+        let u = 0.5 * (c.side_wall_end() + ((r + 0.5 * d).powi(2) - hw * hw).sqrt());
+        let sys = sys_of(40.0, &[(d, [u, hw + 0.3], [0.0, -0.05])], Some(c.clone()));
+        let m = ModelParams {
+            damping: 0.0,
+            notch_damping_ratio: 0.0,
+            gravity: 0.0,
+            notch_rule: rule,
+            ..Default::default()
+        };
+        let mut sim = sim_of(sys, m);
+        let e0 = sim.energies().total();
+        for _ in 0..4000 {
+            sim.step();
+            if sim.sys.particles.y[0] < hw - 0.2 {
+                break;
+            }
+        }
+        out[k] = (jv, ratio, (sim.energies().total() - e0).abs());
+    }
+    let text = format!(
+        "The same edge under both notch rules (`model.notch_rule`), both disc sizes, u from the wall's end to the body's reach: \
+         the cruiser's potential on the disc jumps by up to {} eps across the edge and its force by a factor {} with MODEL.md's \
+         channel partition; with the continuous rule by {} eps and a factor {}. One undamped crossing changes the total energy by \
+         {} eps (channel) and {} eps (continuous).",
+        fmt_num(out[0].0), fmt_num(out[0].1), fmt_num(out[1].0), fmt_num(out[1].1), fmt_num(out[0].2), fmt_num(out[1].2)
+    );
+    (out, text)
+}
+
 /// Run section 3.
 pub fn run(s: &Settings) -> SectionResult {
     let mut r = SectionResult::default();
@@ -720,5 +822,23 @@ pub fn run(s: &Settings) -> SectionResult {
         "measured energy change of one undamped crossing vs V_body - V_notch at the crossing point (relative)"));
     r.checks.push(Check::at_most(3, "stability.channel_edge_jump_max", worst, 0.5,
         "largest |V_body - V_notch| along the channel edge outside the body (eps); bound: the notch potential at a wall end, c eps_W = 0.5"));
+    let (rules, text) = channel_edge_rules();
+    let _ = writeln!(md, "{text}\n");
+    r.checks.push(Check::at_least(3, "stability.channel_edge_force_jump_channel_rule", rules[0].1, 100.0,
+        "largest force ratio across the channel edge beside the mouth, MODEL.md's partition (the jump the continuous rule removes)"));
+    r.checks.push(Check::at_most(
+        3,
+        "stability.channel_edge_force_jump_continuous_rule",
+        rules[1].1 - 1.0,
+        1e-6,
+        "largest force ratio across the same edge minus 1, continuous notch rule",
+    ));
+    r.checks.push(Check::at_most(
+        3,
+        "stability.channel_edge_energy_continuous_rule",
+        rules[1].2,
+        1e-6,
+        "energy change of one undamped crossing of the edge, continuous notch rule (eps)",
+    ));
     r
 }
