@@ -150,6 +150,53 @@ enum Command {
         #[arg(long, default_value = cruiser::commands::bench::BENCH_STATE)]
         state: PathBuf,
     },
+    /// Stress around the cruiser: per-particle stress, its surface load, coarse-grained
+    /// fields (lab and cruiser frame) and force chains at the phase boundaries of one
+    /// re-simulated ejection per starting state (before the shift, just after, end of
+    /// phase I, end of phase II, relaxed), averaged per delta; maps as SVG and PNG.
+    /// Rerunning resumes (finished ejections are kept under OUT/snapshots).
+    Stress {
+        /// A state file, or an output directory of `cruiser scenario` (one ejection
+        /// from every run's latest state and/or prepared configuration).
+        input: PathBuf,
+        /// Scenario of a state file (default: the scenario.toml of the output
+        /// directory it lies in, else the paper's).
+        #[arg(long)]
+        scenario: Option<String>,
+        /// Deltas to eject with (comma separated; default: the scenario's).
+        #[arg(long, value_delimiter = ',')]
+        deltas: Option<Vec<f64>>,
+        /// Starting states of an output directory: latest, prepared or both.
+        #[arg(long, default_value = "latest", value_parser = commands::stress::Source::parse)]
+        from: commands::stress::Source,
+        /// Output directory (default: DIR/stress, or STATE.stress beside a state file).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Analyse the state as it is (no ejection).
+        #[arg(long)]
+        state_only: bool,
+        /// Lucy kernel cutoff of the fields, in d_s (standard deviation 0.30 x cutoff).
+        #[arg(long, default_value_t = 3.0)]
+        cutoff: f64,
+        /// Grid spacing of the fields, in d_s (default: cutoff / 10).
+        #[arg(long)]
+        spacing: Option<f64>,
+        /// Half side of the cruiser-frame window, in cruiser radii.
+        #[arg(long, default_value_t = 2.5)]
+        window: f64,
+        /// Pixel side of the raster that measures the per-particle cells, in d_s.
+        #[arg(long, default_value_t = 0.05)]
+        pixel: f64,
+        /// A cell reaches at most this far beyond its disc, in d_s.
+        #[arg(long, default_value_t = 0.5)]
+        cap: f64,
+        /// Worker threads (default: all cores).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        /// No progress lines.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Run the validation checks (LAMMPS, error vs run time, stability, backend and
     /// analytic agreement), print a table and write validation/REPORT.md.
     Validate {
@@ -342,6 +389,43 @@ fn real_main() -> Result<()> {
                 skin,
                 kernel_reps,
             })?;
+        }
+        Command::Stress {
+            input,
+            scenario,
+            deltas,
+            from,
+            out,
+            state_only,
+            cutoff,
+            spacing,
+            window,
+            pixel,
+            cap,
+            threads,
+            quiet,
+        } => {
+            use cruiser::analysis::stress::snapshot::StressSpec;
+            let mut spec = StressSpec {
+                cutoff,
+                spacing: spacing.unwrap_or(cutoff / 10.0),
+                window,
+                ..StressSpec::default()
+            };
+            spec.cells.pixel = pixel;
+            spec.cells.cap = cap;
+            let text = commands::stress::run(&commands::stress::StressArgs {
+                input,
+                scenario,
+                deltas,
+                from,
+                out,
+                state_only,
+                spec,
+                threads,
+                quiet,
+            })?;
+            print!("{text}");
         }
         Command::Validate {
             quick,

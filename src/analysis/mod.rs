@@ -2,6 +2,9 @@
 //!
 //! - [`phases`]: phases I / II / III of one ejection
 //! - [`ensemble`]: the per-ejection record and the statistics over configurations
+//! - [`stress`]: per-particle stress, the cruiser's surface load, coarse-grained
+//!   stress fields in the lab and cruiser frames, their averages
 
 pub mod ensemble;
 pub mod phases;
+pub mod stress;

@@ -5,10 +5,12 @@
 //! - [`summarize`]: `cruiser summarize DIR` (summaries and plots of an output)
 //! - [`forces`]: `cruiser forces STATE` (the force terms of a state)
 //! - [`bench`]: `cruiser bench` (throughput of every backend and LAMMPS)
+//! - [`stress`]: `cruiser stress INPUT` (stress maps and tables around the cruiser)
 //! - [`validation`]: `cruiser validate` (the validation report)
 
 pub mod bench;
 pub mod forces;
 pub mod scenario;
+pub mod stress;
 pub mod summarize;
 pub mod validation;

@@ -8,12 +8,20 @@
 //!   data files and dumps
 //! - [`render`], [`plots`]: pictures of a configuration, figures of a campaign
 //! - [`output`]: atomic file writes
+//! - [`stress_maps`], [`stress_csv`], [`load_plot`]: stress maps (heatmaps with
+//!   colour bars, force chains), stress tables, the cruiser's surface load;
+//!   [`heatmap`] and [`bitmap_text`] are their colour maps, PNG encoding and glyphs
 
+pub mod bitmap_text;
 pub mod dump;
+pub mod heatmap;
 pub mod import;
 pub mod lammps;
+pub mod load_plot;
 pub mod output;
 pub mod plots;
 pub mod render;
 pub mod scenario;
 pub mod state_file;
+pub mod stress_csv;
+pub mod stress_maps;

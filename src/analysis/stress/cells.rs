@@ -1,0 +1,148 @@
+//! The area each particle's stress is divided by: its radical (Laguerre) Voronoi
+//! cell in the space the particles can reach, measured on a fine raster.
+//!
+//! Why this area: the cells tile the accessible space (the box minus the
+//! cruiser's solid, the pocket included), so the area-weighted mean of the
+//! per-particle stresses is the contact stress of the whole packing, as for the
+//! coarse-grained field; the radical (power) distance `|x - x_i|^2 - a_i^2` puts
+//! the boundary between two touching discs on their radical line, inside the
+//! overlap, which a plain Voronoi cell of a bidisperse packing does not. The
+//! disc-area-over-packing-fraction alternative needs a packing fraction that is
+//! itself ill-defined next to walls and the cruiser, where the stress matters.
+//!
+//! Two choices, both stated in the output:
+//! - **cap**: a point belongs to a cell only if it lies within `a_i + cap` of the
+//!   centre (default `cap = d_s / 2`), so particles at a free surface do not own
+//!   the empty box above it. In a packing at `phi ~ 0.83` every void point is
+//!   within ~0.3 d_s of a disc, so the cap removes only space outside the packing.
+//! - **raster**: square pixels of side ~[`CellSpec::pixel`] (default 0.05 d_s) tile
+//!   the box; each pixel goes to the candidate of least power (ties to the lower
+//!   storage index), none if it is solid cruiser. A cell's area is then exact to
+//!   its boundary pixels: a relative error of ~1e-2 on a small disc's cell
+//!   (`tests/stress_cells.rs` measures it), and the tiling is exact: every
+//!   accessible pixel within the caps is owned once.
+//!
+//! A particle whose cell is empty (its centre inside the cruiser's solid just
+//! after a shift, far from any free pixel) has no cell; the per-particle stress
+//! then uses its disc area (flagged in the output).
+
+use crate::model::cruiser::Cruiser;
+use crate::model::system::System;
+
+/// Raster and cap of the cells.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CellSpec {
+    /// Requested pixel side (length); the raster uses the nearest side that tiles
+    /// the box exactly, coarsened if the box would need more than [`MAX_PIXELS`].
+    pub pixel: f64,
+    /// A cell reaches at most this far beyond its disc's surface (length).
+    pub cap: f64,
+}
+
+impl Default for CellSpec {
+    fn default() -> Self {
+        Self {
+            pixel: 0.05,
+            cap: 0.5,
+        }
+    }
+}
+
+/// Largest raster (pixels): ~27 bytes each with the scratch arrays.
+pub const MAX_PIXELS: usize = 1 << 25;
+
+/// The cells of a state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cells {
+    /// Cell area per particle (storage order); 0 for an empty cell.
+    pub area: Vec<f64>,
+    /// Pixel side used.
+    pub pixel: f64,
+    /// Accessible area of the box (box minus solid cruiser), on the raster.
+    pub accessible: f64,
+    /// Area owned by some cell (accessible and within a cap).
+    pub owned: f64,
+}
+
+/// Whether `p` is in the cruiser's solid: inside its disc and not in the notch
+/// channel (MODEL.md's partition: the channel is open space).
+#[inline]
+pub fn in_solid(c: &Cruiser, p: [f64; 2]) -> bool {
+    let (dx, dy) = (p[0] - c.pos[0], p[1] - c.pos[1]);
+    dx * dx + dy * dy <= c.radius * c.radius && !c.in_channel(p)
+}
+
+/// The capped radical cells of every particle of `sys`.
+pub fn radical_cells(sys: &System, spec: &CellSpec) -> Cells {
+    let l = sys.sim_box.side;
+    let half = 0.5 * l;
+    let mut nx = (l / spec.pixel).round().max(1.0) as usize;
+    while nx * nx > MAX_PIXELS {
+        nx = nx * 3 / 4;
+    }
+    let h = l / nx as f64;
+    let centre = |k: usize| -half + (k as f64 + 0.5) * h;
+    let span = |lo: f64, hi: f64| {
+        let a = ((lo + half) / h - 0.5).ceil().max(0.0) as usize;
+        let b = ((hi + half) / h - 0.5).floor();
+        if b < 0.0 {
+            return (1, 0);
+        }
+        (a, (b as usize).min(nx - 1))
+    };
+    let mut solid = vec![false; nx * nx];
+    let mut solid_count = 0usize;
+    if let Some(c) = &sys.cruiser {
+        let (x0, x1) = span(c.pos[0] - c.radius, c.pos[0] + c.radius);
+        let (y0, y1) = span(c.pos[1] - c.radius, c.pos[1] + c.radius);
+        for iy in y0..=y1.min(nx - 1) {
+            for ix in x0..=x1.min(nx - 1) {
+                if in_solid(c, [centre(ix), centre(iy)]) {
+                    solid[iy * nx + ix] = true;
+                    solid_count += 1;
+                }
+            }
+        }
+    }
+    let p = &sys.particles;
+    let mut best = vec![f64::INFINITY; nx * nx];
+    let mut owner = vec![u32::MAX; nx * nx];
+    for i in 0..p.len() {
+        let a = 0.5 * p.d[i];
+        let reach = a + spec.cap;
+        let (xi, yi) = (p.x[i], p.y[i]);
+        let (x0, x1) = span(xi - reach, xi + reach);
+        let (y0, y1) = span(yi - reach, yi + reach);
+        for iy in y0..=y1 {
+            let dy = centre(iy) - yi;
+            for ix in x0..=x1 {
+                let dx = centre(ix) - xi;
+                let d2 = dx * dx + dy * dy;
+                if d2 > reach * reach {
+                    continue;
+                }
+                let k = iy * nx + ix;
+                let pw = d2 - a * a;
+                if pw < best[k] && !solid[k] {
+                    best[k] = pw;
+                    owner[k] = i as u32;
+                }
+            }
+        }
+    }
+    let px = h * h;
+    let mut count = vec![0u64; p.len()];
+    let mut owned = 0u64;
+    for &o in &owner {
+        if o != u32::MAX {
+            count[o as usize] += 1;
+            owned += 1;
+        }
+    }
+    Cells {
+        area: count.iter().map(|&c| c as f64 * px).collect(),
+        pixel: h,
+        accessible: (nx * nx - solid_count) as f64 * px,
+        owned: owned as f64 * px,
+    }
+}
