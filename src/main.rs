@@ -185,7 +185,7 @@ enum Command {
         #[arg(long, default_value_t = 2.5)]
         window: f64,
         /// Pixel side of the raster that measures the per-particle cells, in d_s.
-        #[arg(long, default_value_t = 0.05)]
+        #[arg(long, default_value_t = 0.025)]
         pixel: f64,
         /// A cell reaches at most this far beyond its disc, in d_s.
         #[arg(long, default_value_t = 0.5)]

@@ -15,12 +15,13 @@
 //!   centre (default `cap = d_s / 2`), so particles at a free surface do not own
 //!   the empty box above it. In a packing at `phi ~ 0.83` every void point is
 //!   within ~0.3 d_s of a disc, so the cap removes only space outside the packing.
-//! - **raster**: square pixels of side ~[`CellSpec::pixel`] (default 0.05 d_s) tile
+//! - **raster**: square pixels of side ~[`CellSpec::pixel`] (default 0.025 d_s) tile
 //!   the box; each pixel goes to the candidate of least power (ties to the lower
 //!   storage index), none if it is solid cruiser. A cell's area is then exact to
-//!   its boundary pixels: a relative error of ~1e-2 on a small disc's cell
-//!   (`tests/stress_cells.rs` measures it), and the tiling is exact: every
-//!   accessible pixel within the caps is owned once.
+//!   the pixels its boundary cuts: below perimeter x pixel / area (2.5 % on a
+//!   small disc's cell whose edges run along pixel rows), 0.45 % rms and 1.5 % at
+//!   worst in a disordered packing (`tests/stress_cells.rs` measures both); the
+//!   tiling is exact: every accessible pixel within the caps is owned once.
 //!
 //! A particle whose cell is empty (its centre inside the cruiser's solid just
 //! after a shift, far from any free pixel) has no cell; the per-particle stress
@@ -42,13 +43,14 @@ pub struct CellSpec {
 impl Default for CellSpec {
     fn default() -> Self {
         Self {
-            pixel: 0.05,
+            pixel: 0.025,
             cap: 0.5,
         }
     }
 }
 
-/// Largest raster (pixels): ~27 bytes each with the scratch arrays.
+/// Largest raster (pixels): 9 bytes each with the scratch arrays (the paper's box
+/// at the default pixel takes 9.1e6).
 pub const MAX_PIXELS: usize = 1 << 25;
 
 /// The cells of a state.
@@ -105,7 +107,8 @@ pub fn radical_cells(sys: &System, spec: &CellSpec) -> Cells {
         }
     }
     let p = &sys.particles;
-    let mut best = vec![f64::INFINITY; nx * nx];
+    // f32 powers: ties resolve to ~1e-7 d_s^2, far below a pixel.
+    let mut best = vec![f32::INFINITY; nx * nx];
     let mut owner = vec![u32::MAX; nx * nx];
     for i in 0..p.len() {
         let a = 0.5 * p.d[i];
@@ -122,7 +125,7 @@ pub fn radical_cells(sys: &System, spec: &CellSpec) -> Cells {
                     continue;
                 }
                 let k = iy * nx + ix;
-                let pw = d2 - a * a;
+                let pw = (d2 - a * a) as f32;
                 if pw < best[k] && !solid[k] {
                     best[k] = pw;
                     owner[k] = i as u32;

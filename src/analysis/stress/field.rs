@@ -4,11 +4,12 @@
 //! each contact's virial `W_c = b_c (x) f_c` ([`super::virial`]) is spread along
 //! its branch vector, from the partner's centre (pairs) or the contact point
 //! (walls, cruiser) to the particle's centre, with Lucy's kernel `psi`
-//! ([`super::kernel`]). The line integral is a 6-point Gauss-Legendre sum whose
-//! weights add up to 1, so the field integrates to the total virial to the
-//! accuracy of the grid's sum of each kernel (`tests/stress_field.rs`), and in
+//! ([`super::kernel`]). The line integral is a composite 6-point Gauss-Legendre
+//! sum (pieces of at most `c/4`) whose weights add up to 1, so the field
+//! integrates to the total virial to the accuracy of the grid's sum of each
+//! kernel (`1.1e-5` at the default spacing `c/10`, [`super::kernel`]), and in
 //! static equilibrium `div sigma` balances the coarse-grained weight (the
-//! hydrostatic test there).
+//! hydrostatic test in `tests/stress_field.rs`).
 //!
 //! The field is computed in a [`Frame`]: positions and forces are turned into the
 //! frame first, so a cruiser-frame field holds cruiser-frame components.
@@ -133,14 +134,14 @@ pub fn coarse_grain(
 ) -> StressField {
     let mut sigma = vec![Tensor2::ZERO; grid.len()];
     let c = kernel.cutoff;
-    let mut pts = [[0.0; 2]; BRANCH_QUADRATURE.len()];
     for ct in contacts {
         let a = frame.point(ct.xo);
         let b = frame.point(ct.xi);
-        let w = Tensor2::outer([b[0] - a[0], b[1] - a[1]], frame.vector(ct.f));
-        for (p, q) in pts.iter_mut().zip(&BRANCH_QUADRATURE) {
-            *p = [a[0] + q.0 * (b[0] - a[0]), a[1] + q.0 * (b[1] - a[1])];
-        }
+        let d = [b[0] - a[0], b[1] - a[1]];
+        let w = Tensor2::outer(d, frame.vector(ct.f));
+        // Composite rule: pieces no longer than c/4, so the line integral is
+        // accurate to ~1e-6 of the kernel's peak at every node.
+        let pieces = (4.0 * d[0].hypot(d[1]) / c).ceil().max(1.0) as usize;
         let xr = Grid::range(
             grid.x0,
             grid.h,
@@ -158,17 +159,21 @@ pub fn coarse_grain(
         let (Some((x0, x1)), Some((y0, y1))) = (xr, yr) else {
             continue;
         };
+        let inv = 1.0 / pieces as f64;
         for iy in y0..=y1 {
             let ny = grid.y0 + iy as f64 * grid.h;
             for ix in x0..=x1 {
                 let nx = grid.x0 + ix as f64 * grid.h;
                 let mut s = 0.0;
-                for (p, q) in pts.iter().zip(&BRANCH_QUADRATURE) {
-                    let (dx, dy) = (nx - p[0], ny - p[1]);
-                    s += q.1 * kernel.at_r2(dx * dx + dy * dy);
+                for k in 0..pieces {
+                    for q in &BRANCH_QUADRATURE {
+                        let t = (k as f64 + q.0) * inv;
+                        let (dx, dy) = (nx - (a[0] + t * d[0]), ny - (a[1] + t * d[1]));
+                        s += q.1 * kernel.at_r2(dx * dx + dy * dy);
+                    }
                 }
                 if s != 0.0 {
-                    sigma[iy * grid.nx + ix].add_scaled(&w, s);
+                    sigma[iy * grid.nx + ix].add_scaled(&w, s * inv);
                 }
             }
         }

@@ -8,6 +8,10 @@
 //! Gaussian); the default cutoff `c = 3 d_s` gives `w ~= 0.90 d_s`, about one
 //! small diameter: fine enough for the 2 d_s notch, wide enough to average over a
 //! few discs.
+//!
+//! On a grid of spacing `h` the sum `h^2 sum_nodes psi` is 1 to within `1.1e-5` at
+//! `h = c/10` (the default) wherever the kernel's centre lies, `3e-5` at `c/8`
+//! (tested below): the error of a field's integral per contact.
 
 /// Lucy's kernel with cutoff `c`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -82,6 +86,40 @@ mod tests {
             assert_eq!(k.at_r2(c * c), 0.0);
             assert!(k.at_r2(0.999 * 0.999 * c * c) > 0.0);
         }
+    }
+
+    /// `h^2 sum psi(node - p)` over a grid for kernel centres `p` in one cell.
+    fn worst_grid_sum_error(c: f64, h: f64) -> f64 {
+        let k = Lucy::new(c);
+        let n = (c / h).ceil() as i64 + 1;
+        let mut worst = 0.0f64;
+        for (fx, fy) in [
+            (0.0, 0.0),
+            (0.5, 0.5),
+            (0.13, 0.71),
+            (0.9, 0.2),
+            (0.37, 0.0),
+        ] {
+            let (px, py) = (fx * h, fy * h);
+            let mut s = 0.0;
+            for i in -n..=n {
+                for j in -n..=n {
+                    let (dx, dy) = (i as f64 * h - px, j as f64 * h - py);
+                    s += k.at_r2(dx * dx + dy * dy);
+                }
+            }
+            worst = worst.max((s * h * h - 1.0).abs());
+        }
+        worst
+    }
+
+    #[test]
+    fn grid_sums_of_the_kernel_are_one_to_the_stated_accuracy() {
+        assert!(worst_grid_sum_error(3.0, 0.3) < 1.1e-5);
+        assert!(worst_grid_sum_error(1.0, 0.1) < 1.1e-5);
+        assert!(worst_grid_sum_error(3.0, 0.375) < 3e-5);
+        // Coarser grids are worse: the bound is not vacuous.
+        assert!(worst_grid_sum_error(3.0, 0.75) > 1e-4);
     }
 
     #[test]
