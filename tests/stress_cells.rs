@@ -113,20 +113,42 @@ fn the_cruiser_solid_is_left_out_and_its_pocket_is_not() {
 }
 
 #[test]
-fn a_disc_inside_the_solid_has_no_cell() {
+fn a_disc_sunk_into_the_body_owns_its_own_disc() {
+    // The soft body law lets discs sink into the nominal solid: such a disc
+    // keeps the pixels of its own disc, and no more of the solid.
     let c = Cruiser::new([0.0, 0.0], 6.0, [1.0, 0.0], Notch::default());
     let sys = system(
         20.0,
         &[
             Disc::new(1.0, [-3.0, 0.0], [0.0; 2]),
             Disc::new(1.0, [8.0, 0.0], [0.0; 2]),
+            Disc::new(1.0, [0.0, -6.2], [0.0; 2]),
         ],
-        Some(c),
+        Some(c.clone()),
     );
     let cells = radical_cells(&sys, &CellSpec::default());
-    assert_eq!(cells.area[0], 0.0);
-    // The free disc: its whole capped disc (radius a + cap = 1) to raster accuracy.
-    assert!((cells.area[1] / std::f64::consts::PI - 1.0).abs() < 1e-2);
+    let pi = std::f64::consts::PI;
+    // Wholly inside: its disc (radius 0.5).
+    assert!(
+        (cells.area[0] / (pi * 0.25) - 1.0).abs() < 2e-2,
+        "{}",
+        cells.area[0]
+    );
+    // Free: its whole capped disc (radius a + cap = 1).
+    assert!((cells.area[1] / pi - 1.0).abs() < 1e-2);
+    // Half sunk at the rim: more than its disc, less than its capped disc.
+    assert!(
+        cells.area[2] > pi * 0.25 && cells.area[2] < 0.75 * pi,
+        "{}",
+        cells.area[2]
+    );
+    // The accessible area counts the solid under the discs: what is left out is
+    // the disc minus the notch (~4) minus the sunk discs' parts (~1.2).
+    let solid_free = 400.0 - cells.accessible;
+    assert!(
+        solid_free < pi * 36.0 - 4.5 && solid_free > pi * 36.0 - 6.0,
+        "{solid_free}"
+    );
 }
 
 #[test]

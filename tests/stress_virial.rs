@@ -72,7 +72,7 @@ fn two_disc_contact_gives_the_analytic_tensor() {
 #[test]
 fn wall_and_cruiser_contacts_give_their_analytic_tensors() {
     // A disc pressed into the floor, one into the cruiser's body (partly and
-    // wholly), one into a notch wall.
+    // wholly: the soft body law lets discs sink in), one into a notch wall.
     let side = 40.0;
     let c = Cruiser::new([0.0, 0.0], 6.0, [0.0, 1.0], Notch::default());
     let (d, h) = (1.0, 0.45); // floor: overlap d - 2h = 0.1
@@ -115,17 +115,25 @@ fn wall_and_cruiser_contacts_give_their_analytic_tensors() {
         },
         1e-12
     ));
-    // Body: eps/(a + R)^2 * 0.2 along the radius, branch a - delta/2 = 0.4.
+    // Body: eps/(a + R)^2 * 0.2 along the radius, the load entering at the
+    // disc's surface: branch a = 0.5.
     let k = 1.0 / (6.5f64 * 6.5);
     let n = [ang.cos(), ang.sin()];
     assert!(close(
         &w[1],
-        &Tensor2::outer(n, n).scaled(0.4 * k * 0.2),
+        &Tensor2::outer(n, n).scaled(0.5 * k * 0.2),
         1e-12
     ));
-    // Wholly inside: the contact point is the centre, no virial.
-    assert_eq!(w[2], Tensor2::ZERO);
-    assert_eq!(contacts[2].xc, deep);
+    // Wholly inside: still compressive, branch a along the radius.
+    let rd = deep[0].hypot(deep[1]);
+    let nd = [deep[0] / rd, deep[1] / rd];
+    let fd = k * (6.5 - rd);
+    assert!(close(
+        &w[2],
+        &Tensor2::outer(nd, nd).scaled(0.5 * fd),
+        1e-12
+    ));
+    assert!(w[2].pressure() > 0.0);
     // Notch bottom: image law along +y with h = 0.4: W_yy = 0.4 * 2 * 0.2.
     assert!(close(
         &w[3],

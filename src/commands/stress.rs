@@ -601,7 +601,7 @@ fn write_delta(out: &Path, delta: f64, results: &[JobResult], spec: &StressSpec)
         ),
         note: "cruiser frame, heading up; every contact along its branch vector, width by force over the panel's mean force".into(),
         panels: chain_panels,
-        panel_px: 340,
+        panel_px: 480,
     };
     stress_maps::write_both(&fig, &dd.join("chains"))?;
     let lab_panels = ex
@@ -667,8 +667,9 @@ fn write_delta(out: &Path, delta: f64, results: &[JobResult], spec: &StressSpec)
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "delta {delta}: {n} ejection(s) averaged, mean particles ejected {:.2}; maps in {}",
+        "delta {delta}: {n} ejection(s) averaged, mean particles ejected {:.2} ({} with an empty pocket); maps in {}",
         results.iter().map(|r| r.ejected as f64).sum::<f64>() / n as f64,
+        results.iter().filter(|r| r.ejected == 0).count(),
         dd.display()
     );
     let _ = writeln!(

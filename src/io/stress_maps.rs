@@ -398,6 +398,8 @@ fn layout(fig: &MapFigure) -> (u32, u32, Vec<Prim>) {
                 } else {
                     0.25
                 };
+                // Quarter pixels: the SVG writer joins equal widths into one path.
+                let w = (4.0 * w).round() / 4.0;
                 if let Some((a, b)) = clip_line(to_px(c.a), to_px(c.b), rect) {
                     prims.push(Prim::Line {
                         a,
@@ -474,7 +476,31 @@ pub fn to_svg(fig: &MapFigure) -> Result<String, String> {
         hex(PAPER)
     );
     let mut clip_id = 0;
+    // Consecutive lines of one colour and width go into one path.
+    let mut path: Option<(Rgb, f64, String)> = None;
+    let flush = |s: &mut String, path: &mut Option<(Rgb, f64, String)>| {
+        if let Some((c, w, d)) = path.take() {
+            let _ = writeln!(
+                s,
+                r#"<path d="{d}" stroke="{}" stroke-width="{}" stroke-linecap="round" fill="none"/>"#,
+                hex(c),
+                num(w)
+            );
+        }
+    };
     for pr in &prims {
+        if let Prim::Line { a, b, color, width } = pr {
+            let seg = format!("M{} {}L{} {}", num(a[0]), num(a[1]), num(b[0]), num(b[1]));
+            match &mut path {
+                Some((c, w, d)) if c == color && w == width => d.push_str(&seg),
+                _ => {
+                    flush(&mut s, &mut path);
+                    path = Some((*color, *width, seg));
+                }
+            }
+            continue;
+        }
+        flush(&mut s, &mut path);
         match pr {
             Prim::Heat {
                 rect,
@@ -541,18 +567,7 @@ pub fn to_svg(fig: &MapFigure) -> Result<String, String> {
                     fill.map_or("none".to_string(), hex)
                 );
             }
-            Prim::Line { a, b, color, width } => {
-                let _ = writeln!(
-                    s,
-                    r#"<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="{}" stroke-width="{}" stroke-linecap="round"/>"#,
-                    num(a[0]),
-                    num(a[1]),
-                    num(b[0]),
-                    num(b[1]),
-                    hex(*color),
-                    num(*width)
-                );
-            }
+            Prim::Line { .. } => {}
             Prim::Text {
                 at,
                 size,
@@ -574,6 +589,7 @@ pub fn to_svg(fig: &MapFigure) -> Result<String, String> {
             }
         }
     }
+    flush(&mut s, &mut path);
     s.push_str("</svg>\n");
     Ok(s)
 }
@@ -790,7 +806,8 @@ mod tests {
             "one heatmap and its colour bar"
         );
         assert!(svg.contains("pressure &lt;test&gt; &amp; more"));
-        assert_eq!(svg.matches("<line").count() % 2, 0);
+        // The chain and the box edges are drawn as paths.
+        assert!(svg.contains("<path d=\"M"));
         assert!(svg.trim_end().ends_with("</svg>"));
         let png = to_png(&fig).unwrap();
         let mut r = png::Decoder::new(&png[..]).read_info().unwrap();

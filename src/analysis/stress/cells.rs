@@ -23,9 +23,14 @@
 //!   worst in a disordered packing (`tests/stress_cells.rs` measures both); the
 //!   tiling is exact: every accessible pixel within the caps is owned once.
 //!
-//! A particle whose cell is empty (its centre inside the cruiser's solid just
-//! after a shift, far from any free pixel) has no cell; the per-particle stress
-//! then uses its disc area (flagged in the output).
+//! The cruiser's solid is left out except where a disc lies: the soft body law
+//! lets particles sink into the nominal disc (by up to 2.3 d_s in a relaxed
+//! paper-size state, [`super::contacts`]), and a disc occupies its own area
+//! wherever it is. So a pixel of the solid can belong only to a particle whose
+//! disc covers it, and a disc wholly inside the body (or just shifted into it)
+//! still has a cell. A particle whose cell is empty anyway (every pixel of its
+//! disc won by neighbours) gets its disc's area in the per-particle stress
+//! (flagged in the output).
 
 use crate::model::cruiser::Cruiser;
 use crate::model::system::System;
@@ -60,14 +65,15 @@ pub struct Cells {
     pub area: Vec<f64>,
     /// Pixel side used.
     pub pixel: f64,
-    /// Accessible area of the box (box minus solid cruiser), on the raster.
+    /// Accessible area of the box: the box minus the cruiser's solid, plus the
+    /// parts of the solid covered by a disc, on the raster.
     pub accessible: f64,
     /// Area owned by some cell (accessible and within a cap).
     pub owned: f64,
 }
 
-/// Whether `p` is in the cruiser's solid: inside its disc and not in the notch
-/// channel (MODEL.md's partition: the channel is open space).
+/// Whether `p` is in the cruiser's nominal solid: inside its disc and not in the
+/// notch channel (MODEL.md's partition: the channel is open space).
 #[inline]
 pub fn in_solid(c: &Cruiser, p: [f64; 2]) -> bool {
     let (dx, dy) = (p[0] - c.pos[0], p[1] - c.pos[1]);
@@ -126,7 +132,7 @@ pub fn radical_cells(sys: &System, spec: &CellSpec) -> Cells {
                 }
                 let k = iy * nx + ix;
                 let pw = (d2 - a * a) as f32;
-                if pw < best[k] && !solid[k] {
+                if pw < best[k] && (!solid[k] || d2 <= a * a) {
                     best[k] = pw;
                     owner[k] = i as u32;
                 }
@@ -136,16 +142,18 @@ pub fn radical_cells(sys: &System, spec: &CellSpec) -> Cells {
     let px = h * h;
     let mut count = vec![0u64; p.len()];
     let mut owned = 0u64;
-    for &o in &owner {
+    let mut solid_owned = 0usize;
+    for (k, &o) in owner.iter().enumerate() {
         if o != u32::MAX {
             count[o as usize] += 1;
             owned += 1;
+            solid_owned += usize::from(solid[k]);
         }
     }
     Cells {
         area: count.iter().map(|&c| c as f64 * px).collect(),
         pixel: h,
-        accessible: (nx * nx - solid_count) as f64 * px,
+        accessible: (nx * nx - solid_count + solid_owned) as f64 * px,
         owned: owned as f64 * px,
     }
 }

@@ -8,17 +8,18 @@
 //! cruiser is a boundary here: its own stress is its surface load,
 //! [`super::surface_load`]). The branch vector is `b = x_i - x_o`.
 //!
-//! Contact points: the middle of the overlap of the two bodies along the force
-//! line, so that a branch vector never points backwards:
+//! Contact points, where each force enters the particle:
 //! - pair: the midpoint of the part of the line of centres that lies in both
 //!   discs, `x_c = x_i - (a_i - delta/2) n` for discs that overlap by less than a
-//!   radius (`a` a radius, `delta` the overlap, `n` towards `i`);
-//! - cruiser body: the same with the cruiser's disc; for a centre deeper than its
-//!   radius inside the body (a particle just shifted into the rear half) the
-//!   midpoint is the particle's centre: the branch vector and the virial of that
-//!   contact vanish, the force acting on the particle like a body force, instead
-//!   of a branch reaching past the centre that would put a spurious tension into
-//!   the field;
+//!   radius (`a` a radius, `delta` the overlap, `n` towards `i`), the standard
+//!   choice for two bodies of one stiffness;
+//! - cruiser body: the point of the disc's surface that faces the cruiser's
+//!   centre, `x_i - a_i n`. The body law is soft (`eps / (a + R)^2`, 60x softer
+//!   than a pair on the paper's cruiser), so particles sink into the nominal
+//!   disc: in a relaxed paper-size state half the body contacts have the whole
+//!   disc inside the circle (46 of 91 measured, overlaps up to 2.3 d_s). The
+//!   disc stays a disc; its load enters at its surface, and the branch vector
+//!   (length `a_i`) never points backwards, however deep the disc has sunk;
 //! - box wall: the wall point nearest the centre (`x_i - h n`), the middle of the
 //!   image-disc overlap `d_i - 2h`; the centre itself if it lies past the wall;
 //! - notch wall: the nearest point of the wall segment (`x_i - offset`), the
@@ -205,8 +206,7 @@ impl ForceSink for Recorder<'_> {
             [xi[0] - c.pos[0], xi[1] - c.pos[1]],
             [-c.heading[0], -c.heading[1]],
         );
-        let r = (xi[0] - c.pos[0]).hypot(xi[1] - c.pos[1]);
-        let l = overlap_middle(0.5 * self.sys.particles.d[i], r, c.radius);
+        let l = 0.5 * self.sys.particles.d[i];
         let xc = [xi[0] - l * n[0], xi[1] - l * n[1]];
         self.out.push(Contact {
             kind: ContactKind::Body,
