@@ -77,6 +77,18 @@ pub struct StepStats {
     pub cruiser_contacts: usize,
 }
 
+/// Where the detector built the current candidates
+/// ([`Simulation::detection_reference`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DetectionReference<'a> {
+    /// Particle x at the build, storage order.
+    pub x: &'a [f64],
+    /// Particle y at the build.
+    pub y: &'a [f64],
+    /// Cruiser position at the build.
+    pub cruiser: Option<[f64; 2]>,
+}
+
 /// A system, its model, a detection backend and the integrator state.
 pub struct Simulation {
     /// The state being integrated.
@@ -230,6 +242,20 @@ impl Simulation {
     /// Current contact candidates.
     pub fn candidates(&self) -> &Candidates {
         &self.cand
+    }
+
+    /// Where the detector built the current candidates, if it keeps that: the
+    /// particles' `(x, y)` and the cruiser's position. A detector built afresh at
+    /// these positions lists the same candidates in the same order and rebuilds at
+    /// the same later steps, so a checkpoint that stores them resumes bit for bit
+    /// (`protocol::checkpoint`).
+    pub fn detection_reference(&self) -> Option<DetectionReference<'_>> {
+        let (x, y) = self.detector.reference(self.sys.particles.len())?;
+        Some(DetectionReference {
+            x,
+            y,
+            cruiser: self.detector.cruiser_reference(),
+        })
     }
 
     /// Positions were changed by hand: re-detect and recompute forces now.

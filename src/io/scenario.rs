@@ -282,6 +282,23 @@ pub struct OutputSpec {
     pub trajectory_stride: u64,
     /// Add the `fx fy` columns to the trajectory.
     pub trajectory_forces: bool,
+    /// Steps between two checkpoints of the settling under gravity
+    /// (`prepared/config_KKK.checkpoint`; a killed preparation resumes from
+    /// the last one, bit for bit); 0: none. Default [`CHECKPOINT_STRIDE`]. Not
+    /// written to the effective scenario at its default (so it stays as before).
+    #[serde(skip_serializing_if = "is_default_checkpoint_stride")]
+    pub checkpoint_stride: u64,
+}
+
+/// Default `output.checkpoint_stride`: 1e5 steps (a checkpoint of the paper's
+/// packing costs far less than 1 % of the 1e5 steps between two).
+pub const CHECKPOINT_STRIDE: u64 = 100_000;
+
+/// Smallest non-zero `output.checkpoint_stride`.
+pub const MIN_CHECKPOINT_STRIDE: u64 = 100;
+
+fn is_default_checkpoint_stride(v: &u64) -> bool {
+    *v == CHECKPOINT_STRIDE
 }
 
 impl Default for OutputSpec {
@@ -292,6 +309,7 @@ impl Default for OutputSpec {
             phase_rule: crate::analysis::phases::PhaseRule::Force,
             trajectory_stride: 0,
             trajectory_forces: false,
+            checkpoint_stride: CHECKPOINT_STRIDE,
         }
     }
 }
@@ -578,6 +596,14 @@ impl Scenario {
                 "output.series_stride",
                 "0".into(),
                 "series_stride >= 1",
+            ));
+        }
+        let cs = self.output.checkpoint_stride;
+        if cs != 0 && cs < MIN_CHECKPOINT_STRIDE {
+            return Err(range_err(
+                "output.checkpoint_stride",
+                cs.to_string(),
+                &format!("0 (no checkpoints) or >= {MIN_CHECKPOINT_STRIDE} steps"),
             ));
         }
         Ok(())

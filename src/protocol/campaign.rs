@@ -13,10 +13,11 @@
 //! file to retry. File errors still stop the campaign.
 
 use super::layout::{
-    prepared_failure_path, prepared_friction_path, prepared_path, run_dir, run_failure_path,
+    prepared_checkpoint_path, prepared_failure_path, prepared_friction_path, prepared_path,
+    run_dir, run_failure_path,
 };
 use super::run;
-use super::{prepare, ProtocolError};
+use super::{prepare_resumable, PrepCheckpoints, ProtocolError};
 use crate::analysis::ensemble::{ensemble_stats, EjectionSummary, NStats, SUMMARY_HEADER};
 use crate::io::output::atomic_write;
 use crate::io::scenario::Scenario;
@@ -94,17 +95,10 @@ pub struct CampaignOptions {
     pub progress: bool,
 }
 
-/// The settings that must match for results in one directory to belong together:
-/// everything except the run counts (which a resumed run may extend) and names.
+/// The settings that must match for results in one directory to belong together
+/// (see [`super::fingerprint`]).
 fn fingerprint(sc: &Scenario) -> String {
-    let mut s = sc.clone();
-    s.name.clear();
-    s.description.clear();
-    s.protocol.configurations = 1;
-    s.protocol.deltas = vec![0.0];
-    s.protocol.ejections = 1;
-    s.output = Default::default();
-    toml::to_string(&s).unwrap_or_default()
+    super::fingerprint::fingerprint(sc)
 }
 
 /// Print a line above the progress bars, or to stderr when they are hidden
@@ -162,6 +156,9 @@ fn read_failure(path: &Path) -> Option<String> {
         .map(|t| t.trim_end().to_string())
 }
 
+/// What a preparation resumed from a checkpoint says (tests look for it).
+pub const RESUMED_MESSAGE: &str = "resuming the settling from its checkpoint";
+
 /// Load a prepared configuration, or prepare and save it.
 pub fn prepared(
     sc: &Scenario,
@@ -170,22 +167,43 @@ pub fn prepared(
     bar: &ProgressBar,
 ) -> Result<System, ProtocolError> {
     let path = prepared_path(out, configuration);
+    let ckpt = prepared_checkpoint_path(out, configuration);
     if path.exists() {
+        // Killed between saving the state and removing the checkpoint.
+        let _ = std::fs::remove_file(&ckpt);
         return state_file::read(&path).map_err(|e| ProtocolError::Io(e.to_string()));
     }
     let t = std::time::Instant::now();
-    let (sys, rep) = prepare(sc, configuration, &mut |stage, k, total| {
-        bar.set_length(total);
-        bar.set_position(k);
-        bar.set_message(format!("config {configuration}: {stage}"));
-    })?;
+    let on_resume = |step: u64| {
+        say(
+            bar,
+            format!(
+                "config {configuration}: {RESUMED_MESSAGE} at step {step} ({})",
+                ckpt.display()
+            ),
+        )
+    };
+    let checkpoints = PrepCheckpoints {
+        path: &ckpt,
+        every: sc.output.checkpoint_stride,
+        on_resume: &on_resume,
+    };
+    let (sys, rep) = prepare_resumable(
+        sc,
+        configuration,
+        Some(checkpoints),
+        &mut |stage, k, total| {
+            bar.set_length(total);
+            bar.set_position(k);
+            bar.set_message(format!("config {configuration}: {stage}"));
+        },
+    )?;
+    let wall_seconds = t.elapsed().as_secs_f64() + rep.resumed.map_or(0.0, |r| r.1);
     if let Some(text) = &rep.friction {
         let fp = prepared_friction_path(out, configuration);
         atomic_write(&fp, text.as_bytes())
             .map_err(|e| ProtocolError::Io(format!("{}: {e}", fp.display())))?;
     }
-    // The state last: its presence marks the preparation done.
-    state_file::write(&sys, &path).map_err(|e| ProtocolError::Io(e.to_string()))?;
     // Where the settling left the cruiser: it is denser than the loose packing
     // and sinks (`cruiser_sink`: distance fallen below its start point, in d_s).
     let (cx, cy, sink) = match &sys.cruiser {
@@ -212,13 +230,17 @@ pub fn prepared(
         cx,
         cy,
         sink,
-        t.elapsed().as_secs_f64()
+        wall_seconds
     );
     let rp = out
         .join("prepared")
         .join(format!("config_{configuration:03}.report.csv"));
     atomic_write(&rp, report.as_bytes())
         .map_err(|e| ProtocolError::Io(format!("{}: {e}", rp.display())))?;
+    // The state last: its presence marks the preparation done (the report is
+    // written before it, so a done preparation always has one).
+    state_file::write(&sys, &path).map_err(|e| ProtocolError::Io(e.to_string()))?;
+    let _ = std::fs::remove_file(&ckpt);
     if !rep.fire.converged {
         say(bar, format!(
             "WARNING config {configuration}: FIRE left a relative overlap of {:.2e} after {} steps (jammed); continuing with the settling under gravity (fire.stop_if_unconverged = true stops instead)",

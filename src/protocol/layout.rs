@@ -31,3 +31,9 @@ pub fn prepared_failure_path(out: &Path, configuration: u32) -> PathBuf {
 pub fn run_failure_path(out: &Path, configuration: u32, delta: f64) -> PathBuf {
     run_dir(out, configuration, delta).join("failed.txt")
 }
+
+/// Path of a configuration's settling checkpoint (while it is being prepared).
+pub fn prepared_checkpoint_path(out: &Path, configuration: u32) -> PathBuf {
+    out.join("prepared")
+        .join(format!("config_{configuration:03}.checkpoint"))
+}

@@ -7,9 +7,12 @@
 //! - [`ejection`]: step 5, pocket detection and the shift
 //! - [`run`]: one run (a configuration at one `delta`): ejections with records
 //! - [`campaign`]: the ensemble of runs, parallel, resumable, sharded
+//! - [`checkpoint`]: checkpoints of the settling, so a killed preparation resumes
 
 pub mod campaign;
+pub mod checkpoint;
 pub mod ejection;
+pub mod fingerprint;
 pub mod fire;
 pub mod layout;
 pub mod placement;
@@ -85,6 +88,20 @@ pub struct PrepReport {
     /// Friction state (spins, tangential histories) of the settled packing, as
     /// text; `None` when frictionless.
     pub friction: Option<String>,
+    /// The settling resumed from a checkpoint: its step and the wall-clock
+    /// seconds spent before it.
+    pub resumed: Option<(u64, f64)>,
+}
+
+/// Checkpoints of a preparation's settling (see [`checkpoint`]).
+#[derive(Clone, Copy)]
+pub struct PrepCheckpoints<'a> {
+    /// The checkpoint file: resumed from if it exists, rewritten every `every` steps.
+    pub path: &'a std::path::Path,
+    /// Steps between checkpoints (0: none written; an existing one is still used).
+    pub every: u64,
+    /// Told the checkpoint's step when the settling resumes from it.
+    pub on_resume: &'a dyn Fn(u64),
 }
 
 /// The seeded random stream of configuration `config`.
@@ -100,6 +117,134 @@ pub fn prepare(
     config: u32,
     progress: &mut dyn FnMut(&str, u64, u64),
 ) -> Result<(System, PrepReport), ProtocolError> {
+    prepare_resumable(sc, config, None, progress)
+}
+
+/// [`prepare`], resuming the settling from `checkpoints.path` if that exists and
+/// writing checkpoints there (at the start of the settling, then every
+/// `checkpoints.every` steps). The result is bit-identical to [`prepare`]'s,
+/// resumed or not. The caller removes the checkpoint once the prepared state is
+/// saved.
+pub fn prepare_resumable(
+    sc: &Scenario,
+    config: u32,
+    checkpoints: Option<PrepCheckpoints>,
+    progress: &mut dyn FnMut(&str, u64, u64),
+) -> Result<(System, PrepReport), ProtocolError> {
+    let started = std::time::Instant::now();
+    let rs = settle_settings(sc);
+    let stage = || format!("configuration {config}: settling under gravity");
+    let resume = match checkpoints {
+        Some(c) if c.path.exists() => Some(load_checkpoint(sc, config, c.path)?),
+        _ => None,
+    };
+    let (mut sim, meta, from) = match resume {
+        Some(ck) => {
+            let mut sim = simulation(sc, ck.at_reference())?;
+            ck.apply(&mut sim).map_err(|e| {
+                ProtocolError::Setup(format!(
+                    "{}: {e}; delete it to prepare configuration {config} from the start",
+                    checkpoints.map_or_else(String::new, |c| c.path.display().to_string())
+                ))
+            })?;
+            if let Some(c) = checkpoints {
+                (c.on_resume)(ck.progress.steps);
+            }
+            (sim, ck.meta, Some(ck.progress))
+        }
+        None => {
+            let (sim, removed, fire) = place_and_unjam(sc, config, progress)?;
+            let meta = checkpoint::PrepMeta {
+                configuration: config,
+                scenario: fingerprint::fingerprint_hash(sc),
+                removed,
+                fire,
+                elapsed_seconds: 0.0,
+            };
+            (sim, meta, None)
+        }
+    };
+    let total = rs.max_steps;
+    let mut observe = |_: &mut Simulation, k: u64| progress("settling under gravity", k, total);
+    let mut save = |s: &Simulation, p: &relax::RelaxProgress| -> Result<(), String> {
+        let c = checkpoints.expect("saving only with checkpoints");
+        let meta = checkpoint::PrepMeta {
+            elapsed_seconds: meta.elapsed_seconds + started.elapsed().as_secs_f64(),
+            ..meta
+        };
+        checkpoint::write(c.path, s, p, &meta).map_err(|e| format!("{}: {e}", c.path.display()))
+    };
+    let ckpts = checkpoints
+        .filter(|c| c.every > 0)
+        .map(|c| relax::Checkpoints {
+            every: c.every,
+            save: &mut save,
+        });
+    let resumed = from.map(|p| (p.steps, meta.elapsed_seconds));
+    let relax =
+        relax::relax_resumable(&mut sim, &rs, &mut observe, from, ckpts).map_err(|e| match e {
+            relax::RelaxStop::BlowUp(cause) => ProtocolError::BlowUp {
+                stage: stage(),
+                cause,
+            },
+            relax::RelaxStop::Checkpoint(m) => ProtocolError::Io(m),
+        })?;
+    let friction = sim.friction_csv();
+    let mut sys = sim.sys;
+    sys.time = 0.0;
+    // A held cruiser is released at rest (its velocity was never integrated).
+    if let Some(c) = &mut sys.cruiser {
+        c.fixed = false;
+    }
+    Ok((
+        sys,
+        PrepReport {
+            removed: meta.removed,
+            fire: meta.fire,
+            relax,
+            friction,
+            resumed,
+        },
+    ))
+}
+
+/// Read a settling checkpoint and check that it belongs to this configuration
+/// of this scenario.
+fn load_checkpoint(
+    sc: &Scenario,
+    config: u32,
+    path: &std::path::Path,
+) -> Result<checkpoint::SettleCheckpoint, ProtocolError> {
+    let delete = |what: String| {
+        ProtocolError::Setup(format!(
+            "{}: {what}; delete it to prepare configuration {config} from the start",
+            path.display()
+        ))
+    };
+    let ck = checkpoint::read(path).map_err(|e| delete(e.to_string()))?;
+    if ck.meta.configuration != config {
+        return Err(delete(format!(
+            "a checkpoint of configuration {}, not {config}",
+            ck.meta.configuration
+        )));
+    }
+    if ck.meta.scenario != fingerprint::fingerprint_hash(sc) {
+        return Err(delete(
+            "written for a different scenario (model, packing, cruiser, protocol or backend differ)"
+                .into(),
+        ));
+    }
+    Ok(ck)
+}
+
+/// Steps 1-3: place the discs, insert the cruiser, remove the overlaps; returns
+/// the simulation of the settling (gravity on, the cruiser free or held), the
+/// particles removed and the FIRE report.
+pub fn place_and_unjam(
+    sc: &Scenario,
+    config: u32,
+    progress: &mut dyn FnMut(&str, u64, u64),
+) -> Result<(Simulation, usize, fire::FireReport), ProtocolError> {
     let mut rng = config_rng(sc.seed, config);
     let mut sys = placement::random_packing(&sc.packing, &mut rng);
     let mut removed = 0;
@@ -128,30 +273,5 @@ pub fn prepare(
     if let Some(c) = &mut sys.cruiser {
         c.fixed = hold;
     }
-    let mut sim = simulation(sc, sys)?;
-    let rs = settle_settings(sc);
-    let total = rs.max_steps;
-    let relax = relax::relax(&mut sim, &rs, &mut |_, k| {
-        progress("settling under gravity", k, total)
-    })
-    .map_err(|cause| ProtocolError::BlowUp {
-        stage: format!("configuration {config}: settling under gravity"),
-        cause,
-    })?;
-    let friction = sim.friction_csv();
-    let mut sys = sim.sys;
-    sys.time = 0.0;
-    // A held cruiser is released at rest (its velocity was never integrated).
-    if let Some(c) = &mut sys.cruiser {
-        c.fixed = false;
-    }
-    Ok((
-        sys,
-        PrepReport {
-            removed,
-            fire,
-            relax,
-            friction,
-        },
-    ))
+    Ok((simulation(sc, sys)?, removed, fire))
 }

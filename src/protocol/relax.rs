@@ -47,6 +47,19 @@ impl EtaCriterion {
     pub fn met(&self, eta: f64) -> bool {
         eta < self.tolerance
     }
+
+    /// The last value fed (what the next `eta` is computed against).
+    pub fn previous(&self) -> Option<f64> {
+        self.prev
+    }
+
+    /// A criterion that continues from `previous` (a checkpoint's).
+    pub fn resumed(tolerance: f64, previous: Option<f64>) -> Self {
+        Self {
+            tolerance,
+            prev: previous,
+        }
+    }
 }
 
 /// How a relaxation ended.
@@ -83,6 +96,43 @@ pub struct RelaxSettings {
     pub force_tolerance: Option<f64>,
 }
 
+/// Where a relaxation stands between two steps: with the simulation's state, all
+/// a checkpoint needs to continue it exactly (the criterion's last energy, the
+/// step count, the worst imbalance of the interval under way).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RelaxProgress {
+    /// Steps taken since the relaxation started.
+    pub steps: u64,
+    /// Simulated time at the start of the relaxation.
+    pub start_time: f64,
+    /// The potential energy at the last check (the criterion's previous value).
+    pub previous_energy: Option<f64>,
+    /// The last `eta` (infinite if none was computed yet).
+    pub eta: f64,
+    /// Largest force imbalance sampled in the check interval under way.
+    pub worst_imbalance: f64,
+}
+
+/// Why a checkpointed relaxation stopped early.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RelaxStop {
+    /// The dynamics blew up.
+    #[error("{0}")]
+    BlowUp(BlowUp),
+    /// Saving a checkpoint failed (or the saver asked to stop).
+    #[error("checkpoint: {0}")]
+    Checkpoint(String),
+}
+
+/// Checkpoints of a relaxation: `save(sim, progress)` is called every `every`
+/// steps (`every > 0`) between two steps, where the run can be continued from.
+pub struct Checkpoints<'a> {
+    /// Steps between two checkpoints.
+    pub every: u64,
+    /// Writes one; an error stops the relaxation.
+    pub save: &'a mut dyn FnMut(&Simulation, &RelaxProgress) -> Result<(), String>,
+}
+
 /// Run `sim` until `eta < tolerance` or the step limit. `observe(sim, k)` is called
 /// at step `k = 0` and every `stride` steps (it must not change the state).
 pub fn relax(
@@ -90,24 +140,66 @@ pub fn relax(
     s: &RelaxSettings,
     observe: &mut dyn FnMut(&mut Simulation, u64),
 ) -> Result<RelaxReport, BlowUp> {
-    let mut crit = EtaCriterion::new(s.tolerance);
-    crit.push(sim.energies().potential());
-    let t0 = sim.sys.time;
-    let mut eta = f64::INFINITY;
-    let mut k = 0u64;
-    // Largest imbalance seen in the current check interval.
-    let mut worst = 0.0f64;
+    relax_resumable(sim, s, observe, None, None).map_err(|e| match e {
+        RelaxStop::BlowUp(b) => b,
+        RelaxStop::Checkpoint(_) => unreachable!("no checkpoints were asked for"),
+    })
+}
+
+/// [`relax`], optionally continued from `from` (a checkpoint restored into `sim`:
+/// step 0 is then not observed again) and writing `checkpoints`. The chunks of
+/// [`Simulation::run`] only split at the checkpoints, which changes no bit, so the
+/// result is that of one uninterrupted [`relax`].
+pub fn relax_resumable(
+    sim: &mut Simulation,
+    s: &RelaxSettings,
+    observe: &mut dyn FnMut(&mut Simulation, u64),
+    from: Option<RelaxProgress>,
+    mut checkpoints: Option<Checkpoints>,
+) -> Result<RelaxReport, RelaxStop> {
+    let (mut crit, t0, mut eta, mut k, mut worst) = match from {
+        None => {
+            let mut crit = EtaCriterion::new(s.tolerance);
+            crit.push(sim.energies().potential());
+            let t0 = sim.sys.time;
+            observe(sim, 0);
+            (crit, t0, f64::INFINITY, 0u64, 0.0f64)
+        }
+        Some(p) => (
+            EtaCriterion::resumed(s.tolerance, p.previous_energy),
+            p.start_time,
+            p.eta,
+            p.steps,
+            p.worst_imbalance,
+        ),
+    };
     let sampling = s.force_tolerance.is_some();
-    observe(sim, 0);
+    let every = checkpoints.as_ref().map_or(0, |c| c.every);
+    // A fresh relaxation is checkpointed at its start too (what came before it,
+    // e.g. the overlap removal, is then never redone).
+    if let (None, Some(c)) = (from, &mut checkpoints) {
+        let p = RelaxProgress {
+            steps: 0,
+            start_time: t0,
+            previous_energy: crit.previous(),
+            eta,
+            worst_imbalance: worst,
+        };
+        (c.save)(sim, &p).map_err(RelaxStop::Checkpoint)?;
+    }
     while k < s.max_steps {
-        // Run to the next observation, check or sample, whichever comes first.
+        // Run to the next observation, check, sample or checkpoint, whichever
+        // comes first.
         let next_obs = (k / s.stride + 1) * s.stride;
         let next_chk = (k / s.steps_per_check + 1) * s.steps_per_check;
         let mut target = next_obs.min(next_chk).min(s.max_steps);
         if sampling {
             target = target.min((k / FORCE_SAMPLE + 1) * FORCE_SAMPLE);
         }
-        sim.run(target - k)?;
+        if let Some(q) = k.checked_div(every) {
+            target = target.min((q + 1) * every);
+        }
+        sim.run(target - k).map_err(RelaxStop::BlowUp)?;
         k = target;
         if sampling && k.is_multiple_of(FORCE_SAMPLE) {
             worst = worst.max(sim.force_imbalance());
@@ -130,6 +222,18 @@ pub fn relax(
                 }
             }
             worst = 0.0;
+        }
+        if let Some(c) = &mut checkpoints {
+            if k.is_multiple_of(c.every) && k < s.max_steps {
+                let p = RelaxProgress {
+                    steps: k,
+                    start_time: t0,
+                    previous_energy: crit.previous(),
+                    eta,
+                    worst_imbalance: worst,
+                };
+                (c.save)(sim, &p).map_err(RelaxStop::Checkpoint)?;
+            }
         }
     }
     Ok(RelaxReport {

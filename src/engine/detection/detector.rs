@@ -32,6 +32,13 @@ pub trait Detector: Send {
         let _ = moved;
         self.update(sys, cand)
     }
+    /// The cruiser position of the detector's [`Detector::reference`], if it keeps
+    /// one: with the particles' reference, where the current candidates were
+    /// built (a checkpoint stores both to rebuild the same candidates,
+    /// `protocol::checkpoint`).
+    fn cruiser_reference(&self) -> Option<[f64; 2]> {
+        None
+    }
 }
 
 /// The two largest squared displacements `dx^2 + dy^2` of the particles from the

@@ -227,6 +227,9 @@ impl Detector for VerletList {
     fn name(&self) -> String {
         "native".into()
     }
+    fn cruiser_reference(&self) -> Option<[f64; 2]> {
+        self.valid.then_some(self.ref_c)
+    }
     fn detections(&self) -> u64 {
         self.detections
     }

@@ -775,6 +775,11 @@ impl Detector for RapierDetector {
         self.valid = false;
     }
 
+    fn cruiser_reference(&self) -> Option<[f64; 2]> {
+        let amortised = matches!(self.mode, RapierMode::Amortised { .. });
+        (amortised && self.valid).then_some(self.ref_c)
+    }
+
     fn name(&self) -> String {
         match self.mode {
             RapierMode::EveryStep => "rapier-every-step".into(),
