@@ -9,6 +9,11 @@ use std::path::Path;
 
 /// Aggregate, write summary CSVs and plots, and return the summary text.
 pub fn summarize(sc: &Scenario, out: &Path) -> Result<String> {
+    // One summarizer at a time: the last to start (after every process's runs)
+    // is the last to write, so the files end up complete.
+    let lp = crate::protocol::layout::summary_lock_path(out);
+    let _claim = crate::protocol::lock::claim(&lp, &mut |_| {})
+        .map_err(|e| anyhow::anyhow!("{}: {e}", lp.display()))?;
     let agg = campaign::aggregate(sc, out);
     campaign::write_aggregate(&agg, out)?;
     let pd = out.join("plots");

@@ -27,7 +27,9 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 /// Check that `dir` can be created and written, before any work is done.
 pub fn ensure_writable_dir(dir: &Path) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;
-    let probe = dir.join(".write-probe");
+    // Per process: two processes starting on one directory must not remove
+    // each other's probe.
+    let probe = dir.join(format!(".write-probe{}", std::process::id()));
     std::fs::write(&probe, b"ok")?;
     std::fs::remove_file(&probe)
 }

@@ -13,9 +13,10 @@
 //! file to retry. File errors still stop the campaign.
 
 use super::layout::{
-    prepared_checkpoint_path, prepared_failure_path, prepared_friction_path, prepared_path,
-    run_dir, run_failure_path,
+    prepared_checkpoint_path, prepared_failure_path, prepared_friction_path, prepared_lock_path,
+    prepared_path, run_dir, run_failure_path, run_lock_path,
 };
+use super::lock;
 use super::run;
 use super::{prepare_resumable, PrepCheckpoints, ProtocolError};
 use crate::analysis::ensemble::{ensemble_stats, EjectionSummary, NStats, SUMMARY_HEADER};
@@ -168,6 +169,19 @@ pub fn prepared(
 ) -> Result<System, ProtocolError> {
     let path = prepared_path(out, configuration);
     let ckpt = prepared_checkpoint_path(out, configuration);
+    // One process prepares a configuration; another that needs it waits, then
+    // loads what the first saved.
+    let lock_path = prepared_lock_path(out, configuration);
+    let _claim = lock::claim(&lock_path, &mut |holder| {
+        say(
+            bar,
+            format!(
+                "config {configuration}: being prepared by {holder} ({}); waiting for it",
+                lock_path.display()
+            ),
+        )
+    })
+    .map_err(|e| ProtocolError::Io(format!("{}: {e}", lock_path.display())))?;
     if path.exists() {
         // Killed between saving the state and removing the checkpoint.
         let _ = std::fs::remove_file(&ckpt);
@@ -397,9 +411,26 @@ pub fn run_campaign(sc: &Scenario, opt: &CampaignOptions) -> Result<Outcome, Pro
                 let fp = run_failure_path(&opt.out, r.configuration, r.delta);
                 // A failed run keeps the ejections it finished before failing.
                 let finished = || run::completed(&run_dir(&opt.out, r.configuration, r.delta));
-                let rows = if skip_recorded(r.configuration, Some(r.delta), &fp) {
+                // Claimed by another process (an overlapping shard, a second
+                // invocation): left to it, never written over.
+                let lp = run_lock_path(&opt.out, r.configuration, r.delta);
+                let claim = lock::try_claim(&lp).map_err(|e| ProtocolError::Io(format!("{}: {e}", lp.display())))?;
+                let rows = if claim.is_none() {
+                    say(
+                        &total,
+                        format!(
+                            "skipping config {} delta {}: claimed by {} ({}); summarize once it is done",
+                            r.configuration,
+                            r.delta,
+                            lock::holder(&lp),
+                            lp.display()
+                        ),
+                    );
+                    finished()
+                } else if skip_recorded(r.configuration, Some(r.delta), &fp) {
                     finished()
                 } else {
+                    let before = finished().len();
                     let bar = mp.add(ProgressBar::new(sc.protocol.ejections as u64));
                     bar.set_style(style.clone());
                     bar.set_prefix(format!("c{} d{}", r.configuration, r.delta));
@@ -418,10 +449,11 @@ pub fn run_campaign(sc: &Scenario, opt: &CampaignOptions) -> Result<Outcome, Pro
                                 say(
                                     &total,
                                     format!(
-                                        "config {} delta {}: {} ejections, displacement {:.3} d_s, {} not converged",
+                                        "config {} delta {}: {} ejections ({} new), displacement {:.3} d_s, {} not converged",
                                         r.configuration,
                                         r.delta,
                                         rows.len(),
+                                        rows.len().saturating_sub(before),
                                         last.displacement,
                                         rows.iter().filter(|s| !s.converged).count()
                                     ),
@@ -441,6 +473,7 @@ pub fn run_campaign(sc: &Scenario, opt: &CampaignOptions) -> Result<Outcome, Pro
                         Err(e) => return Err(e),
                     }
                 };
+                drop(claim);
                 total.inc(1);
                 results.lock().expect("results lock").extend(rows);
                 Ok(())

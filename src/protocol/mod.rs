@@ -8,6 +8,7 @@
 //! - [`run`]: one run (a configuration at one `delta`): ejections with records
 //! - [`campaign`]: the ensemble of runs, parallel, resumable, sharded
 //! - [`checkpoint`]: checkpoints of the settling, so a killed preparation resumes
+//! - [`lock`]: advisory locks, so two processes never write into one run
 
 pub mod campaign;
 pub mod checkpoint;
@@ -15,6 +16,7 @@ pub mod ejection;
 pub mod fingerprint;
 pub mod fire;
 pub mod layout;
+pub mod lock;
 pub mod placement;
 pub mod relax;
 pub mod run;
