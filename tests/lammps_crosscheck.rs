@@ -2,11 +2,17 @@
 //! state integrated by our engine and by LAMMPS with the same model.
 //!
 //! These tests need `lmp`. Without it they FAIL with `LammpsMissing` and the
-//! install hint: a missing reference must never look like agreement.
+//! install hint in CI (`CI=true`, as `.ci/run` sets) or when `CRUISER_LMP` names
+//! a binary: a missing reference must never look like agreement there. On a
+//! machine without `lmp` outside CI they are skipped, said in one line
+//! (`tests/common_skip`), so the README's test command passes on a fresh machine;
+//! `missing_lmp_skips_outside_ci_and_fails_in_ci` checks both behaviours.
 //!
 //! The paper-size measurement behind validation/lammps/README.md is the ignored
 //! test `lammps_divergence_paper_size_scene`:
 //! `cargo test --release --test lammps_crosscheck -- --ignored --nocapture`.
+
+mod common_skip;
 
 use cruiser::io::lammps::{self, Comparison, DumpSchedule};
 use cruiser::model::cruiser::{Cruiser, Notch};
@@ -43,6 +49,9 @@ fn print_rows(c: &Comparison) {
 /// from LAMMPS equals our `forces::Breakdown` total to round-off.
 #[test]
 fn initial_forces_match_breakdown_to_roundoff() {
+    if !common_skip::lammps_available() {
+        return;
+    }
     let model = ModelParams::default();
     for (name, sys) in [
         ("lattice", lattice(18, 1.2, 0.05, 0.05, 1)),
@@ -80,6 +89,9 @@ fn initial_forces_match_breakdown_to_roundoff() {
 /// to round-off grown by the dynamics' chaos.
 #[test]
 fn trajectory_matches_lammps_to_roundoff_growth() {
+    if !common_skip::lammps_available() {
+        return;
+    }
     let model = ModelParams::default();
     let sys = lattice(18, 1.2, 0.05, 0.05, 1);
     let c = compare_or_fail(&sys, &model, 2000, DumpSchedule::Log);
@@ -97,6 +109,9 @@ fn trajectory_matches_lammps_to_roundoff_growth() {
 /// as LAMMPS's gravity vector and the trajectories agree as without tilt.
 #[test]
 fn tilted_gravity_trajectory_matches_lammps() {
+    if !common_skip::lammps_available() {
+        return;
+    }
     let model = ModelParams {
         gravity_tilt: 25.0,
         ..Default::default()
@@ -120,6 +135,9 @@ fn tilted_gravity_trajectory_matches_lammps() {
 /// after the same 2000 steps.
 #[test]
 fn crosscheck_detects_a_one_ppm_damping_error() {
+    if !common_skip::lammps_available() {
+        return;
+    }
     let model = ModelParams::default();
     let off = ModelParams {
         damping: model.damping * (1.0 + 1e-6),
@@ -138,6 +156,9 @@ fn crosscheck_detects_a_one_ppm_damping_error() {
 /// reaches) pressed into the packing: body contacts and its motion agree too.
 #[test]
 fn cruiser_body_trajectory_matches_lammps() {
+    if !common_skip::lammps_available() {
+        return;
+    }
     let model = ModelParams::default();
     let sys = with_cruiser(lattice(26, 1.2, 0.05, 0.05, 2), 4.0);
     let c = compare_or_fail(&sys, &model, 2000, DumpSchedule::Log);
@@ -241,4 +262,44 @@ fn lammps_divergence_paper_size_scene() {
         );
     }
     std::fs::write(out.join("cruiser.csv"), c.to_csv()).unwrap();
+}
+
+/// Without `lmp` (an empty PATH): outside CI the LAMMPS tests pass as skipped,
+/// saying so with the install hint; with `CI=true` they fail with `LammpsMissing`.
+#[test]
+fn missing_lmp_skips_outside_ci_and_fails_in_ci() {
+    let run = |ci: bool| {
+        let mut c = std::process::Command::new(std::env::current_exe().unwrap());
+        c.args([
+            "--exact",
+            "initial_forces_match_breakdown_to_roundoff",
+            "--test-threads",
+            "1",
+        ])
+        .env("PATH", "/nonexistent")
+        .env_remove(cruiser::io::lammps::LMP_ENV)
+        .env("CRUISER_SKIP_SAY_ALWAYS", "1");
+        if ci {
+            c.env("CI", "true");
+        } else {
+            c.env_remove("CI");
+        }
+        let o = c.output().unwrap();
+        let text =
+            String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr);
+        (o.status.success(), text)
+    };
+    let (ok, text) = run(false);
+    assert!(ok, "{text}");
+    assert!(
+        text.contains("SKIPPED") && text.contains("Debian package `lammps`"),
+        "{text}"
+    );
+    assert!(text.contains("1 passed"), "{text}");
+    let (ok, text) = run(true);
+    assert!(!ok, "{text}");
+    assert!(
+        text.contains("LammpsMissing") && text.contains("1 failed"),
+        "{text}"
+    );
 }

@@ -5,13 +5,16 @@
 //! `src/io/lammps/` and validation/lammps/README.md).
 //!
 //! Like `tests/lammps_crosscheck.rs`, these tests FAIL with `LammpsMissing` and
-//! the install hint when `lmp` is missing: a missing reference must never look
+//! the install hint when `lmp` is missing in CI (skipped, said in one line,
+//! outside CI): a missing reference must never look
 //! like agreement.
 //!
 //! Our law runs with `convention = "lammps"` (LAMMPS's lever arms and setup
 //! evaluation): with it the two codes integrate the same equations and agree to
 //! round-off. Our default convention differs from LAMMPS's measurably, which
 //! `default_convention_differs_from_lammps_beyond_roundoff` records.
+
+mod common_skip;
 
 use cruiser::commands::validation::lammps_check::lattice;
 use cruiser::io::lammps::{self, Comparison, DumpSchedule};
@@ -91,6 +94,9 @@ fn print_rows(c: &Comparison) {
 /// contacts stick and many slide (the Coulomb cap acts throughout).
 #[test]
 fn frictional_trajectory_matches_lammps_to_roundoff_growth() {
+    if !common_skip::lammps_available() {
+        return;
+    }
     let model = frictional(Convention::Lammps);
     for (name, a, seed) in [("loose", 1.6, 3), ("dense", 1.2, 4)] {
         let (sys, omega) = scene(a, seed);
@@ -144,6 +150,9 @@ fn frictional_trajectory_matches_lammps_to_roundoff_growth() {
 /// 7e-7: a relative error r shows as ~0.1-0.7 r).
 #[test]
 fn friction_crosscheck_detects_one_ppm_parameter_errors() {
+    if !common_skip::lammps_available() {
+        return;
+    }
     let model = frictional(Convention::Lammps);
     let (sys, omega) = scene(1.6, 3);
     let off = |f: &dyn Fn(&mut FrictionModel)| {
@@ -185,6 +194,9 @@ fn friction_crosscheck_detects_one_ppm_parameter_errors() {
 /// round-off (the measurement of validation/lammps/README.md).
 #[test]
 fn default_convention_differs_from_lammps_beyond_roundoff() {
+    if !common_skip::lammps_available() {
+        return;
+    }
     let ours = frictional(Convention::Contact);
     let theirs = frictional(Convention::Lammps);
     let (sys, omega) = scene(1.6, 3);
@@ -236,6 +248,9 @@ fn export_writes_friction_coefficients() {
 /// particles and the cruiser agree with LAMMPS to round-off.
 #[test]
 fn frictional_cruiser_body_matches_lammps() {
+    if !common_skip::lammps_available() {
+        return;
+    }
     use cruiser::commands::validation::lammps_check::with_cruiser;
     for rotates in [false, true] {
         let mut model = frictional(Convention::Lammps);

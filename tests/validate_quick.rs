@@ -2,6 +2,8 @@
 //! checks must pass. The full study is `cargo run --release -- validate`, whose
 //! output is committed as `validation/REPORT.md`.
 
+mod common_skip;
+
 use cruiser::commands::validation::{self, check::Settings};
 
 fn run(section: u8) {
@@ -26,9 +28,13 @@ fn run(section: u8) {
     }
 }
 
-/// Section 1: LAMMPS (fails loudly, as a failed check, if `lmp` is missing).
+/// Section 1: LAMMPS (fails loudly, as a failed check, if `lmp` is missing in
+/// CI; skipped outside CI, see `tests/common_skip`).
 #[test]
 fn quick_lammps_crosscheck() {
+    if !common_skip::lammps_available() {
+        return;
+    }
     run(1);
 }
 
