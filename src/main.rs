@@ -162,9 +162,11 @@ enum Command {
         /// Run one section only: 1/lammps, 2/convergence, 3/stability, 4/agreement.
         #[arg(long)]
         only: Option<String>,
-        /// Output directory of the report and figures.
-        #[arg(long, default_value = "validation")]
-        out: PathBuf,
+        /// Output directory of the report and figures (default: validation/ for the
+        /// full run, output/validation-quick or output/validation-partial with
+        /// --quick or --only, which never write over a full report).
+        #[arg(long, visible_alias = "output")]
+        out: Option<PathBuf>,
     },
 }
 
@@ -356,6 +358,9 @@ fn real_main() -> Result<()> {
                 })?],
                 None => validation::SECTIONS.iter().map(|s| s.0).collect(),
             };
+            let partial = sections.len() < validation::SECTIONS.len();
+            let out = validation::report_dir(out.as_deref(), quick, partial)
+                .map_err(anyhow::Error::msg)?;
             let settings = validation::check::Settings {
                 quick,
                 work_dir: out.join("work"),
