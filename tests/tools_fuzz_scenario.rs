@@ -93,6 +93,7 @@ const TABLES: &[(&str, &[(&str, char)])] = &[
             ("series_stride", 'i'),
             ("trajectory_stride", 'i'),
             ("trajectory_forces", 'b'),
+            ("checkpoint_stride", 'i'),
         ],
     ),
 ];

@@ -495,7 +495,9 @@ pub fn read_frames(text: &str, file: &str) -> Result<Vec<DumpFrame>, DumpError> 
             return Err(bad(k, "no `ITEM: BOX BOUNDS` in frame".into()));
         }
         let first_row_line = k + 1;
-        let mut rows = Vec::with_capacity(n);
+        // Reserve no more rows than lines remain: the count comes from the file
+        // (found by tests/tools_fuzz_import.rs: a huge count aborted on allocation).
+        let mut rows = Vec::with_capacity(n.min(lines.len().saturating_sub(k)));
         for _ in 0..n {
             let (ln, l) = next(&mut k, "an atom row")?;
             let v: Vec<f64> = l
@@ -626,6 +628,16 @@ mod tests {
         };
         let m = e.to_string();
         assert!(m.contains("/dev/full") && m.contains("No space"), "{m}");
+    }
+
+    #[test]
+    fn a_huge_atom_count_is_an_error_not_an_abort() {
+        let text = "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n6825176421576269112\nITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n-0.5 0.5\nITEM: ATOMS id x y\n1 0 0\n";
+        let e = read_frames(text, "h.dump").unwrap_err().to_string();
+        assert!(
+            e.contains("h.dump") && e.contains("line 11") && e.contains("file ends"),
+            "{e}"
+        );
     }
 
     #[test]

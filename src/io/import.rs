@@ -486,7 +486,17 @@ pub fn to_system(
                 a.id, a.line, pos[0], pos[1]
             )));
         }
-        particles.push(a.id, a.d, disc_mass(a.d), pos, a.vel);
+        // A diameter so small its mass underflows (found by
+        // tests/tools_fuzz_import.rs: d = 1e-320 with --any-sizes) would give an
+        // infinite 1/m and NaN in the first step.
+        let m = disc_mass(a.d);
+        if !(m > 0.0 && (1.0 / m).is_finite() && m.is_finite()) {
+            return Err(mismatch(format!(
+                "atom {} (line {}): diameter {:e} gives the mass {m:e}, which the dynamics cannot use",
+                a.id, a.line, a.d
+            )));
+        }
+        particles.push(a.id, a.d, m, pos, a.vel);
     }
     if n_odd > 0 {
         return Err(mismatch(format!(
@@ -574,6 +584,23 @@ mod tests {
         let s = to_system(&pk, &sc, &opt, "a.data").unwrap();
         assert_eq!(s.particles.len(), 2);
         assert_eq!(s.particles.m[1], 1.44);
+    }
+
+    #[test]
+    fn a_diameter_whose_mass_underflows_is_refused() {
+        let sc = scene();
+        let l = sc.packing.box_side();
+        let text = format!("title\n\n2 atoms\n{} {} xlo xhi\n{} {} ylo yhi\n\nAtoms # sphere\n\n1 1 1 1 2 2 0\n2 1 1e-320 1 4 4 0\n", -l / 2.0, l / 2.0, -l / 2.0, l / 2.0);
+        let pk = read_data(&text, "a.data").unwrap();
+        let opt = ImportOptions {
+            any_sizes: true,
+            ..Default::default()
+        };
+        let e = to_system(&pk, &sc, &opt, "a.data").unwrap_err().to_string();
+        assert!(
+            e.starts_with("a.data") && e.contains("atom 2 (line 10)") && e.contains("mass"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -110,6 +110,7 @@ pub fn from_csv(text: &str, file: &str) -> Result<System, StateError> {
     let mut header_seen = false;
     let mut particles = Particles::default();
     let mut cruiser = None;
+    let mut seen = std::collections::HashMap::new();
     for (ln, raw) in text.lines().enumerate() {
         let line = ln + 1;
         let t = raw.trim();
@@ -189,7 +190,16 @@ pub fn from_csv(text: &str, file: &str) -> Result<System, StateError> {
         let pos = [num(4)?, num(5)?];
         let vel = [num(6)?, num(7)?];
         match f[0] {
-            "particle" => particles.push(id, d, m, pos, vel),
+            "particle" => {
+                // Ids label particles for good (outputs, friction histories).
+                if let Some(first) = seen.insert(id, line) {
+                    return Err(err(
+                        line,
+                        format!("particle id {id} appears twice (first on line {first})"),
+                    ));
+                }
+                particles.push(id, d, m, pos, vel)
+            }
             "cruiser" => {
                 if cruiser.is_some() {
                     return Err(err(line, "more than one cruiser".into()));
@@ -203,6 +213,24 @@ pub fn from_csv(text: &str, file: &str) -> Result<System, StateError> {
                     depth: num(11)?,
                 };
                 let mut c = Cruiser::new(pos, 0.5 * d, heading, notch);
+                // A heading we wrote is a unit vector already: keep its bits
+                // (normalising it again may change the last one, and a resumed
+                // run would then differ from an uninterrupted one).
+                if (heading[0].hypot(heading[1]) - 1.0).abs() <= 4.0 * f64::EPSILON {
+                    c.heading = heading;
+                }
+                // Huge components overflow the normalisation to a zero heading.
+                if !(c.heading.iter().all(|v| v.is_finite())
+                    && (c.heading[0].hypot(c.heading[1]) - 1.0).abs() < 1e-6)
+                {
+                    return Err(err(
+                        line,
+                        format!(
+                            "cruiser heading ({}, {}) cannot be normalised",
+                            heading[0], heading[1]
+                        ),
+                    ));
+                }
                 c.mass = m;
                 c.vel = vel;
                 c.fixed = f[12] == "true";
@@ -270,6 +298,44 @@ mod tests {
         }
         assert_eq!(back.cruiser, s.cruiser);
         assert_eq!(back.time.to_bits(), s.time.to_bits());
+    }
+
+    #[test]
+    fn a_duplicate_id_is_refused_naming_both_lines() {
+        let text = to_csv(&sample());
+        let row = text.lines().find(|l| l.starts_with("particle,7,")).unwrap();
+        let e = from_csv(&format!("{text}{row}\n"), "s.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("s.csv: line 8") && e.contains("id 7 appears twice (first on line 7)"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_unit_heading_keeps_its_bits_and_others_are_normalised() {
+        // Found by tests/tools_fuzz_state.rs: (-0.0023893768505387305,
+        // -0.9999971454350588) was normalised again to ...387300, ...350587.
+        let mut s = sample();
+        let h = [-0.0023893768505387305, -0.9999971454350588];
+        s.cruiser.as_mut().unwrap().heading = h;
+        let back = from_csv(&to_csv(&s), "mem").unwrap();
+        assert_eq!(back.cruiser.unwrap().heading, h);
+        let text = to_csv(&s).replace("-0.0023893768505387305,-0.9999971454350588", "3,4");
+        let c = from_csv(&text, "mem").unwrap().cruiser.unwrap();
+        assert_eq!(c.heading, [0.6, 0.8]);
+    }
+
+    #[test]
+    fn a_heading_that_cannot_be_normalised_is_refused() {
+        // Found by tests/tools_fuzz_state.rs: it loaded and wrote back as (0, 0).
+        let text = to_csv(&sample()).replace(",0.6,0.8,", ",1e300,1e300,");
+        let e = from_csv(&text, "s.csv").unwrap_err().to_string();
+        assert!(
+            e.contains("s.csv: line 5") && e.contains("cannot be normalised"),
+            "{e}"
+        );
     }
 
     #[test]
