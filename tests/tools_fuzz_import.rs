@@ -61,7 +61,7 @@ fn base(sc: &Scenario, seed: u64, dump: bool) -> String {
         sc.packing.d_small,
         sc.packing.d_large,
         DumpOptions {
-            forces: seed % 2 == 0,
+            forces: seed.is_multiple_of(2),
             flags: true,
         },
     );
