@@ -156,8 +156,8 @@ fn a_claimed_run_is_skipped_and_a_claimed_preparation_waited_for() {
     let out = tmp.path().join("out");
     // This test process claims the preparation of configuration 1 and the run
     // c000_d0.5, as another campaign process would.
-    let prep = out.join("prepared").join(".config_001.lock");
-    let run = out.join("runs").join("c000_d0.5").join(".lock");
+    let prep = out.join(".locks").join("config_001.lock");
+    let run = out.join(".locks").join("run_c000_d0.5.lock");
     let prep_claim = cruiser::protocol::lock::try_claim(&prep).unwrap().unwrap();
     let run_claim = cruiser::protocol::lock::try_claim(&run).unwrap().unwrap();
     let child = cmd(&out, &[]).spawn().unwrap();
@@ -170,19 +170,19 @@ fn a_claimed_run_is_skipped_and_a_claimed_preparation_waited_for() {
     drop(prep_claim);
     let log = ok(child.wait_with_output().unwrap());
     assert!(
-        log.contains("config 1: being prepared by pid") && log.contains(".config_001.lock"),
+        log.contains("config 1: being prepared by pid") && log.contains(".locks/config_001.lock"),
         "{log}"
     );
     assert!(
-        log.contains("skipping config 0 delta 0.5: claimed by pid") && log.contains("c000_d0.5"),
+        log.contains("skipping config 0 delta 0.5: claimed by pid")
+            && log.contains("run_c000_d0.5.lock"),
         "{log}"
     );
     // Nothing written into the claimed run; the summary lists it as incomplete.
-    let names: Vec<String> = std::fs::read_dir(out.join("runs").join("c000_d0.5"))
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    assert_eq!(names, vec![".lock".to_string()]);
+    assert!(
+        !out.join("runs").join("c000_d0.5").exists(),
+        "the claimed run was written into"
+    );
     assert!(
         log.contains("config 0 delta 0.5: 0 of 2 ejections"),
         "{log}"

@@ -185,7 +185,14 @@ pub fn prepared(
     if path.exists() {
         // Killed between saving the state and removing the checkpoint.
         let _ = std::fs::remove_file(&ckpt);
-        return state_file::read(&path).map_err(|e| ProtocolError::Io(e.to_string()));
+        let sys = state_file::read(&path).map_err(|e| {
+            ProtocolError::Damaged(format!(
+                "{e}: the prepared packing is damaged; delete it and the runs of configuration {configuration} (runs/c{configuration:03}_d*) to prepare it again"
+            ))
+        })?;
+        super::integrity::check_prepared(sc, &sys, &path, configuration)
+            .map_err(ProtocolError::Damaged)?;
+        return Ok(sys);
     }
     let t = std::time::Instant::now();
     let on_resume = |step: u64| {
@@ -381,6 +388,16 @@ pub fn run_campaign(sc: &Scenario, opt: &CampaignOptions) -> Result<Outcome, Pro
                 bar.finish_and_clear();
                 match s {
                     Ok(s) => Ok(Some((c, s))),
+                    Err(ProtocolError::Damaged(why)) => {
+                        let f = Failure {
+                            configuration: c,
+                            delta: None,
+                            reason: why,
+                        };
+                        say(&total, format!("NOT RESUMED {f}"));
+                        failures.lock().expect("failures lock").push(f);
+                        Ok(None)
+                    }
                     Err(e) if isolated(&e) => {
                         let f = Failure {
                             configuration: c,
@@ -428,6 +445,24 @@ pub fn run_campaign(sc: &Scenario, opt: &CampaignOptions) -> Result<Outcome, Pro
                     );
                     finished()
                 } else if skip_recorded(r.configuration, Some(r.delta), &fp) {
+                    finished()
+                } else if let Err(why) = super::integrity::check_run(
+                    &run_dir(&opt.out, r.configuration, r.delta),
+                    r.configuration,
+                    r.delta,
+                    prep,
+                )
+                .map(|warnings| warnings.into_iter().for_each(|w| say(&total, w)))
+                {
+                    // Not recorded as a failure: once the damaged files are
+                    // deleted, a rerun goes on by itself.
+                    let f = Failure {
+                        configuration: r.configuration,
+                        delta: Some(r.delta),
+                        reason: format!("damaged run directory: {why}"),
+                    };
+                    say(&total, format!("NOT RESUMED {f}"));
+                    failures.lock().expect("failures lock").push(f);
                     finished()
                 } else {
                     let before = finished().len();

@@ -38,18 +38,23 @@ pub fn prepared_checkpoint_path(out: &Path, configuration: u32) -> PathBuf {
         .join(format!("config_{configuration:03}.checkpoint"))
 }
 
+/// Lock files live apart from the results (`.locks/`), so that result trees
+/// compare equal whoever held them.
+fn lock_dir(out: &Path) -> PathBuf {
+    out.join(".locks")
+}
+
 /// Lock file of a configuration's preparation (see [`crate::protocol::lock`]).
 pub fn prepared_lock_path(out: &Path, configuration: u32) -> PathBuf {
-    out.join("prepared")
-        .join(format!(".config_{configuration:03}.lock"))
+    lock_dir(out).join(format!("config_{configuration:03}.lock"))
 }
 
 /// Lock file of a run (see [`crate::protocol::lock`]).
 pub fn run_lock_path(out: &Path, configuration: u32, delta: f64) -> PathBuf {
-    run_dir(out, configuration, delta).join(".lock")
+    lock_dir(out).join(format!("run_c{configuration:03}_d{delta}.lock"))
 }
 
 /// Lock file of the campaign's summaries (`summary.csv`, `ensemble.csv`, plots).
 pub fn summary_lock_path(out: &Path) -> PathBuf {
-    out.join(".summary.lock")
+    lock_dir(out).join("summary.lock")
 }

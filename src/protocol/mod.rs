@@ -9,12 +9,14 @@
 //! - [`campaign`]: the ensemble of runs, parallel, resumable, sharded
 //! - [`checkpoint`]: checkpoints of the settling, so a killed preparation resumes
 //! - [`lock`]: advisory locks, so two processes never write into one run
+//! - [`integrity`]: a damaged or foreign run directory is found before a resume
 
 pub mod campaign;
 pub mod checkpoint;
 pub mod ejection;
 pub mod fingerprint;
 pub mod fire;
+pub mod integrity;
 pub mod layout;
 pub mod lock;
 pub mod placement;
@@ -44,6 +46,11 @@ pub enum ProtocolError {
     /// A setting the protocol cannot work with.
     #[error("{0}")]
     Setup(String),
+    /// A file a resume would build on is damaged or belongs to another scenario
+    /// (see [`integrity`]); never recorded as a failure, since deleting the file
+    /// fixes it.
+    #[error("{0}")]
+    Damaged(String),
 }
 
 /// Build a simulation of `sys` with the scenario's model, backend and checks.
