@@ -6,9 +6,13 @@
 //! - [`forces`]: `cruiser forces STATE` (the force terms of a state)
 //! - [`bench`]: `cruiser bench` (throughput of every backend and LAMMPS)
 //! - [`validation`]: `cruiser validate` (the validation report)
+//! - [`movie`]: `cruiser movie RUN_DIR|TRAJECTORY OUT.gif` (one ejection as a movie)
+//! - [`report`]: `cruiser report DIR` (one HTML page of a campaign)
 
 pub mod bench;
 pub mod forces;
+pub mod movie;
+pub mod report;
 pub mod scenario;
 pub mod summarize;
 pub mod validation;

@@ -7,11 +7,13 @@
 //! - [`dump`], [`import`]: trajectory dumps (LAMMPS text format), import of LAMMPS
 //!   data files and dumps
 //! - [`render`], [`plots`]: pictures of a configuration, figures of a campaign
+//! - [`movie`]: movies of an ejection (GIF, MP4 through `ffmpeg`)
 //! - [`output`]: atomic file writes
 
 pub mod dump;
 pub mod import;
 pub mod lammps;
+pub mod movie;
 pub mod output;
 pub mod plots;
 pub mod render;

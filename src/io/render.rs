@@ -92,6 +92,10 @@ pub struct RenderOptions {
     pub gravity_arrow: bool,
     /// A caption under the box (SVG only).
     pub caption: Option<String>,
+    /// Particles (ids) drawn in `highlight_color` (a movie's ejected grains).
+    pub highlight: Vec<u64>,
+    /// The colour of the highlighted particles.
+    pub highlight_color: Rgb,
 }
 
 impl Default for RenderOptions {
@@ -100,6 +104,8 @@ impl Default for RenderOptions {
             width: 800,
             gravity_arrow: true,
             caption: None,
+            highlight: Vec::new(),
+            highlight_color: POCKET,
         }
     }
 }
@@ -169,7 +175,9 @@ pub fn picture(sys: &System, opt: &RenderOptions) -> Picture {
     for i in p.order_by_id() {
         let pos = [p.x[i], p.y[i]];
         let pocket = sys.cruiser.as_ref().is_some_and(|c| c.in_pocket(pos));
-        let fill = if pocket {
+        let fill = if !opt.highlight.is_empty() && opt.highlight.contains(&p.id[i]) {
+            opt.highlight_color
+        } else if pocket {
             POCKET
         } else if p.d[i] > split {
             LARGE

@@ -10,6 +10,7 @@
 //! - [`checkpoint`]: checkpoints of the settling, so a killed preparation resumes
 //! - [`lock`]: advisory locks, so two processes never write into one run
 //! - [`integrity`]: a damaged or foreign run directory is found before a resume
+//! - [`replay`]: the first ejection of a run re-simulated, for a movie
 
 pub mod campaign;
 pub mod checkpoint;
@@ -21,6 +22,7 @@ pub mod layout;
 pub mod lock;
 pub mod placement;
 pub mod relax;
+pub mod replay;
 pub mod run;
 
 use crate::engine::simulation::{BlowUp, Simulation};
