@@ -98,6 +98,7 @@ const TABLES: &[(&str, &[(&str, char)])] = &[
             ("trajectory_stride", 'i'),
             ("trajectory_forces", 'b'),
             ("energy_budget", 'b'),
+            ("checkpoint_stride", 'i'),
         ],
     ),
 ];

@@ -7,9 +7,13 @@
 //! - [`bench`]: `cruiser bench` (throughput of every backend and LAMMPS)
 //! - [`stress`]: `cruiser stress INPUT` (stress maps and tables around the cruiser)
 //! - [`validation`]: `cruiser validate` (the validation report)
+//! - [`movie`]: `cruiser movie RUN_DIR|TRAJECTORY OUT.gif` (one ejection as a movie)
+//! - [`report`]: `cruiser report DIR` (one HTML page of a campaign)
 
 pub mod bench;
 pub mod forces;
+pub mod movie;
+pub mod report;
 pub mod scenario;
 pub mod stress;
 pub mod summarize;

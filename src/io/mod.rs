@@ -7,6 +7,7 @@
 //! - [`dump`], [`import`]: trajectory dumps (LAMMPS text format), import of LAMMPS
 //!   data files and dumps
 //! - [`render`], [`plots`]: pictures of a configuration, figures of a campaign
+//! - [`movie`]: movies of an ejection (GIF, MP4 through `ffmpeg`)
 //! - [`output`]: atomic file writes
 //! - [`stress_maps`], [`stress_csv`], [`load_plot`]: stress maps (heatmaps with
 //!   colour bars, force chains), stress tables, the cruiser's surface load;
@@ -18,6 +19,7 @@ pub mod heatmap;
 pub mod import;
 pub mod lammps;
 pub mod load_plot;
+pub mod movie;
 pub mod output;
 pub mod plots;
 pub mod render;

@@ -315,6 +315,23 @@ pub struct OutputSpec {
     /// dashpots' power at every step, which costs a few per cent.
     #[serde(skip_serializing_if = "is_true")]
     pub energy_budget: bool,
+    /// Steps between two checkpoints of the settling under gravity
+    /// (`prepared/config_KKK.checkpoint`; a killed preparation resumes from
+    /// the last one, bit for bit); 0: none. Default [`CHECKPOINT_STRIDE`]. Not
+    /// written to the effective scenario at its default (so it stays as before).
+    #[serde(skip_serializing_if = "is_default_checkpoint_stride")]
+    pub checkpoint_stride: u64,
+}
+
+/// Default `output.checkpoint_stride`: 1e5 steps (a checkpoint of the paper's
+/// packing costs far less than 1 % of the 1e5 steps between two).
+pub const CHECKPOINT_STRIDE: u64 = 100_000;
+
+/// Smallest non-zero `output.checkpoint_stride`.
+pub const MIN_CHECKPOINT_STRIDE: u64 = 100;
+
+fn is_default_checkpoint_stride(v: &u64) -> bool {
+    *v == CHECKPOINT_STRIDE
 }
 
 fn is_true(v: &bool) -> bool {
@@ -330,6 +347,7 @@ impl Default for OutputSpec {
             trajectory_stride: 0,
             trajectory_forces: false,
             energy_budget: true,
+            checkpoint_stride: CHECKPOINT_STRIDE,
         }
     }
 }
@@ -616,6 +634,14 @@ impl Scenario {
                 "output.series_stride",
                 "0".into(),
                 "series_stride >= 1",
+            ));
+        }
+        let cs = self.output.checkpoint_stride;
+        if cs != 0 && cs < MIN_CHECKPOINT_STRIDE {
+            return Err(range_err(
+                "output.checkpoint_stride",
+                cs.to_string(),
+                &format!("0 (no checkpoints) or >= {MIN_CHECKPOINT_STRIDE} steps"),
             ));
         }
         Ok(())

@@ -13,10 +13,12 @@
 //! file to retry. File errors still stop the campaign.
 
 use super::layout::{
-    prepared_failure_path, prepared_friction_path, prepared_path, run_dir, run_failure_path,
+    prepared_checkpoint_path, prepared_failure_path, prepared_friction_path, prepared_lock_path,
+    prepared_path, run_dir, run_failure_path, run_lock_path,
 };
+use super::lock;
 use super::run;
-use super::{prepare, ProtocolError};
+use super::{prepare_resumable, PrepCheckpoints, ProtocolError};
 use crate::analysis::ensemble::{ensemble_stats, EjectionSummary, NStats, SUMMARY_HEADER};
 use crate::io::output::atomic_write;
 use crate::io::scenario::Scenario;
@@ -94,17 +96,10 @@ pub struct CampaignOptions {
     pub progress: bool,
 }
 
-/// The settings that must match for results in one directory to belong together:
-/// everything except the run counts (which a resumed run may extend) and names.
+/// The settings that must match for results in one directory to belong together
+/// (see [`super::fingerprint`]).
 fn fingerprint(sc: &Scenario) -> String {
-    let mut s = sc.clone();
-    s.name.clear();
-    s.description.clear();
-    s.protocol.configurations = 1;
-    s.protocol.deltas = vec![0.0];
-    s.protocol.ejections = 1;
-    s.output = Default::default();
-    toml::to_string(&s).unwrap_or_default()
+    super::fingerprint::fingerprint(sc)
 }
 
 /// Print a line above the progress bars, or to stderr when they are hidden
@@ -162,6 +157,9 @@ fn read_failure(path: &Path) -> Option<String> {
         .map(|t| t.trim_end().to_string())
 }
 
+/// What a preparation resumed from a checkpoint says (tests look for it).
+pub const RESUMED_MESSAGE: &str = "resuming the settling from its checkpoint";
+
 /// Load a prepared configuration, or prepare and save it.
 pub fn prepared(
     sc: &Scenario,
@@ -170,22 +168,63 @@ pub fn prepared(
     bar: &ProgressBar,
 ) -> Result<System, ProtocolError> {
     let path = prepared_path(out, configuration);
+    let ckpt = prepared_checkpoint_path(out, configuration);
+    // One process prepares a configuration; another that needs it waits, then
+    // loads what the first saved.
+    let lock_path = prepared_lock_path(out, configuration);
+    let _claim = lock::claim(&lock_path, &mut |holder| {
+        say(
+            bar,
+            format!(
+                "config {configuration}: being prepared by {holder} ({}); waiting for it",
+                lock_path.display()
+            ),
+        )
+    })
+    .map_err(|e| ProtocolError::Io(format!("{}: {e}", lock_path.display())))?;
     if path.exists() {
-        return state_file::read(&path).map_err(|e| ProtocolError::Io(e.to_string()));
+        // Killed between saving the state and removing the checkpoint.
+        let _ = std::fs::remove_file(&ckpt);
+        let sys = state_file::read(&path).map_err(|e| {
+            ProtocolError::Damaged(format!(
+                "{e}: the prepared packing is damaged; delete it and the runs of configuration {configuration} (runs/c{configuration:03}_d*) to prepare it again"
+            ))
+        })?;
+        super::integrity::check_prepared(sc, &sys, &path, configuration)
+            .map_err(ProtocolError::Damaged)?;
+        return Ok(sys);
     }
     let t = std::time::Instant::now();
-    let (sys, rep) = prepare(sc, configuration, &mut |stage, k, total| {
-        bar.set_length(total);
-        bar.set_position(k);
-        bar.set_message(format!("config {configuration}: {stage}"));
-    })?;
+    let on_resume = |step: u64| {
+        say(
+            bar,
+            format!(
+                "config {configuration}: {RESUMED_MESSAGE} at step {step} ({})",
+                ckpt.display()
+            ),
+        )
+    };
+    let checkpoints = PrepCheckpoints {
+        path: &ckpt,
+        every: sc.output.checkpoint_stride,
+        on_resume: &on_resume,
+    };
+    let (sys, rep) = prepare_resumable(
+        sc,
+        configuration,
+        Some(checkpoints),
+        &mut |stage, k, total| {
+            bar.set_length(total);
+            bar.set_position(k);
+            bar.set_message(format!("config {configuration}: {stage}"));
+        },
+    )?;
+    let wall_seconds = t.elapsed().as_secs_f64() + rep.resumed.map_or(0.0, |r| r.1);
     if let Some(text) = &rep.friction {
         let fp = prepared_friction_path(out, configuration);
         atomic_write(&fp, text.as_bytes())
             .map_err(|e| ProtocolError::Io(format!("{}: {e}", fp.display())))?;
     }
-    // The state last: its presence marks the preparation done.
-    state_file::write(&sys, &path).map_err(|e| ProtocolError::Io(e.to_string()))?;
     // Where the settling left the cruiser: it is denser than the loose packing
     // and sinks (`cruiser_sink`: distance fallen below its start point, in d_s).
     let (cx, cy, sink) = match &sys.cruiser {
@@ -212,13 +251,17 @@ pub fn prepared(
         cx,
         cy,
         sink,
-        t.elapsed().as_secs_f64()
+        wall_seconds
     );
     let rp = out
         .join("prepared")
         .join(format!("config_{configuration:03}.report.csv"));
     atomic_write(&rp, report.as_bytes())
         .map_err(|e| ProtocolError::Io(format!("{}: {e}", rp.display())))?;
+    // The state last: its presence marks the preparation done (the report is
+    // written before it, so a done preparation always has one).
+    state_file::write(&sys, &path).map_err(|e| ProtocolError::Io(e.to_string()))?;
+    let _ = std::fs::remove_file(&ckpt);
     if !rep.fire.converged {
         say(bar, format!(
             "WARNING config {configuration}: FIRE left a relative overlap of {:.2e} after {} steps (jammed); continuing with the settling under gravity (fire.stop_if_unconverged = true stops instead)",
@@ -345,6 +388,16 @@ pub fn run_campaign(sc: &Scenario, opt: &CampaignOptions) -> Result<Outcome, Pro
                 bar.finish_and_clear();
                 match s {
                     Ok(s) => Ok(Some((c, s))),
+                    Err(ProtocolError::Damaged(why)) => {
+                        let f = Failure {
+                            configuration: c,
+                            delta: None,
+                            reason: why,
+                        };
+                        say(&total, format!("NOT RESUMED {f}"));
+                        failures.lock().expect("failures lock").push(f);
+                        Ok(None)
+                    }
                     Err(e) if isolated(&e) => {
                         let f = Failure {
                             configuration: c,
@@ -375,9 +428,44 @@ pub fn run_campaign(sc: &Scenario, opt: &CampaignOptions) -> Result<Outcome, Pro
                 let fp = run_failure_path(&opt.out, r.configuration, r.delta);
                 // A failed run keeps the ejections it finished before failing.
                 let finished = || run::completed(&run_dir(&opt.out, r.configuration, r.delta));
-                let rows = if skip_recorded(r.configuration, Some(r.delta), &fp) {
+                // Claimed by another process (an overlapping shard, a second
+                // invocation): left to it, never written over.
+                let lp = run_lock_path(&opt.out, r.configuration, r.delta);
+                let claim = lock::try_claim(&lp).map_err(|e| ProtocolError::Io(format!("{}: {e}", lp.display())))?;
+                let rows = if claim.is_none() {
+                    say(
+                        &total,
+                        format!(
+                            "skipping config {} delta {}: claimed by {} ({}); summarize once it is done",
+                            r.configuration,
+                            r.delta,
+                            lock::holder(&lp),
+                            lp.display()
+                        ),
+                    );
+                    finished()
+                } else if skip_recorded(r.configuration, Some(r.delta), &fp) {
+                    finished()
+                } else if let Err(why) = super::integrity::check_run(
+                    &run_dir(&opt.out, r.configuration, r.delta),
+                    r.configuration,
+                    r.delta,
+                    prep,
+                )
+                .map(|warnings| warnings.into_iter().for_each(|w| say(&total, w)))
+                {
+                    // Not recorded as a failure: once the damaged files are
+                    // deleted, a rerun goes on by itself.
+                    let f = Failure {
+                        configuration: r.configuration,
+                        delta: Some(r.delta),
+                        reason: format!("damaged run directory: {why}"),
+                    };
+                    say(&total, format!("NOT RESUMED {f}"));
+                    failures.lock().expect("failures lock").push(f);
                     finished()
                 } else {
+                    let before = finished().len();
                     let bar = mp.add(ProgressBar::new(sc.protocol.ejections as u64));
                     bar.set_style(style.clone());
                     bar.set_prefix(format!("c{} d{}", r.configuration, r.delta));
@@ -396,10 +484,11 @@ pub fn run_campaign(sc: &Scenario, opt: &CampaignOptions) -> Result<Outcome, Pro
                                 say(
                                     &total,
                                     format!(
-                                        "config {} delta {}: {} ejections, displacement {:.3} d_s, {} not converged",
+                                        "config {} delta {}: {} ejections ({} new), displacement {:.3} d_s, {} not converged",
                                         r.configuration,
                                         r.delta,
                                         rows.len(),
+                                        rows.len().saturating_sub(before),
                                         last.displacement,
                                         rows.iter().filter(|s| !s.converged).count()
                                     ),
@@ -419,6 +508,7 @@ pub fn run_campaign(sc: &Scenario, opt: &CampaignOptions) -> Result<Outcome, Pro
                         Err(e) => return Err(e),
                     }
                 };
+                drop(claim);
                 total.inc(1);
                 results.lock().expect("results lock").extend(rows);
                 Ok(())
