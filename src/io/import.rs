@@ -19,7 +19,7 @@
 //! - a dump's `TIMESTEP` gives the time `step * dt`; a data file starts at 0.
 
 use crate::io::scenario::Scenario;
-use crate::model::cruiser::{Cruiser, Notch};
+use crate::model::cruiser::Cruiser;
 use crate::model::particles::Particles;
 use crate::model::system::System;
 use crate::model::units::disc_mass;
@@ -460,15 +460,11 @@ pub fn to_system(
                     a.line
                 )));
             }
-            let mut c = Cruiser::new(
-                pos,
-                0.5 * a.d,
-                sc.cruiser.heading,
-                Notch {
-                    width: sc.cruiser.notch_width,
-                    depth: sc.cruiser.notch_depth,
-                },
-            );
+            // The scene's indentation, of any shape.
+            let mut c = sc
+                .cruiser
+                .build_at(pos, 0.5 * a.d)
+                .map_err(|e| mismatch(e.to_string()))?;
             c.mass *= sc.cruiser.mass_factor;
             c.vel = a.vel;
             cruiser = Some(c);

@@ -121,11 +121,10 @@ pub enum RenderError {
 }
 
 /// The cruiser's outline (disc minus notch) in world coordinates: the arc from the
-/// `+t` side wall's end around the back to the `-t` one, then the three notch walls.
+/// `+t` mouth corner around the back to the `-t` one, then the indentation's
+/// inner vertices (the rectangle's two bottom corners; any shape's polygon).
 pub fn cruiser_outline(c: &crate::model::cruiser::Cruiser, arc_points: usize) -> Vec<[f64; 2]> {
     let r = c.radius;
-    let hw = 0.5 * c.notch.width;
-    let u0 = r - c.notch.depth;
     let e = c.heading;
     let t = c.tangent();
     let world = |u: f64, w: f64| {
@@ -134,16 +133,18 @@ pub fn cruiser_outline(c: &crate::model::cruiser::Cruiser, arc_points: usize) ->
             c.pos[1] + u * e[1] + w * t[1],
         ]
     };
-    let th0 = hw.atan2(c.side_wall_end());
+    let (m0, m1) = c.mouth();
+    let th0 = m1[1].atan2(m1[0]);
+    let th1 = m0[1].atan2(m0[0]) + 2.0 * std::f64::consts::PI;
     let n = arc_points.max(8);
-    let mut pts = Vec::with_capacity(n + 3);
+    let inner = c.inner_vertices();
+    let mut pts = Vec::with_capacity(n + 1 + inner.len());
     for k in 0..=n {
-        let th = th0 + (2.0 * std::f64::consts::PI - 2.0 * th0) * k as f64 / n as f64;
+        let th = th0 + (th1 - th0) * k as f64 / n as f64;
         pts.push(world(r * th.cos(), r * th.sin()));
     }
     if c.notch.width > 0.0 && c.notch.depth > 0.0 {
-        pts.push(world(u0, -hw));
-        pts.push(world(u0, hw));
+        pts.extend(inner.iter().map(|v| world(v[0], v[1])));
     }
     pts
 }
@@ -451,6 +452,29 @@ mod tests {
         assert!(o
             .iter()
             .all(|q| !(q[1] > 5.0 && (q[0] - 1.0).abs() < 0.999)));
+    }
+
+    #[test]
+    fn outline_follows_every_shape() {
+        use crate::model::indentation::Shape;
+        for shape in [
+            Shape::V,
+            Shape::Trapezoid { bottom_width: 1.0 },
+            Shape::Rounded { segments: 12 },
+        ] {
+            let c =
+                Cruiser::with_shape([1.0, 2.0], 5.0, [0.0, 1.0], Notch::default(), &shape).unwrap();
+            let o = cruiser_outline(&c, 64);
+            let inner = c.inner_vertices();
+            assert_eq!(o.len(), 65 + inner.len());
+            // The arc ends on the mouth corners, the polygon follows.
+            let (m0, m1) = c.mouth();
+            let close = |p: [f64; 2], q: [f64; 2]| (p[0] - q[0]).hypot(p[1] - q[1]) < 1e-12;
+            assert!(close(o[0], c.world(m1[0], m1[1])) && close(o[64], c.world(m0[0], m0[1])));
+            for (k, v) in inner.iter().enumerate() {
+                assert!(close(o[65 + k], c.world(v[0], v[1])));
+            }
+        }
     }
 
     #[test]

@@ -7,6 +7,7 @@
 
 use crate::engine::detection::{Backend, DetectionSpec};
 use crate::model::cruiser::{Cruiser, Notch};
+use crate::model::indentation::{Shape, ShapeKind, DEFAULT_ARC_SEGMENTS};
 use crate::model::params::ModelParams;
 use crate::model::range::{check_range, RangeError};
 use serde::{Deserialize, Serialize};
@@ -96,10 +97,32 @@ pub struct CruiserSpec {
     pub start: [f64; 2],
     /// Heading `e` (normalised on load).
     pub heading: [f64; 2],
-    /// Notch width across the heading. Paper: `Delta = 2`.
+    /// Notch width across the heading (the mouth's, for every shape but
+    /// `polygon`). Paper: `Delta = 2`.
     pub notch_width: f64,
-    /// Notch depth along the heading. Paper: `Delta = 2`.
+    /// Notch depth along the heading, below the disc's front point (every shape
+    /// but `polygon`). Paper: `Delta = 2`.
     pub notch_depth: f64,
+    /// **(option, not in MODEL.md)** The indentation's shape
+    /// ([`crate::model::indentation`]): `"rectangle"` (default; the paper's
+    /// square at the default sizes, bit for bit), `"v"`, `"trapezoid"`,
+    /// `"rounded"` or `"polygon"`.
+    #[serde(skip_serializing_if = "is_default")]
+    pub notch_shape: ShapeKind,
+    /// `notch_shape = "trapezoid"` only (required): the bottom wall's width at
+    /// `u = R - notch_depth`, `d_s`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub notch_bottom_width: Option<f64>,
+    /// `notch_shape = "rounded"` only: walls of the half-ellipse polyline
+    /// (default 16, 2 to 64).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub notch_arc_segments: Option<usize>,
+    /// `notch_shape = "polygon"` only (required): the vertices `[u, w]` in `d_s`
+    /// from the cruiser centre (`u` along the heading, `w` across it), from the
+    /// `-t` mouth corner to the `+t` one, both on the rim (within 1e-6); then
+    /// `notch_width` and `notch_depth` stay unset.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub notch_vertices: Option<Vec<[f64; 2]>>,
     /// **(choice)** Mass over `(2R)^2` (the full disc's area, notch ignored). Default 1.
     pub mass_factor: f64,
     /// Let the cruiser rotate under frictional torques (moment of inertia
@@ -117,6 +140,10 @@ impl Default for CruiserSpec {
             heading: [0.0, 1.0],
             notch_width: 2.0,
             notch_depth: 2.0,
+            notch_shape: ShapeKind::Rectangle,
+            notch_bottom_width: None,
+            notch_arc_segments: None,
+            notch_vertices: None,
             mass_factor: 1.0,
             rotates: false,
         }
@@ -124,20 +151,88 @@ impl Default for CruiserSpec {
 }
 
 impl CruiserSpec {
-    /// The cruiser this spec places in a box of side `l`.
+    /// The cruiser this spec places in a box of side `l` (a validated spec).
     pub fn build(&self, l: f64) -> Cruiser {
+        self.try_build(l)
+            .unwrap_or_else(|e| panic!("the cruiser of a validated scenario: {e}"))
+    }
+
+    /// The cruiser this spec places in a box of side `l`; a bad notch is an
+    /// error naming its key.
+    pub fn try_build(&self, l: f64) -> Result<Cruiser, RangeError> {
         let r = self.radius_fraction * l;
-        let mut c = Cruiser::new(
-            [self.start[0] * l, self.start[1] * l],
-            r,
-            self.heading,
-            Notch {
-                width: self.notch_width,
-                depth: self.notch_depth,
-            },
-        );
+        let mut c = self.build_at([self.start[0] * l, self.start[1] * l], r)?;
         c.mass *= self.mass_factor;
-        c
+        Ok(c)
+    }
+
+    /// A cruiser of this spec's heading and indentation at `pos` with radius `r`
+    /// (mass `(2R)^2`, before `mass_factor`).
+    pub fn build_at(&self, pos: [f64; 2], r: f64) -> Result<Cruiser, RangeError> {
+        let notch = Notch {
+            width: self.notch_width,
+            depth: self.notch_depth,
+        };
+        Cruiser::with_shape(pos, r, self.heading, notch, &self.shape()?)
+    }
+
+    /// The indentation's shape from the `notch_*` keys; a key that the shape does
+    /// not take, or a missing one, is an error naming it.
+    pub fn shape(&self) -> Result<Shape, RangeError> {
+        let kind = self.notch_shape;
+        let name = kind.name();
+        let not_for = |key: &str, value: String, only: &str| RangeError {
+            key: format!("cruiser.{key}"),
+            value,
+            allowed: format!("only with notch_shape = \"{only}\" (here \"{name}\")"),
+        };
+        let required = |key: &str| RangeError {
+            key: format!("cruiser.{key}"),
+            value: "missing".into(),
+            allowed: format!("required with notch_shape = \"{name}\""),
+        };
+        if let (Some(b), false) = (self.notch_bottom_width, kind == ShapeKind::Trapezoid) {
+            return Err(not_for("notch_bottom_width", b.to_string(), "trapezoid"));
+        }
+        if let (Some(n), false) = (self.notch_arc_segments, kind == ShapeKind::Rounded) {
+            return Err(not_for("notch_arc_segments", n.to_string(), "rounded"));
+        }
+        if let (Some(v), false) = (&self.notch_vertices, kind == ShapeKind::Polygon) {
+            return Err(not_for("notch_vertices", format!("{v:?}"), "polygon"));
+        }
+        Ok(match kind {
+            ShapeKind::Rectangle => Shape::Rectangle,
+            ShapeKind::V => Shape::V,
+            ShapeKind::Trapezoid => Shape::Trapezoid {
+                bottom_width: self
+                    .notch_bottom_width
+                    .ok_or_else(|| required("notch_bottom_width"))?,
+            },
+            ShapeKind::Rounded => Shape::Rounded {
+                segments: self.notch_arc_segments.unwrap_or(DEFAULT_ARC_SEGMENTS),
+            },
+            ShapeKind::Polygon => {
+                let d = Notch::default();
+                for (key, v, dv) in [
+                    ("notch_width", self.notch_width, d.width),
+                    ("notch_depth", self.notch_depth, d.depth),
+                ] {
+                    if v != dv {
+                        return Err(RangeError {
+                            key: format!("cruiser.{key}"),
+                            value: v.to_string(),
+                            allowed: "unset with notch_shape = \"polygon\" (notch_vertices give the shape)".into(),
+                        });
+                    }
+                }
+                Shape::Polygon {
+                    vertices: self
+                        .notch_vertices
+                        .clone()
+                        .ok_or_else(|| required("notch_vertices"))?,
+                }
+            }
+        })
     }
 }
 
@@ -503,13 +598,7 @@ impl Scenario {
             check_range("cruiser.mass_factor", c.mass_factor, 0.0, true, 1e6, false)?;
             let l = p.box_side();
             let r = c.radius_fraction * l;
-            Cruiser::validate_geometry(
-                r,
-                &Notch {
-                    width: c.notch_width,
-                    depth: c.notch_depth,
-                },
-            )?;
+            c.build_at([0.0; 2], r)?;
             let half = 0.5 * l;
             let reach = (c.start[0].abs().max(c.start[1].abs())) * l + r;
             if reach >= half {
@@ -556,6 +645,20 @@ impl Scenario {
         }
         for d in &pr.deltas {
             check_range("protocol.deltas", *d, -100.0, false, 100.0, false)?;
+        }
+        if c.enabled {
+            let cr = c.try_build(p.box_side())?;
+            for d in &pr.deltas {
+                cr.validate_shift("protocol.deltas", *d)?;
+            }
+            let fr = &self.model.friction;
+            if (fr.cruiser.mu > 0.0 || fr.notch.mu > 0.0) && cr.wall_count() > 3 {
+                return Err(range_err(
+                    "cruiser.notch_shape",
+                    format!("\"{}\" with {} walls", c.notch_shape.name(), cr.wall_count()),
+                    "at most 3 notch walls with cruiser or notch friction (model.friction.cruiser.mu or model.friction.notch.mu > 0): the tangential histories hold 3 wall slots per grain",
+                ));
+            }
         }
         if pr.configurations == 0 {
             return Err(range_err(

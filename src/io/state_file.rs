@@ -11,8 +11,16 @@
 //! ```
 //! Floats are written in Rust's shortest round-trip form: reading a file back
 //! gives the bit-identical state. Particles are written in id order.
+//!
+//! A cruiser whose indentation is not the rectangle of `notch_width x
+//! notch_depth` has one more line, `# notch_shape = ...` (the shape as
+//! [`Shape::to_text`] writes it: `v`, `trapezoid 1.5`, `rounded 16`,
+//! `polygon u0 w0 u1 w1 ...`); its `notch_width` and `notch_depth` are then the
+//! mouth's width and the depth (a polygon's, derived from its vertices). A build
+//! without shapes refuses such a file (the line is not a number).
 
 use crate::model::cruiser::{Cruiser, Notch};
+use crate::model::indentation::Shape;
 use crate::model::particles::Particles;
 use crate::model::system::System;
 use crate::model::walls::SimBox;
@@ -51,6 +59,12 @@ pub fn to_csv(sys: &System) -> String {
     let _ = writeln!(s, "# cruiser-state 1");
     let _ = writeln!(s, "# time = {}", sys.time);
     let _ = writeln!(s, "# box_side = {}", sys.sim_box.side);
+    if let Some(c) = &sys.cruiser {
+        let shape = c.shape();
+        if shape != Shape::Rectangle {
+            let _ = writeln!(s, "# notch_shape = {}", shape.to_text());
+        }
+    }
     let _ = writeln!(s, "{HEADER}");
     if let Some(c) = &sys.cruiser {
         let _ = writeln!(
@@ -110,6 +124,7 @@ pub fn from_csv(text: &str, file: &str) -> Result<System, StateError> {
     let mut header_seen = false;
     let mut particles = Particles::default();
     let mut cruiser = None;
+    let mut shape = Shape::Rectangle;
     for (ln, raw) in text.lines().enumerate() {
         let line = ln + 1;
         let t = raw.trim();
@@ -118,6 +133,17 @@ pub fn from_csv(text: &str, file: &str) -> Result<System, StateError> {
         }
         if let Some(meta) = t.strip_prefix('#') {
             if let Some((k, v)) = meta.split_once('=') {
+                if k.trim() == "notch_shape" {
+                    if cruiser.is_some() {
+                        return Err(err(
+                            line,
+                            "`notch_shape` must come before the cruiser row".into(),
+                        ));
+                    }
+                    shape = Shape::from_text(v.trim())
+                        .map_err(|e| err(line, format!("notch_shape: {e}")))?;
+                    continue;
+                }
                 let v: f64 = v
                     .trim()
                     .parse()
@@ -202,12 +228,23 @@ pub fn from_csv(text: &str, file: &str) -> Result<System, StateError> {
                     width: num(10)?,
                     depth: num(11)?,
                 };
-                let mut c = Cruiser::new(pos, 0.5 * d, heading, notch);
+                let mut c = Cruiser::with_shape(pos, 0.5 * d, heading, notch, &shape)
+                    .map_err(|e| err(line, e.to_string()))?;
+                // A polygon's sizes are derived: the columns must say the same.
+                if (c.notch.width - notch.width).abs() > 1e-9
+                    || (c.notch.depth - notch.depth).abs() > 1e-9
+                {
+                    return Err(err(
+                        line,
+                        format!(
+                            "notch_width, notch_depth = {}, {} differ from the notch_shape polygon's {}, {}",
+                            notch.width, notch.depth, c.notch.width, c.notch.depth
+                        ),
+                    ));
+                }
                 c.mass = m;
                 c.vel = vel;
                 c.fixed = f[12] == "true";
-                Cruiser::validate_geometry(c.radius, &c.notch)
-                    .map_err(|e| err(line, e.to_string()))?;
                 cruiser = Some(c);
             }
             k => {
@@ -270,6 +307,63 @@ mod tests {
         }
         assert_eq!(back.cruiser, s.cruiser);
         assert_eq!(back.time.to_bits(), s.time.to_bits());
+    }
+
+    #[test]
+    fn every_shape_round_trips_bit_identically() {
+        let u1 = (9.0f64 - 0.64).sqrt();
+        for shape in [
+            Shape::V,
+            Shape::Trapezoid { bottom_width: 0.7 },
+            Shape::Rounded { segments: 7 },
+            Shape::Polygon {
+                vertices: vec![[u1, -0.8], [1.5, -0.2], [2.0, 0.3], [u1, 0.8]],
+            },
+        ] {
+            let mut s = sample();
+            let old = s.cruiser.take().unwrap();
+            let notch = Notch {
+                width: 1.6,
+                depth: 1.2,
+            };
+            let mut c = Cruiser::with_shape(old.pos, 3.0, old.heading, notch, &shape).unwrap();
+            c.vel = old.vel;
+            s.cruiser = Some(c);
+            let text = to_csv(&s);
+            assert!(text.contains("# notch_shape = "), "{text}");
+            let back = from_csv(&text, "mem").unwrap();
+            assert_eq!(back.cruiser, s.cruiser, "{shape:?}");
+            assert_eq!(to_csv(&back), text);
+        }
+        // The rectangle writes no shape line: files as before.
+        assert!(!to_csv(&sample()).contains("notch_shape"));
+        // A polygon whose size columns were edited is refused.
+        let mut s = sample();
+        let c = s.cruiser.take().unwrap();
+        let v = vec![[u1, -0.8], [1.5, 0.0], [u1, 0.8]];
+        s.cruiser = Some(
+            Cruiser::with_shape(
+                c.pos,
+                3.0,
+                c.heading,
+                c.notch,
+                &Shape::Polygon { vertices: v },
+            )
+            .unwrap(),
+        );
+        let text = to_csv(&s);
+        let w = format!(",{},", s.cruiser.as_ref().unwrap().notch.width);
+        let e = from_csv(&text.replacen(&w, ",1.7,", 1), "s.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("differ from the notch_shape polygon"), "{e}");
+        let e = from_csv(
+            &text.replace("# notch_shape = polygon", "# notch_shape = hexagon"),
+            "s.csv",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("s.csv") && e.contains("unknown shape"), "{e}");
     }
 
     #[test]

@@ -3,6 +3,7 @@
 //! - [`units`], [`range`], [`params`]: the unit system, the range checks and the
 //!   validated model parameters (every MODEL.md **(choice)** a named field)
 //! - [`particles`], [`cruiser`], [`walls`], [`system`]: the objects and the state
+//! - [`indentation`]: the cruiser's notch of any shape (a polygon in its frame)
 //! - [`contact_laws`]: the normal force laws as pure functions
 //! - [`friction`], [`contact_history`]: the tangential (Cundall-Strack) law, its
 //!   parameters, and the per-contact history it needs
@@ -12,6 +13,7 @@ pub mod contact_history;
 pub mod contact_laws;
 pub mod cruiser;
 pub mod friction;
+pub mod indentation;
 pub mod lattice;
 pub mod params;
 pub mod particles;

@@ -43,6 +43,16 @@ pub enum ProtocolError {
 
 /// Build a simulation of `sys` with the scenario's model, backend and checks.
 pub fn simulation(sc: &Scenario, sys: System) -> Result<Simulation, ProtocolError> {
+    // The tangential histories hold three wall slots per grain (engine/friction.rs).
+    let fr = &sc.model.friction;
+    if let (Some(c), true) = (&sys.cruiser, fr.cruiser.mu > 0.0 || fr.notch.mu > 0.0) {
+        if c.wall_count() > 3 {
+            return Err(ProtocolError::Setup(format!(
+                "the cruiser's indentation has {} walls; cruiser or notch friction allows at most 3",
+                c.wall_count()
+            )));
+        }
+    }
     let det = crate::engine::detection::for_spec(sc.backend, &sc.detection, &sys)
         .map_err(ProtocolError::Setup)?;
     let mut model = sc.model.clone();

@@ -9,8 +9,10 @@
 //!   collider density 0, mass `m_i` and disc inertia `m_i d_i^2 / 8` set explicitly);
 //! - the cruiser is ONE dynamic body (mass `m_C`, inertia `m_C R^2 / 2`, rotation
 //!   locked unless built with `cruiser_rotates`) with a compound collider: sub-shape 0
-//!   is the ball of radius `R`, sub-shapes 1, 2, 3 are the notch walls in the order of
-//!   [`crate::model::cruiser::Cruiser::notch_segments`] (bottom, side `+t`, side `-t`), in the body frame;
+//!   is the ball of radius `R`, sub-shapes `1..=k` are the indentation's `k` walls
+//!   as segments in the order of [`crate::model::cruiser::Cruiser::notch_segments`]
+//!   (the rectangle's bottom, side `+t`, side `-t`; a shaped indentation's walls
+//!   `P_0 P_1, ..., P_{m-1} P_m`), in the body frame;
 //! - the four box walls are fixed (parent-less) THICK cuboids, one box side `L` thick,
 //!   their inner faces exactly on `x, y = +-L/2`. (A half-space has an infinite AABB and
 //!   pairs with everything; a thin cuboid flips its normal once a centre passes its
@@ -88,6 +90,7 @@ use super::detector::{Detector, Moved};
 use crate::engine::candidates::Candidates;
 use crate::model::contact_laws;
 use crate::model::cruiser::Notch;
+use crate::model::indentation::Indentation;
 use crate::model::system::System;
 use crate::model::walls::Wall;
 
@@ -120,7 +123,8 @@ pub enum CruiserPart {
     /// Sub-shape 0: the ball of radius `R` (also covers the notch region).
     Body,
     /// Sub-shape `k + 1`: notch wall `k` of [`crate::model::cruiser::Cruiser::notch_segments`]
-    /// (0 bottom, 1 side `+t`, 2 side `-t`).
+    /// (rectangle: 0 bottom, 1 side `+t`, 2 side `-t`; a shaped indentation: wall
+    /// `P_k P_{k+1}`).
     NotchWall(u8),
 }
 
@@ -211,8 +215,8 @@ impl PhysicsHooks for ContactCollector {
                 } else {
                     (c1, c2)
                 };
-                // Sub-shape 0 of the compound is the body ball; the notch walls
-                // lie inside it.
+                // Sub-shape 0 of the compound is the body ball; the indentation's
+                // walls lie inside it.
                 let r = cc
                     .shape()
                     .as_compound()
@@ -375,7 +379,7 @@ pub fn missing_contacts(sys: &System, cand: &Candidates) -> Vec<String> {
 struct WorldKey {
     side: f64,
     diameters: Vec<f64>,
-    cruiser: Option<(f64, [f64; 2], Notch)>,
+    cruiser: Option<(f64, [f64; 2], Notch, Indentation)>,
 }
 
 impl WorldKey {
@@ -383,13 +387,20 @@ impl WorldKey {
         Self {
             side: sys.sim_box.side,
             diameters: sys.particles.d.clone(),
-            cruiser: sys.cruiser.as_ref().map(|c| (c.radius, c.heading, c.notch)),
+            cruiser: sys
+                .cruiser
+                .as_ref()
+                .map(|c| (c.radius, c.heading, c.notch, c.indentation.clone())),
         }
     }
     fn matches(&self, sys: &System) -> bool {
         self.side == sys.sim_box.side
             && self.diameters == sys.particles.d
-            && self.cruiser == sys.cruiser.as_ref().map(|c| (c.radius, c.heading, c.notch))
+            && self.cruiser.as_ref().map(|k| (k.0, k.1, k.2, &k.3))
+                == sys
+                    .cruiser
+                    .as_ref()
+                    .map(|c| (c.radius, c.heading, c.notch, &c.indentation))
     }
 }
 

@@ -5,6 +5,7 @@
 use crate::engine::candidates::Candidates;
 use crate::model::contact_laws::{self, LawOut};
 use crate::model::cruiser::{Cruiser, Segment};
+use crate::model::indentation::Indentation;
 use crate::model::params::{BodyStiffness, ModelParams, NotchRule};
 use crate::model::system::System;
 
@@ -180,8 +181,9 @@ pub(super) fn walls_and_cruiser<S: ForceSink>(
 }
 
 /// Particle-cruiser contacts, by the scene's notch rule ([`NotchRule`]):
-/// MODEL.md's channel partition (a centre in the notch channel feels the three
-/// notch walls, any other centre the circular body) or the continuous rule.
+/// MODEL.md's channel partition (a centre in the notch channel feels the notch
+/// walls, any other centre the circular body) or the continuous rule, for the
+/// cruiser's indentation of any shape.
 fn cruiser_contacts<S: ForceSink>(
     c: &Cruiser,
     sys: &System,
@@ -189,44 +191,31 @@ fn cruiser_contacts<S: ForceSink>(
     ctx: &LawContext,
     sink: &mut S,
 ) {
-    let p = &sys.particles;
-    let segs = c.notch_segments();
     if ctx.notch_rule == NotchRule::Channel && ctx.body_stiffness == BodyStiffness::PairMean {
-        // MODEL.md's laws, written out: the loop every default run takes.
-        for &i in &cand.cruiser {
-            let i = i as usize;
-            let pos = [p.x[i], p.y[i]];
-            if c.in_channel(pos) {
-                let v_ic = [p.vx[i] - c.vel[0], p.vy[i] - c.vel[1]];
-                for s in &segs {
-                    let o = contact_laws::notch_wall(
-                        s.offset_to(pos),
-                        s.normal,
-                        v_ic,
-                        p.d[i],
-                        ctx.eps_wall,
-                        ctx.b_notch,
-                        ctx.wall_energy_factor,
-                    );
-                    if o.overlap > 0.0 {
-                        sink.notch(i, &o);
-                    }
-                }
-            } else {
-                let o = contact_laws::cruiser_body(
-                    [pos[0] - c.pos[0], pos[1] - c.pos[1]],
-                    p.d[i],
-                    c.radius,
-                    c.heading,
-                    ctx.eps,
+        // MODEL.md's laws, written out: the loop every default run takes, with
+        // the rectangle's own channel test and walls (the arithmetic of before).
+        match &c.indentation {
+            Indentation::Rectangle => {
+                let segs = c.rectangle_segments();
+                channel_partition(
+                    c,
+                    &segs,
+                    |pos| c.in_rectangle_channel(pos),
+                    sys,
+                    cand,
+                    ctx,
+                    sink,
                 );
-                if o.overlap > 0.0 {
-                    sink.body(i, &o);
-                }
+            }
+            Indentation::Polygon(_) => {
+                let segs = c.notch_segments();
+                channel_partition(c, &segs, |pos| c.in_channel(pos), sys, cand, ctx, sink);
             }
         }
         return;
     }
+    let p = &sys.particles;
+    let segs = c.notch_segments();
     for &i in &cand.cruiser {
         let i = i as usize;
         let pos = [p.x[i], p.y[i]];
@@ -245,8 +234,56 @@ fn cruiser_contacts<S: ForceSink>(
     }
 }
 
+/// MODEL.md's channel partition with its own stiffness: a centre for which
+/// `in_channel` holds feels the walls `segs`, any other the body spring.
+#[inline(always)]
+fn channel_partition<S: ForceSink>(
+    c: &Cruiser,
+    segs: &[Segment],
+    in_channel: impl Fn([f64; 2]) -> bool,
+    sys: &System,
+    cand: &Candidates,
+    ctx: &LawContext,
+    sink: &mut S,
+) {
+    let p = &sys.particles;
+    for &i in &cand.cruiser {
+        let i = i as usize;
+        let pos = [p.x[i], p.y[i]];
+        if in_channel(pos) {
+            let v_ic = [p.vx[i] - c.vel[0], p.vy[i] - c.vel[1]];
+            for s in segs {
+                let o = contact_laws::notch_wall(
+                    s.offset_to(pos),
+                    s.normal,
+                    v_ic,
+                    p.d[i],
+                    ctx.eps_wall,
+                    ctx.b_notch,
+                    ctx.wall_energy_factor,
+                );
+                if o.overlap > 0.0 {
+                    sink.notch(i, &o);
+                }
+            }
+        } else {
+            let o = contact_laws::cruiser_body(
+                [pos[0] - c.pos[0], pos[1] - c.pos[1]],
+                p.d[i],
+                c.radius,
+                c.heading,
+                ctx.eps,
+            );
+            if o.overlap > 0.0 {
+                sink.body(i, &o);
+            }
+        }
+    }
+}
+
 /// Which side of the notch rule's boundary a centre is on: in the channel
-/// (MODEL.md's partition), or outside the body material (the continuous rule).
+/// (MODEL.md's partition; for a shaped indentation its region), or outside the
+/// body material (the continuous rule).
 /// The laws a particle feels switch only when this changes.
 #[inline]
 pub fn cruiser_region(c: &Cruiser, pos: [f64; 2], rule: NotchRule) -> bool {
@@ -274,7 +311,7 @@ fn body_k(c: &Cruiser, d: f64, ctx: &LawContext) -> f64 {
 #[inline]
 pub fn cruiser_particle<S: ForceSink>(
     c: &Cruiser,
-    segs: &[Segment; 3],
+    segs: &[Segment],
     i: usize,
     pos: [f64; 2],
     vel: [f64; 2],

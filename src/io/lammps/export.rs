@@ -7,6 +7,7 @@ use std::fmt::Write as _;
 use super::error::LammpsError;
 use crate::model::cruiser::Cruiser;
 use crate::model::friction::Convention;
+use crate::model::indentation::Indentation;
 use crate::model::params::ModelParams;
 use crate::model::system::System;
 
@@ -66,7 +67,8 @@ pub struct Export {
     /// Our particle id of LAMMPS atom `k` is `ids[k - 1]`; the cruiser, if any, is
     /// atom `ids.len() + 1`.
     pub ids: Vec<u64>,
-    /// The cruiser had a notch, exported as a plain disc.
+    /// The cruiser had a notch (of any shape: LAMMPS has no indentation), exported
+    /// as a plain disc.
     pub notch_dropped: bool,
     /// The model is frictional but uses our lever-arm convention
     /// ([`Convention::Contact`]), which LAMMPS cannot express: LAMMPS runs its
@@ -81,9 +83,13 @@ pub const INPUT_FILE: &str = "in.cruiser";
 /// Dump file name.
 pub const DUMP_FILE: &str = "dump.cruiser";
 
-/// Whether the cruiser has a notch that can act (a zero-width notch is none).
+/// Whether the cruiser has a notch that can act (a zero-width notch is none; a
+/// shaped indentation always has walls).
 pub fn has_notch(c: &Cruiser) -> bool {
-    c.notch.width > 0.0 && c.notch.depth > 0.0
+    match c.indentation {
+        Indentation::Rectangle => c.notch.width > 0.0 && c.notch.depth > 0.0,
+        Indentation::Polygon(_) => true,
+    }
 }
 
 /// Shortest decimal that reads back as exactly `v`.
