@@ -586,3 +586,151 @@ fn rapier_forces_agree_under_every_notch_rule_and_body_stiffness() {
         worst[0], worst[1]
     );
 }
+
+/// Every indentation shape (issue 16): a V, a trapezoid, an undercut trapezoid,
+/// a rounded pocket and an asymmetric polygon, on random packings and on discs
+/// placed at every vertex, on every wall and about the mouth corners: rapier
+/// (every mode) agrees with native and brute force to 1e-12 under both notch
+/// rules, and a disc touching wall `k` is reported as sub-shape `k + 1`.
+#[test]
+fn rapier_forces_agree_on_every_indentation_shape() {
+    use cruiser::model::indentation::Shape;
+    use cruiser::model::params::NotchRule;
+    let r = 5.0;
+    let rim = |hw: f64| (r * r - hw * hw).sqrt();
+    let shapes = [
+        (
+            Notch {
+                width: 3.0,
+                depth: 2.5,
+            },
+            Shape::V,
+        ),
+        (
+            Notch {
+                width: 3.0,
+                depth: 2.0,
+            },
+            Shape::Trapezoid { bottom_width: 1.2 },
+        ),
+        (
+            Notch {
+                width: 2.0,
+                depth: 2.0,
+            },
+            Shape::Trapezoid { bottom_width: 3.0 },
+        ),
+        (
+            Notch {
+                width: 3.0,
+                depth: 2.2,
+            },
+            Shape::Rounded { segments: 12 },
+        ),
+        (
+            Notch::default(),
+            Shape::Polygon {
+                vertices: vec![[rim(1.5), -1.5], [3.0, -0.4], [2.6, 1.0], [rim(1.0), 1.0]],
+            },
+        ),
+    ];
+    let mut worst = [0.0; 2];
+    for (k, (notch, shape)) in shapes.iter().enumerate() {
+        let shaped =
+            |c: &Cruiser| Cruiser::with_shape(c.pos, c.radius, c.heading, *notch, shape).unwrap();
+        for rule in [NotchRule::Channel, NotchRule::Continuous] {
+            let model = ModelParams {
+                notch_rule: rule,
+                ..ModelParams::default()
+            };
+            for seed in 0..2 {
+                let mut sys =
+                    random_system(40 + seed + 2 * k as u64, 300, 0.9, 0.3, Some(r), false);
+                let c = shaped(sys.cruiser.as_ref().unwrap());
+                sys.cruiser = Some(c);
+                worst = wmax(worst, agree_on_with(&sys, &model));
+            }
+            for heading in [[1.0, 0.0], [0.0, -1.0], [0.6, 0.8]] {
+                let mut sys = extreme_system(heading);
+                let c = shaped(sys.cruiser.as_ref().unwrap());
+                // Discs on every vertex, on every wall's middle, just inside
+                // each wall and about the mouth corners.
+                let mut p = sys.particles.clone();
+                let mut id = 1000;
+                let segs = c.notch_segments();
+                for (j, s) in segs.iter().enumerate() {
+                    let m = [0.5 * (s.a[0] + s.b[0]), 0.5 * (s.a[1] + s.b[1])];
+                    let d = if j.is_multiple_of(2) { 1.0 } else { 1.4 };
+                    for q in [s.a, m, [m[0] + 0.3 * s.normal[0], m[1] + 0.3 * s.normal[1]]] {
+                        p.push(id, d, d * d, q, [0.01, -0.02]);
+                        id += 1;
+                    }
+                }
+                let (m0, m1) = c.mouth();
+                for m in [m0, m1] {
+                    for (du, dw) in [(0.2, 0.05), (0.2, -0.05), (-0.1, 0.0)] {
+                        p.push(id, 1.0, 1.0, c.world(m[0] + du, m[1] + dw), [0.0; 2]);
+                        id += 1;
+                    }
+                }
+                sys.particles = p;
+                sys.cruiser = Some(c.clone());
+                worst = wmax(worst, agree_on_with(&sys, &model));
+                // Sub-shape bookkeeping: the disc just inside wall j touches it.
+                let mut det = RapierDetector::new(&sys, RapierMode::EveryStep);
+                breakdown_with(&sys, &mut det, &model);
+                let raw = det.raw_contacts();
+                let n0 = sys.particles.len() - 6 - 3 * segs.len();
+                for j in 0..segs.len() {
+                    let particle = (n0 + 3 * j + 2) as u32;
+                    let part = CruiserPart::NotchWall(j as u8);
+                    assert!(
+                        raw.contains(&RapierContact::Cruiser { particle, part }),
+                        "{shape:?}: particle {particle} lacks {part:?}"
+                    );
+                }
+            }
+        }
+    }
+    println!(
+        "indentation shapes: worst deviation {:.3} of tolerance, max |dF| {:e}",
+        worst[0], worst[1]
+    );
+}
+
+/// A moving scene with a rounded cruiser (issue 16): the amortised rapier
+/// detector never misses a contact and its trajectory is bit-identical to the
+/// sorted native list's, as for the square.
+#[test]
+fn trajectories_agree_with_native_for_a_shaped_cruiser() {
+    use cruiser::model::indentation::Shape;
+    let mut sys = moving_scene(23, 400);
+    let c = sys.cruiser.as_ref().unwrap();
+    let mut shaped = Cruiser::with_shape(
+        c.pos,
+        c.radius,
+        c.heading,
+        Notch {
+            width: 2.5,
+            depth: 2.0,
+        },
+        &Shape::Rounded { segments: 10 },
+    )
+    .unwrap();
+    shaped.vel = c.vel;
+    sys.cruiser = Some(shaped);
+    let model = ModelParams::default();
+    let mut det = RapierDetector::new(&sys, RapierMode::Amortised { skin: 0.3 });
+    let stats = det.enable_verification();
+    let mut ra = Simulation::new(sys.clone(), model.clone(), Box::new(det));
+    let mut ns = Simulation::new(sys, model, Box::new(SortedNative(VerletList::new(0.3))));
+    for s in [&mut ra, &mut ns] {
+        s.max_overlap = RANDOM_PACKING_MAX_OVERLAP;
+    }
+    for _ in 0..30 {
+        ra.run(100).unwrap();
+        ns.run(100).unwrap();
+        assert_eq!(ra.sys, ns.sys, "at step {}", ra.steps);
+    }
+    assert_eq!(stats.misses(), 0, "{:?}", stats.first_miss.lock().unwrap());
+}

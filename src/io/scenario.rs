@@ -119,7 +119,8 @@ pub struct CruiserSpec {
     pub notch_arc_segments: Option<usize>,
     /// `notch_shape = "polygon"` only (required): the vertices `[u, w]` in `d_s`
     /// from the cruiser centre (`u` along the heading, `w` across it), from the
-    /// `-t` mouth corner to the `+t` one, both on the rim (within 1e-6); then
+    /// `-t` mouth corner to the `+t` one, both on the rim (within 0.01, then moved
+    /// onto it); then
     /// `notch_width` and `notch_depth` stay unset.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub notch_vertices: Option<Vec<[f64; 2]>>,

@@ -33,8 +33,10 @@ pub const MAX_WALLS: usize = 64;
 pub const DEFAULT_ARC_SEGMENTS: usize = 16;
 
 /// **(choice)** How far (in `d_s`) a polygon's mouth corner may lie from the rim;
-/// it is then moved onto the rim exactly (`u = sqrt(R^2 - w^2)`).
-pub const RIM_TOLERANCE: f64 = 1e-6;
+/// it is then moved onto the rim exactly (`u = sqrt(R^2 - w^2)`, `w` kept). A
+/// hundredth of a grain: enough for corners computed with a rounded `R` (the
+/// paper scene's `R = 0.1 L` is 7.5602), small against any contact.
+pub const RIM_TOLERANCE: f64 = 1e-2;
 
 /// **(choice)** A centre within this distance (`d_s`) of a wall belongs to the
 /// closed pocket of a polygonal indentation.
@@ -253,7 +255,7 @@ impl Shape {
                 })
             }
             "polygon" => {
-                if nums.len() % 2 != 0 {
+                if !nums.len().is_multiple_of(2) {
                     return Err("`polygon` takes pairs u w".into());
                 }
                 Ok(Shape::Polygon {
@@ -436,6 +438,7 @@ impl Polygon {
                     v[n - k] = [p[0], -p[1]];
                 }
                 if n % 2 == 0 {
+                    // The apex, which the mirror wrote as w = -0.
                     v[n / 2] = [u0, 0.0];
                 }
                 v
@@ -459,7 +462,8 @@ impl Polygon {
         key: &str,
     ) -> Result<Self, RangeError> {
         let r = radius;
-        let show = |v: &[[f64; 2]]| format!("{v:?}");
+        let given = format!("{vertices:?}");
+        let show = |_: &[[f64; 2]]| given.clone();
         let n = vertices.len();
         if !(3..=MAX_WALLS + 1).contains(&n) {
             return Err(err(
@@ -479,7 +483,7 @@ impl Polygon {
                     key,
                     show(&vertices),
                     &format!(
-                        "the mouth not on the rim: the first and last vertex on the circle u^2 + w^2 = R^2 (R = {r}) within {RIM_TOLERANCE}, in the front half u >= 0 (vertex {k} = [{u}, {w}] is {off:e} off the rim)"
+                        "mouth corners on the rim: the first and last vertex on the circle u^2 + w^2 = R^2 (R = {r}) within {RIM_TOLERANCE}, in the front half u >= 0; vertex {k} = [{u}, {w}] is {off:.3e} off it (the mouth is not on the rim)"
                     ),
                 ));
             }
@@ -832,7 +836,7 @@ mod tests {
                 .to_string()
         };
         assert!(bad(vec![[u1, -1.0], [u1, 1.0]]).contains("3 to"));
-        assert!(bad(vec![[7.0, -1.0], [5.0, 0.0], [u1, 1.0]]).contains("not on the rim"));
+        assert!(bad(vec![[7.0, -1.0], [5.0, 0.0], [u1, 1.0]]).contains("mouth is not on the rim"));
         assert!(bad(vec![[u1, 1.0], [5.0, 0.0], [u1, -1.0]]).contains("-t mouth corner"));
         // A bow tie: the walls cross.
         let e = bad(vec![[u1, -1.0], [5.0, 0.5], [5.0, -0.5], [u1, 1.0]]);
@@ -843,10 +847,10 @@ mod tests {
         assert!(bad(vec![[u1, -1.0], [7.5, 0.0], [u1, 1.0]]).contains("behind the mouth"));
         assert!(bad(vec![[u1, -1.0], [-0.5, 0.0], [u1, 1.0]]).contains("front half"));
         assert!(bad(vec![[u1, -1.0], [5.0, 0.0], [5.0, 0.0], [u1, 1.0]]).contains("repeats"));
-        // A mouth corner 1e-7 off the rim is moved onto it.
+        // A mouth corner 1e-3 off the rim is moved onto it.
         let ok = Polygon::from_vertices(
             R,
-            vec![[u1 + 1e-7, -1.0], [5.0, 0.0], [u1, 1.0]],
+            vec![[u1 + 1e-3, -1.0], [5.0, 0.0], [u1, 1.0]],
             Shape::V,
             k,
         )

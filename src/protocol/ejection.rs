@@ -1,6 +1,9 @@
 //! Protocol step 5: the ejection. Every particle whose centre lies in the pocket
 //! is moved by `-(R + delta) e`, into the rear half of the cruiser's body, from
-//! where the body spring ejects it. The option [`ShiftLanding::FirstFree`] moves a
+//! where the body spring ejects it. The pocket is the indentation's, of any shape
+//! ([`crate::model::cruiser::Cruiser::in_pocket`]); scenario validation refuses a
+//! `delta` that would land part of it outside the rear half
+//! ([`crate::model::cruiser::Cruiser::validate_shift`]). The option [`ShiftLanding::FirstFree`] moves a
 //! grain that would land on another further along `-e`, to the first free spot.
 
 use crate::io::scenario::ShiftLanding;
