@@ -282,11 +282,17 @@ fn a_disc_on_any_wall_feels_the_analytic_wall_law() {
             );
             for rule in [NotchRule::Channel, NotchRule::Continuous] {
                 let f = force_on(&c, rule, p, d);
-                // The walls within reach of this disc, by independent geometry.
-                let near = segs
-                    .iter()
-                    .filter(|q| dist_to_segment(p, q.a, q.b) < 0.5 * d)
-                    .count();
+                // The walls within reach of this disc (a chain of segments at
+                // smooth joints counts once), distances by independent geometry.
+                let (mut near, mut chain_reached) = (0, false);
+                for (j, q) in segs.iter().enumerate() {
+                    chain_reached |= dist_to_segment(p, q.a, q.b) < 0.5 * d;
+                    if !segs.joint(j) {
+                        // The chain ends at segment j.
+                        near += chain_reached as usize;
+                        chain_reached = false;
+                    }
+                }
                 let rim = c.rim_offset(p).0;
                 if near == 1 && norm(rim) >= 0.5 * d {
                     let want = [expected * s.normal[0], expected * s.normal[1]];
@@ -306,7 +312,9 @@ fn a_disc_on_any_wall_feels_the_analytic_wall_law() {
             }
         }
     }
-    assert!(single > 20, "{single} single-wall cases");
+    // Every wall of every shape but at the V's apex and the trapezoids' short
+    // walls: a rounded pocket's polyline acts as one wall.
+    assert!(single > 80, "{single} single-wall cases");
 }
 
 /// Inside the triangle `a b c` (barycentric signs), strictly.

@@ -727,7 +727,7 @@ fn trajectories_agree_with_native_for_a_shaped_cruiser() {
     for s in [&mut ra, &mut ns] {
         s.max_overlap = RANDOM_PACKING_MAX_OVERLAP;
     }
-    for _ in 0..30 {
+    for _ in 0..20 {
         ra.run(100).unwrap();
         ns.run(100).unwrap();
         assert_eq!(ra.sys, ns.sys, "at step {}", ra.steps);

@@ -653,11 +653,18 @@ impl Scenario {
                 cr.validate_shift("protocol.deltas", *d)?;
             }
             let fr = &self.model.friction;
-            if (fr.cruiser.mu > 0.0 || fr.notch.mu > 0.0) && cr.wall_count() > 3 {
+            if (fr.cruiser.mu > 0.0 || fr.notch.mu > 0.0)
+                && (cr.wall_count() > 3 || cr.smooth_joints() > 0)
+            {
                 return Err(range_err(
                     "cruiser.notch_shape",
-                    format!("\"{}\" with {} walls", c.notch_shape.name(), cr.wall_count()),
-                    "at most 3 notch walls with cruiser or notch friction (model.friction.cruiser.mu or model.friction.notch.mu > 0): the tangential histories hold 3 wall slots per grain",
+                    format!(
+                        "\"{}\" with {} walls, {} smooth joints",
+                        c.notch_shape.name(),
+                        cr.wall_count(),
+                        cr.smooth_joints()
+                    ),
+                    "at most 3 notch walls meeting at corners with cruiser or notch friction (model.friction.cruiser.mu or model.friction.notch.mu > 0): the tangential histories hold 3 wall slots per grain, one per wall",
                 ));
             }
         }

@@ -114,6 +114,14 @@ impl Cruiser {
         }
     }
 
+    /// Number of smooth joints between the notch walls (0 for the rectangle).
+    pub fn smooth_joints(&self) -> usize {
+        match &self.indentation {
+            Indentation::Rectangle => 0,
+            Indentation::Polygon(p) => (0..p.walls().len()).filter(|&k| p.smooth_joint(k)).count(),
+        }
+    }
+
     /// Tangent `t`: the heading turned by +90 degrees.
     #[inline]
     pub fn tangent(&self) -> [f64; 2] {
@@ -287,7 +295,9 @@ impl Cruiser {
     }
 
     /// The notch walls in world coordinates: the rectangle's bottom, side `+t`,
-    /// side `-t`; a shaped indentation's walls `P_k P_{k+1}` in order.
+    /// side `-t`; a shaped indentation's walls `P_k P_{k+1}` in order, with their
+    /// smooth joints (a chain of segments acts as one wall:
+    /// [`Segments::for_each_wall`]).
     pub fn notch_segments(&self) -> Segments {
         let mut out = Segments::new();
         match &self.indentation {
@@ -298,15 +308,18 @@ impl Cruiser {
             }
             Indentation::Polygon(poly) => {
                 let (e, t) = (self.heading, self.tangent());
-                for s in poly.walls() {
-                    out.push(Segment {
-                        a: self.world(s.a[0], s.a[1]),
-                        b: self.world(s.b[0], s.b[1]),
-                        normal: [
-                            s.normal[0] * e[0] + s.normal[1] * t[0],
-                            s.normal[0] * e[1] + s.normal[1] * t[1],
-                        ],
-                    });
+                for (k, s) in poly.walls().iter().enumerate() {
+                    out.push_joined(
+                        Segment {
+                            a: self.world(s.a[0], s.a[1]),
+                            b: self.world(s.b[0], s.b[1]),
+                            normal: [
+                                s.normal[0] * e[0] + s.normal[1] * t[0],
+                                s.normal[0] * e[1] + s.normal[1] * t[1],
+                            ],
+                        },
+                        poly.smooth_joint(k),
+                    );
                 }
             }
         }

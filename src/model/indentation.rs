@@ -42,6 +42,13 @@ pub const RIM_TOLERANCE: f64 = 1e-2;
 /// closed pocket of a polygonal indentation.
 const ON_WALL: f64 = 1e-12;
 
+/// **(choice)** Consecutive walls that turn by less than this angle (degrees)
+/// meet at a smooth joint and act as one wall, through the nearest point of the
+/// chain (a polyline standing for a curve: summing the image-disc law of every
+/// segment within reach would count one contact two or three times). At a
+/// sharper corner, as at the square's, each wall acts on its own.
+pub const SMOOTH_JOINT_DEGREES: f64 = 30.0;
+
 /// A notch wall segment in world coordinates (or in the cruiser frame), with the
 /// normal used when a centre lies exactly on it (pointing into the region).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -74,11 +81,14 @@ impl Segment {
 }
 
 /// The walls of an indentation in world coordinates, in a fixed-capacity array
-/// (no allocation in the force loop). Dereferences to a slice.
+/// (no allocation in the force loop), with the smooth joints between
+/// consecutive walls ([`SMOOTH_JOINT_DEGREES`]). Dereferences to a slice.
 #[derive(Debug, Clone, Copy)]
 pub struct Segments {
     len: usize,
     s: [Segment; MAX_WALLS],
+    /// `joint[k]`: segment `k` continues smoothly into `k + 1` (one wall).
+    joint: [bool; MAX_WALLS],
 }
 
 impl Segments {
@@ -88,14 +98,53 @@ impl Segments {
         Self {
             len: 0,
             s: [Segment::ZERO; MAX_WALLS],
+            joint: [false; MAX_WALLS],
         }
     }
 
-    /// Append one segment (at most [`MAX_WALLS`], which construction guarantees).
+    /// Append one segment (at most [`MAX_WALLS`], which construction guarantees)
+    /// that meets the next at a corner.
     #[inline]
     pub fn push(&mut self, seg: Segment) {
         self.s[self.len] = seg;
         self.len += 1;
+    }
+
+    /// Append one segment; `smooth`: it continues smoothly into the next one.
+    #[inline]
+    pub fn push_joined(&mut self, seg: Segment, smooth: bool) {
+        self.joint[self.len] = smooth;
+        self.push(seg);
+    }
+
+    /// Whether segment `k` continues smoothly into segment `k + 1`.
+    #[inline]
+    pub fn joint(&self, k: usize) -> bool {
+        self.joint[k]
+    }
+
+    /// For each wall (a chain of segments meeting at smooth joints counts as
+    /// one): the segment nearest to `p` and the vector from its nearest point to
+    /// `p` (the first segment on a tie). Without joints, every segment in order.
+    #[inline]
+    pub fn for_each_wall(&self, p: [f64; 2], mut f: impl FnMut(&Segment, [f64; 2])) {
+        let mut k = 0;
+        while k < self.len {
+            let mut best = (k, self.s[k].offset_to(p));
+            if self.joint[k] {
+                let mut h2 = best.1[0] * best.1[0] + best.1[1] * best.1[1];
+                while self.joint[k] && k + 1 < self.len {
+                    k += 1;
+                    let o = self.s[k].offset_to(p);
+                    let q = o[0] * o[0] + o[1] * o[1];
+                    if q < h2 {
+                        (best, h2) = ((k, o), q);
+                    }
+                }
+            }
+            f(&self.s[best.0], best.1);
+            k += 1;
+        }
     }
 }
 
@@ -298,6 +347,8 @@ pub struct Polygon {
     radius: f64,
     vertices: Vec<[f64; 2]>,
     walls: Vec<LocalWall>,
+    /// `smooth[k]`: wall `k` meets wall `k + 1` at a smooth joint.
+    smooth: Vec<bool>,
     /// Bounding box of the region's part inside `u <= R`: `[u_min, w_min, w_max]`.
     bounds: [f64; 3],
 }
@@ -580,6 +631,17 @@ impl Polygon {
                 LocalWall { a, b, normal }
             })
             .collect();
+        let cos_joint = SMOOTH_JOINT_DEGREES.to_radians().cos();
+        let smooth = (0..n - 1)
+            .map(|k| {
+                let (a, b) = edge(k);
+                let (_, c) = edge(k + 1);
+                let (d1, d2) = (sub(b, a), sub(c, b));
+                let cos =
+                    (d1[0] * d2[0] + d1[1] * d2[1]) / (d1[0].hypot(d1[1]) * d2[0].hypot(d2[1]));
+                k + 2 < n && cos > cos_joint
+            })
+            .collect();
         let u_min = vertices.iter().map(|v| v[0]).fold(f64::INFINITY, f64::min);
         let w_min = vertices.iter().map(|v| v[1]).fold(f64::INFINITY, f64::min);
         let w_max = vertices
@@ -591,6 +653,7 @@ impl Polygon {
             radius: r,
             vertices,
             walls,
+            smooth,
             bounds: [u_min, w_min, w_max],
         })
     }
@@ -613,6 +676,11 @@ impl Polygon {
     /// The walls `P_k P_{k+1}` in the cruiser frame.
     pub fn walls(&self) -> &[LocalWall] {
         &self.walls
+    }
+
+    /// Whether wall `k` meets wall `k + 1` at a smooth joint (they act as one).
+    pub fn smooth_joint(&self, k: usize) -> bool {
+        self.smooth[k]
     }
 
     /// The mouth corners `(P_0, P_m)`.
@@ -896,6 +964,58 @@ mod tests {
         let u1 = (R * R - 1.0f64).sqrt();
         let corners = [[R - 2.0, -1.0], [R - 2.0, 1.0], [R, -1.0], [R, 1.0]];
         assert!((max_shift_delta(R, &corners) - (u1 - 2.0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn only_a_polylines_gentle_joints_are_smooth() {
+        let joints = |p: &Polygon| (0..p.walls().len()).filter(|&k| p.smooth_joint(k)).count();
+        for shape in [
+            Shape::Rectangle,
+            Shape::V,
+            Shape::Trapezoid { bottom_width: 1.0 },
+        ] {
+            assert_eq!(
+                joints(&Polygon::new(R, 2.0, 2.0, &shape).unwrap()),
+                0,
+                "{shape:?}"
+            );
+        }
+        // A half ellipse of 16 walls turns by about 180/16 degrees at each joint.
+        let c = Polygon::new(R, 3.0, 2.5, &Shape::Rounded { segments: 16 }).unwrap();
+        assert_eq!(joints(&c), 15);
+        assert!(!c.smooth_joint(15));
+        // Four walls: 45-degree turns are corners.
+        let c = Polygon::new(R, 3.0, 2.5, &Shape::Rounded { segments: 4 }).unwrap();
+        assert_eq!(joints(&c), 0);
+    }
+
+    #[test]
+    fn a_smooth_chain_acts_through_its_nearest_segment_only() {
+        let seg = |a: [f64; 2], b: [f64; 2]| Segment {
+            a,
+            b,
+            normal: [0.0, 1.0],
+        };
+        // Three collinear pieces of the line y = 0, and a separate wall x = 3.
+        let mut s = Segments::new();
+        s.push_joined(seg([-3.0, 0.0], [-1.0, 0.0]), true);
+        s.push_joined(seg([-1.0, 0.0], [1.0, 0.0]), true);
+        s.push_joined(seg([1.0, 0.0], [3.0, 0.0]), false);
+        s.push(seg([3.0, 0.0], [3.0, 2.0]));
+        let mut hits = Vec::new();
+        s.for_each_wall([0.9, 0.4], |w, o| hits.push((w.a, o)));
+        assert_eq!(
+            hits,
+            vec![([-1.0, 0.0], [0.0, 0.4]), ([3.0, 0.0], [-2.1, 0.0])]
+        );
+        // Without joints every segment is a wall of its own.
+        let mut t = Segments::new();
+        for w in s.iter() {
+            t.push(*w);
+        }
+        let mut n = 0;
+        t.for_each_wall([0.9, 0.4], |_, _| n += 1);
+        assert_eq!(n, 4);
     }
 
     #[test]

@@ -46,10 +46,11 @@ pub fn simulation(sc: &Scenario, sys: System) -> Result<Simulation, ProtocolErro
     // The tangential histories hold three wall slots per grain (engine/friction.rs).
     let fr = &sc.model.friction;
     if let (Some(c), true) = (&sys.cruiser, fr.cruiser.mu > 0.0 || fr.notch.mu > 0.0) {
-        if c.wall_count() > 3 {
+        if c.wall_count() > 3 || c.smooth_joints() > 0 {
             return Err(ProtocolError::Setup(format!(
-                "the cruiser's indentation has {} walls; cruiser or notch friction allows at most 3",
-                c.wall_count()
+                "the cruiser's indentation has {} walls ({} smooth joints); cruiser or notch friction allows at most 3 walls meeting at corners",
+                c.wall_count(),
+                c.smooth_joints()
             )));
         }
     }

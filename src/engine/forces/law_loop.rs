@@ -4,7 +4,7 @@
 
 use crate::engine::candidates::Candidates;
 use crate::model::contact_laws::{self, LawOut};
-use crate::model::cruiser::{Cruiser, Segment};
+use crate::model::cruiser::{Cruiser, Segment, Segments};
 use crate::model::indentation::Indentation;
 use crate::model::params::{BodyStiffness, ModelParams, NotchRule};
 use crate::model::system::System;
@@ -234,12 +234,37 @@ fn cruiser_contacts<S: ForceSink>(
     }
 }
 
+/// The notch walls as the force loop visits them: each wall's acting segment and
+/// the offset from its nearest point to a centre.
+trait Walls {
+    /// Call `f` once per wall.
+    fn each(&self, p: [f64; 2], f: impl FnMut(&Segment, [f64; 2]));
+}
+
+/// The rectangle's three walls, each on its own (MODEL.md).
+impl Walls for [Segment; 3] {
+    #[inline(always)]
+    fn each(&self, p: [f64; 2], mut f: impl FnMut(&Segment, [f64; 2])) {
+        for s in self {
+            f(s, s.offset_to(p));
+        }
+    }
+}
+
+/// Any indentation's walls, a smooth chain acting through its nearest segment.
+impl Walls for Segments {
+    #[inline(always)]
+    fn each(&self, p: [f64; 2], f: impl FnMut(&Segment, [f64; 2])) {
+        self.for_each_wall(p, f);
+    }
+}
+
 /// MODEL.md's channel partition with its own stiffness: a centre for which
 /// `in_channel` holds feels the walls `segs`, any other the body spring.
 #[inline(always)]
 fn channel_partition<S: ForceSink>(
     c: &Cruiser,
-    segs: &[Segment],
+    segs: &impl Walls,
     in_channel: impl Fn([f64; 2]) -> bool,
     sys: &System,
     cand: &Candidates,
@@ -252,9 +277,9 @@ fn channel_partition<S: ForceSink>(
         let pos = [p.x[i], p.y[i]];
         if in_channel(pos) {
             let v_ic = [p.vx[i] - c.vel[0], p.vy[i] - c.vel[1]];
-            for s in segs {
+            segs.each(pos, |s, offset| {
                 let o = contact_laws::notch_wall(
-                    s.offset_to(pos),
+                    offset,
                     s.normal,
                     v_ic,
                     p.d[i],
@@ -265,7 +290,7 @@ fn channel_partition<S: ForceSink>(
                 if o.overlap > 0.0 {
                     sink.notch(i, &o);
                 }
-            }
+            });
         } else {
             let o = contact_laws::cruiser_body(
                 [pos[0] - c.pos[0], pos[1] - c.pos[1]],
@@ -311,7 +336,7 @@ fn body_k(c: &Cruiser, d: f64, ctx: &LawContext) -> f64 {
 #[inline]
 pub fn cruiser_particle<S: ForceSink>(
     c: &Cruiser,
-    segs: &[Segment],
+    segs: &Segments,
     i: usize,
     pos: [f64; 2],
     vel: [f64; 2],
@@ -322,9 +347,9 @@ pub fn cruiser_particle<S: ForceSink>(
 ) {
     let walls = |sink: &mut S| {
         let v_ic = [vel[0] - c.vel[0], vel[1] - c.vel[1]];
-        for s in segs {
+        segs.for_each_wall(pos, |s, offset| {
             let o = contact_laws::notch_wall(
-                s.offset_to(pos),
+                offset,
                 s.normal,
                 v_ic,
                 d,
@@ -335,7 +360,7 @@ pub fn cruiser_particle<S: ForceSink>(
             if o.overlap > 0.0 {
                 sink.notch(i, &o);
             }
-        }
+        });
     };
     let ric = [pos[0] - c.pos[0], pos[1] - c.pos[1]];
     match ctx.notch_rule {

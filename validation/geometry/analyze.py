@@ -1,0 +1,342 @@
+#!/usr/bin/env python3
+"""The optimal-indentation sweep (issue 16, part 3): efficiency per geometry.
+
+Usage: analyze.py [DATA_DIR] [--out DIR]
+       analyze.py --self-test   (a synthetic sweep whose every figure is known)
+
+DATA_DIR (default validation/geometry/data/horizontal) holds one directory per
+geometry, as run_sweep.sh collects them (scenario.toml, summary.csv, energy.csv).
+For each geometry and delta, over the configurations whose run reached the last
+ejection N_max (the largest N of the sweep), with standard errors over those
+configurations:
+
+  D            displacement (X_C - X_C^0).e after N_max ejections, d_s
+  D/N          D per ejection
+  D/n          D per ejected particle (n summed over the N_max ejections)
+  D/E          D per unit of stored shift energy (energy.csv `shift_total`
+               summed over the ejections), d_s / eps
+  empty        fraction of ejections whose pocket was empty (n = 0: a stalled
+               ejection, the cruiser does not move on its own)
+  n/N          mean ejected particles per ejection
+  limit        relaxations that hit protocol.max_time (not converged)
+
+and, against the paper's square (rect_w2_d2), the difference of each measure with
+its standard error and the number of standard errors it stands for: paired over
+the configurations both ran (configuration k draws the same random placement in
+every geometry; the preparation then differs by the shape), and unpaired. Nothing
+is fitted.
+
+Writes DIR (default DATA_DIR/../analysis-<scene>): results.csv (one row per
+geometry and delta), against_square.csv, and the figures
+efficiency_vs_width.svg/png (every measure against the mouth width, one curve per
+family and depth, error bars one standard error), heatmap_D.svg/png (D per
+family on the width x depth grid, per delta) and ranking.svg/png (every
+geometry's paired difference in D to the square, in d_s with error bars). Prints
+Markdown tables for REPORT.md.
+"""
+import csv, math, os, statistics as st, sys, tomllib
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+SQUARE = "rect_w2_d2"
+MEASURES = [
+    ("D", "D after N_max ejections (d_s)"),
+    ("D_per_ejection", "D per ejection (d_s)"),
+    ("D_per_particle", "D per ejected particle (d_s)"),
+    ("D_per_energy", "D per stored shift energy (d_s / eps)"),
+    ("empty", "fraction of empty pockets"),
+    ("n_per_ejection", "ejected particles per ejection"),
+]
+
+
+def mse(v):
+    """mean and standard error over the finite values of v (nan if fewer than two)"""
+    v = [x for x in v if math.isfinite(x)]
+    if not v:
+        return float("nan"), float("nan"), 0
+    m = st.mean(v)
+    return m, (st.stdev(v) / math.sqrt(len(v)) if len(v) > 1 else float("nan")), len(v)
+
+
+def read_csv(p):
+    if not os.path.exists(p):
+        return []
+    with open(p) as f:
+        return list(csv.DictReader(f))
+
+
+def geometry_of(d):
+    """(family, width, depth, extra, R) from a collected scenario.toml"""
+    with open(os.path.join(d, "scenario.toml"), "rb") as f:
+        sc = tomllib.load(f)
+    cr = sc.get("cruiser", {})
+    pk = sc.get("packing", {})
+    ns, nl = pk.get("n_small", 2048), pk.get("n_large", 2048)
+    ds, dl = pk.get("d_small", 1.0), pk.get("d_large", 1.4)
+    phi = pk.get("packing_fraction", 0.833)
+    side = math.sqrt(math.pi / 4 * (ns * ds**2 + nl * dl**2) / phi)
+    r = cr.get("radius_fraction", 0.1) * side
+    extra = cr.get("notch_bottom_width", cr.get("notch_arc_segments", ""))
+    return cr.get("notch_shape", "rectangle"), cr.get("notch_width", 2.0), cr.get("notch_depth", 2.0), extra, r
+
+
+def pocket_area(family, w, dp, extra, r):
+    """area of the indentation closed by its mouth chord, d_s^2"""
+    h = math.sqrt(r * r - w * w / 4) - (r - dp)
+    if family == "rectangle":
+        return w * h
+    if family == "v":
+        return 0.5 * w * h
+    if family == "trapezoid":
+        return 0.5 * (w + float(extra)) * h
+    if family == "rounded":
+        n = int(extra or 16)  # the inscribed polyline of the half ellipse
+        return 0.5 * n * math.sin(math.pi / n) * (w / 2) * h
+    return float("nan")
+
+
+def per_configuration(d):
+    """{delta: {configuration: measures}} for the runs that reached N_max, and N_max"""
+    rows = read_csv(os.path.join(d, "summary.csv"))
+    energy = {(r["configuration"], r["delta"], r["ejection"]): float(r["shift_total"]) for r in read_csv(os.path.join(d, "energy.csv"))}
+    runs = {}
+    for r in rows:
+        runs.setdefault((int(r["configuration"]), float(r["delta"])), []).append(r)
+    n_max = max((int(r["ejection"]) for r in rows), default=0)
+    out = {}
+    for (k, delta), rs in runs.items():
+        rs.sort(key=lambda r: int(r["ejection"]))
+        if int(rs[-1]["ejection"]) != n_max:
+            continue
+        D = float(rs[-1]["displacement"])
+        n = sum(int(r["ejected"]) for r in rs)
+        e = [energy.get((r["configuration"], r["delta"], r["ejection"]), float("nan")) for r in rs]
+        E = sum(e)
+        out.setdefault(delta, {})[k] = {
+            "D": D,
+            "D_per_ejection": D / n_max,
+            "D_per_particle": D / n if n > 0 else float("nan"),
+            "D_per_energy": D / E if E > 0 else float("nan"),
+            "empty": sum(int(r["ejected"]) == 0 for r in rs) / len(rs),
+            "n_per_ejection": n / len(rs),
+            "limit": sum(r["converged"] != "true" for r in rs),
+        }
+    return out, n_max
+
+
+def analyse(data):
+    geoms = {}
+    for name in sorted(os.listdir(data)):
+        d = os.path.join(data, name)
+        if not os.path.exists(os.path.join(d, "summary.csv")):
+            continue
+        fam, w, dp, extra, r = geometry_of(d)
+        per, n_max = per_configuration(d)
+        geoms[name] = {"family": fam, "width": w, "depth": dp, "extra": extra, "R": r, "area": pocket_area(fam, w, dp, extra, r), "per": per, "n_max": n_max}
+    if not geoms:
+        sys.exit(f"{data}: no geometry with a summary.csv")
+    n_max = max(g["n_max"] for g in geoms.values())
+    results, against = [], []
+    for name, g in geoms.items():
+        for delta, per in sorted(g["per"].items()):
+            row = {"geometry": name, "family": g["family"], "width": g["width"], "depth": g["depth"], "extra": g["extra"], "area": g["area"], "delta": delta, "n_max": g["n_max"], "configurations": len(per), "limit": sum(p["limit"] for p in per.values())}
+            for m, _ in MEASURES:
+                row[m], row[m + "_se"], _ = mse([p[m] for p in per.values()])
+            results.append(row)
+            sq = geoms.get(SQUARE, {}).get("per", {}).get(delta)
+            if sq is None or name == SQUARE:
+                continue
+            for m, _ in MEASURES:
+                common = sorted(set(per) & set(sq))
+                diff = [per[k][m] - sq[k][m] for k in common]
+                pm, pse, pn = mse(diff)
+                a, ase, _ = mse([p[m] for p in per.values()])
+                b, bse, _ = mse([p[m] for p in sq.values()])
+                use = math.hypot(ase, bse)
+                against.append({"geometry": name, "delta": delta, "measure": m, "difference": pm, "paired_se": pse, "paired_z": pm / pse if pse > 0 else float("nan"), "pairs": pn, "unpaired_difference": a - b, "unpaired_se": use, "unpaired_z": (a - b) / use if use > 0 else float("nan")})
+    return geoms, results, against, n_max
+
+
+def write(path, rows):
+    if not rows:
+        return
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+
+
+def fmt(m, se, digits=3):
+    if not math.isfinite(m):
+        return "-"
+    return f"{m:.{digits}f} ± {se:.{digits}f}" if math.isfinite(se) else f"{m:.{digits}f}"
+
+
+def markdown(results, against, n_max):
+    print(f"## Efficiency per geometry (N_max = {n_max}; mean ± standard error over configurations)\n")
+    for delta in sorted({r["delta"] for r in results}):
+        print(f"### delta = {delta}\n")
+        print("| geometry | area | configs | D | D/N | D/n | D/E | empty | n/N | limit |")
+        print("|---|---|---|---|---|---|---|---|---|---|")
+        for r in sorted((r for r in results if r["delta"] == delta), key=lambda r: -r["D"] if math.isfinite(r["D"]) else 0):
+            print(f"| {r['geometry']} | {r['area']:.2f} | {r['configurations']} | {fmt(r['D'], r['D_se'])} | {fmt(r['D_per_ejection'], r['D_per_ejection_se'], 4)} | {fmt(r['D_per_particle'], r['D_per_particle_se'], 4)} | {fmt(r['D_per_energy'], r['D_per_energy_se'])} | {fmt(r['empty'], r['empty_se'], 2)} | {fmt(r['n_per_ejection'], r['n_per_ejection_se'], 2)} | {r['limit']} |")
+        print()
+        rows = [a for a in against if a["delta"] == delta and a["measure"] == "D"]
+        if rows:
+            best = max(rows, key=lambda a: a["difference"] if math.isfinite(a["difference"]) else -1e300)
+            worst = min(rows, key=lambda a: a["difference"] if math.isfinite(a["difference"]) else 1e300)
+            for label, a in [("best", best), ("worst", worst)]:
+                print(f"- {label} against the square at delta = {delta}: {a['geometry']}, D differs by {fmt(a['difference'], a['paired_se'])} d_s, {a['paired_z']:.1f} paired standard errors over {a['pairs']} configurations ({a['unpaired_z']:.1f} unpaired)")
+            print()
+
+
+def figures(geoms, results, against, out):
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        print("(matplotlib missing: no figures)")
+        return
+    deltas = sorted({r["delta"] for r in results})
+    colours = {"rectangle": "tab:blue", "v": "tab:orange", "rounded": "tab:green", "trapezoid": "tab:red", "polygon": "tab:purple"}
+    styles = ["-", "--", ":", "-."]
+    depths = sorted({r["depth"] for r in results})
+    fig, axes = plt.subplots(len(MEASURES), len(deltas), figsize=(5.2 * len(deltas), 2.6 * len(MEASURES)), squeeze=False)
+    for j, delta in enumerate(deltas):
+        for i, (m, label) in enumerate(MEASURES):
+            ax = axes[i][j]
+            for fam in colours:
+                for k, dp in enumerate(depths):
+                    rs = sorted((r for r in results if r["delta"] == delta and r["family"] == fam and r["depth"] == dp), key=lambda r: r["width"])
+                    rs = [r for r in rs if fam != "trapezoid"]  # two points, drawn as markers below
+                    if rs:
+                        ax.errorbar([r["width"] for r in rs], [r[m] for r in rs], yerr=[r[m + "_se"] if math.isfinite(r[m + "_se"]) else 0 for r in rs], color=colours[fam], ls=styles[k % 4], marker="o", ms=3, capsize=2, label=f"{fam}, depth {dp:g}")
+            for r in results:
+                if r["delta"] == delta and r["family"] == "trapezoid":
+                    ax.errorbar([r["width"]], [r[m]], yerr=[r[m + "_se"] if math.isfinite(r[m + "_se"]) else 0], color=colours["trapezoid"], marker="s", ms=4, capsize=2, label=f"trapezoid {r['geometry']}")
+            for r in results:
+                if r["delta"] == delta and r["geometry"] == SQUARE:
+                    ax.axhline(r[m], color="k", lw=0.6, ls=":")
+            ax.set_xlabel("mouth width (d_s)")
+            ax.set_ylabel(label, fontsize=8)
+            if i == 0:
+                ax.set_title(f"delta = {delta:g} (dotted: the paper's square)")
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    uniq = dict(zip(labels, handles))
+    fig.legend(uniq.values(), uniq.keys(), loc="lower center", ncol=4, fontsize=7)
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    for ext in ("svg", "png"):
+        fig.savefig(os.path.join(out, f"efficiency_vs_width.{ext}"), dpi=110)
+    plt.close(fig)
+
+    fams = [f for f in ("rectangle", "v", "rounded") if any(r["family"] == f for r in results)]
+    if fams:
+        fig, axes = plt.subplots(len(deltas), len(fams), figsize=(4.2 * len(fams), 3.4 * len(deltas)), squeeze=False)
+        for i, delta in enumerate(deltas):
+            for j, fam in enumerate(fams):
+                ax = axes[i][j]
+                rs = [r for r in results if r["delta"] == delta and r["family"] == fam]
+                ws = sorted({r["width"] for r in rs})
+                ds = sorted({r["depth"] for r in rs})
+                grid = [[float("nan")] * len(ws) for _ in ds]
+                for r in rs:
+                    grid[ds.index(r["depth"])][ws.index(r["width"])] = r["D"]
+                im = ax.imshow(grid, origin="lower", cmap="viridis", aspect="auto")
+                ax.set_xticks(range(len(ws)), [f"{w:g}" for w in ws])
+                ax.set_yticks(range(len(ds)), [f"{d:g}" for d in ds])
+                for r in rs:
+                    ax.text(ws.index(r["width"]), ds.index(r["depth"]), f"{r['D']:.2f}\n±{r['D_se']:.2f}", ha="center", va="center", fontsize=7, color="w")
+                ax.set_xlabel("mouth width (d_s)")
+                ax.set_ylabel("depth (d_s)")
+                ax.set_title(f"{fam}, delta = {delta:g}: D (d_s)", fontsize=9)
+                fig.colorbar(im, ax=ax)
+        fig.tight_layout()
+        for ext in ("svg", "png"):
+            fig.savefig(os.path.join(out, f"heatmap_D.{ext}"), dpi=110)
+        plt.close(fig)
+
+    rows = [a for a in against if a["measure"] == "D"]
+    if rows:
+        fig, axes = plt.subplots(1, len(deltas), figsize=(5.5 * len(deltas), 0.28 * len(geoms) + 1.5), squeeze=False)
+        for j, delta in enumerate(deltas):
+            ax = axes[0][j]
+            rs = sorted((a for a in rows if a["delta"] == delta), key=lambda a: a["difference"] if math.isfinite(a["difference"]) else -1e300)
+            ax.errorbar([a["difference"] for a in rs], range(len(rs)), xerr=[a["paired_se"] if math.isfinite(a["paired_se"]) else 0 for a in rs], fmt="o", ms=3, capsize=2)
+            ax.set_yticks(range(len(rs)), [a["geometry"] for a in rs], fontsize=7)
+            ax.axvline(0, color="k", lw=0.6)
+            ax.set_xlabel("D - D(square), paired over configurations (d_s)")
+            ax.set_title(f"delta = {delta:g}")
+        fig.tight_layout()
+        for ext in ("svg", "png"):
+            fig.savefig(os.path.join(out, f"ranking.{ext}"), dpi=110)
+        plt.close(fig)
+
+
+def self_test():
+    """analyse a synthetic sweep whose every figure is known by hand; exit 1 on a miss"""
+    import tempfile
+    head = "configuration,delta,ejection,ejected,displacement,converged\n"
+    with tempfile.TemporaryDirectory() as t:
+        # Square: configurations 0, 1, 2 reach D = 1, 2, 3 after 2 ejections of
+        # n = (1, 1) each, shift energy 0.5 per ejection. V: D = 2, 4, 3 with
+        # n = (0, 2): one empty pocket in two, energy 1 per ejection.
+        for name, shape, D, n, e in [(SQUARE, "rectangle", [1, 2, 3], (1, 1), 0.5), ("v_w2_d2", "v", [2, 4, 3], (0, 2), 1.0)]:
+            d = os.path.join(t, name)
+            os.makedirs(d)
+            with open(os.path.join(d, "scenario.toml"), "w") as f:
+                f.write(f'version = 1\n[cruiser]\nnotch_shape = "{shape}"\nnotch_width = 2.0\nnotch_depth = 2.0\n')
+            with open(os.path.join(d, "summary.csv"), "w") as f, open(os.path.join(d, "energy.csv"), "w") as g:
+                f.write(head)
+                g.write("configuration,delta,ejection,shift_total\n")
+                for k, dk in enumerate(D):
+                    for j in (1, 2):
+                        f.write(f"{k},0.5,{j},{n[j - 1]},{dk * j / 2},true\n")
+                        g.write(f"{k},0.5,{j},{e}\n")
+        _, results, against, n_max = analyse(t)
+    r = {x["geometry"]: x for x in results}
+    a = {x["measure"]: x for x in against}
+    close = lambda x, y: abs(x - y) < 1e-12
+    R_PAPER = 0.1 * math.sqrt(math.pi / 4 * 2048 * (1.0 + 1.96) / 0.833)
+    checks = [
+        ("N_max", n_max == 2),
+        ("D mean", close(r[SQUARE]["D"], 2.0) and close(r["v_w2_d2"]["D"], 3.0)),
+        ("D standard error", close(r[SQUARE]["D_se"], 1 / math.sqrt(3))),
+        ("D per ejection", close(r[SQUARE]["D_per_ejection"], 1.0)),
+        ("D per particle", close(r[SQUARE]["D_per_particle"], 1.0) and close(r["v_w2_d2"]["D_per_particle"], 1.5)),
+        ("D per energy", close(r[SQUARE]["D_per_energy"], 2.0) and close(r["v_w2_d2"]["D_per_energy"], 1.5)),
+        ("empty pockets", close(r[SQUARE]["empty"], 0.0) and close(r["v_w2_d2"]["empty"], 0.5)),
+        # Paired differences 1, 2, 0: mean 1, standard error 1/sqrt(3).
+        ("paired difference", close(a["D"]["difference"], 1.0) and close(a["D"]["paired_se"], 1 / math.sqrt(3)) and a["D"]["pairs"] == 3),
+        ("unpaired standard error", close(a["D"]["unpaired_se"], math.hypot(1 / math.sqrt(3), 1 / math.sqrt(3)))),
+        # The paper's cruiser R = 0.1 L: the 2 x 2 square's area up to its mouth chord.
+        ("square area", close(r[SQUARE]["area"], 2.0 * (math.sqrt(R_PAPER**2 - 1) - (R_PAPER - 2.0)))),
+    ]
+    bad = [c for c, ok in checks if not ok]
+    print("analyze.py self-test: " + ("all %d checks pass" % len(checks) if not bad else "FAILED: " + ", ".join(bad)))
+    sys.exit(1 if bad else 0)
+
+
+def main(argv):
+    if argv == ["--self-test"]:
+        self_test()
+    data = os.path.join(HERE, "data", "horizontal")
+    out = None
+    it = iter(argv)
+    for a in it:
+        if a == "--out":
+            out = next(it)
+        else:
+            data = a
+    data = os.path.abspath(data)
+    out = out or os.path.join(os.path.dirname(data), f"analysis-{os.path.basename(data)}")
+    os.makedirs(out, exist_ok=True)
+    geoms, results, against, n_max = analyse(data)
+    write(os.path.join(out, "results.csv"), results)
+    write(os.path.join(out, "against_square.csv"), against)
+    markdown(results, against, n_max)
+    figures(geoms, results, against, out)
+    print(f"(tables and figures in {out})")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
