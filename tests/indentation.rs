@@ -661,3 +661,38 @@ fn a_shaped_scene_runs_and_resumes_bit_identically() {
         "grains were ejected"
     );
 }
+
+#[test]
+fn the_sweep_scenes_load_and_the_square_is_the_paper_scene() {
+    use cruiser::io::scenario::Scenario;
+    let list = std::fs::read_to_string("validation/geometry/geometries.csv").unwrap();
+    let names: Vec<&str> = list
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert!(names.len() >= 12 && names[0] == "rect_w2_d2");
+    let mut families = std::collections::BTreeSet::new();
+    for name in &names {
+        let p = format!("validation/geometry/scenes/{name}.toml");
+        let sc = Scenario::load(Path::new(&p)).unwrap_or_else(|e| panic!("{p}: {e}"));
+        assert_eq!(sc.protocol.deltas, vec![0.5, 2.0], "{p}");
+        assert_eq!(
+            (sc.protocol.configurations, sc.protocol.ejections),
+            (10, 20)
+        );
+        let c = sc.cruiser.build(sc.packing.box_side());
+        assert!(c.max_shift_delta() >= 2.0, "{p}");
+        families.insert(sc.cruiser.notch_shape.name());
+    }
+    assert_eq!(families.len(), 4, "{families:?}");
+    // The square's scene is MODEL.md's horizontal scene, but for the deltas and run counts.
+    let mut sq = Scenario::load(Path::new("validation/geometry/scenes/rect_w2_d2.toml")).unwrap();
+    let mut h = Scenario::load(Path::new("scenarios/horizontal.toml")).unwrap();
+    for s in [&mut sq, &mut h] {
+        s.name.clear();
+        s.description.clear();
+        s.protocol = Default::default();
+    }
+    assert_eq!(sq, h);
+}

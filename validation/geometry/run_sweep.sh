@@ -27,7 +27,10 @@
 # --ejections 3), into $OUT (default /tmp/cruiser-geometry-smoke), default
 # geometries rect_w2_d2 and round_w3_d2. A few CPU minutes.
 #
-# CRUISER=path overrides the binary (default: built here); THREADS (default 2).
+# CRUISER=path overrides the binary (default: built here); THREADS (default 2);
+# EXTRA="flags" adds cruiser flags to every campaign (e.g. a cheaper relaxation
+# preset of issue 17, only where its ensemble-level error study keeps the
+# sweep's measures within one standard error; REPORT.md says which was used).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 here=validation/geometry
@@ -38,7 +41,7 @@ while [ $# -gt 0 ]; do
   case $1 in
     --scene) scene=$2; shift 2 ;;
     --smoke) smoke=1; shift ;;
-    -h|--help) sed -n '2,30p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,33p' "$0"; exit 0 ;;
     *) names+=("$1"); shift ;;
   esac
 done
@@ -50,6 +53,7 @@ fi
 bin=${CRUISER:-}
 if [ -z "$bin" ]; then cargo build --release -q; bin=./target/release/cruiser; fi
 threads=${THREADS:-2}
+read -r -a extra <<< "${EXTRA:-}"
 
 if [ $smoke = 1 ]; then
   root=${OUT:-/tmp/cruiser-geometry-smoke}
@@ -76,7 +80,7 @@ for g in "${names[@]}"; do
   mkdir -p "$out"
   echo "$g: running ($(date '+%F %T'))"
   status=0
-  /usr/bin/time -v "$bin" scenario "$toml" "${size[@]}" --backend native --threads "$threads" --quiet --output "$out" \
+  /usr/bin/time -v "$bin" scenario "$toml" "${size[@]}" --backend native --threads "$threads" --quiet --output "$out" "${extra[@]}" \
     >> "$out.log" 2>&1 || status=$?
   grep -E "Elapsed|User time|System time" "$out.log" | tail -3 | sed "s/^/$g: /"
   if [ $status -eq 0 ]; then touch "$out/done"; else failed+=("$g"); echo "$g: finished with failures or an error (see $out.log)"; fi
