@@ -185,7 +185,8 @@ def markdown(results, against, n_max):
             best = max(rows, key=lambda a: a["difference"] if math.isfinite(a["difference"]) else -1e300)
             worst = min(rows, key=lambda a: a["difference"] if math.isfinite(a["difference"]) else 1e300)
             for label, a in [("best", best), ("worst", worst)]:
-                print(f"- {label} against the square at delta = {delta}: {a['geometry']}, D differs by {fmt(a['difference'], a['paired_se'])} d_s, {a['paired_z']:.1f} paired standard errors over {a['pairs']} configurations ({a['unpaired_z']:.1f} unpaired)")
+                rough = " (rough: fewer than 5 configurations)" if a["pairs"] < 5 else ""
+                print(f"- {label} against the square at delta = {delta}: {a['geometry']}, D differs by {fmt(a['difference'], a['paired_se'])} d_s, {a['paired_z']:.1f} paired standard errors over {a['pairs']} configurations ({a['unpaired_z']:.1f} unpaired){rough}")
             print()
 
 
