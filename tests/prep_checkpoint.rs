@@ -177,3 +177,58 @@ fn a_checkpoint_of_another_scenario_or_configuration_is_refused() {
     let (want, _) = protocol::prepare(&sc, 0, &mut |_, _, _| {}).unwrap();
     assert!(sys == want);
 }
+
+/// A shaped cruiser (issue 16) survives a checkpoint: its indentation is written
+/// and read back, so the resumed settling is the uninterrupted one.
+#[test]
+fn a_shaped_cruiser_round_trips_through_a_checkpoint() {
+    use cruiser::model::cruiser::{Cruiser, Notch};
+    use cruiser::model::indentation::Shape;
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("validation/work/prepared_small-horizontal.csv"),
+    )
+    .unwrap();
+    let mut sys = cruiser::io::state_file::from_csv(&text, "prepared").unwrap();
+    let c = sys.cruiser.take().unwrap();
+    let v = Cruiser::with_shape(
+        c.pos,
+        c.radius,
+        c.heading,
+        Notch {
+            width: 3.0,
+            depth: 2.0,
+        },
+        &Shape::V,
+    )
+    .unwrap();
+    sys.cruiser = Some(v.clone());
+    let sc = cruiser::io::scenario::Scenario::default();
+    let sim = cruiser::protocol::simulation(&sc, sys).unwrap();
+    let progress = cruiser::protocol::relax::RelaxProgress {
+        steps: 100,
+        start_time: 0.0,
+        previous_energy: None,
+        eta: f64::INFINITY,
+        worst_imbalance: 0.0,
+    };
+    let meta = cruiser::protocol::checkpoint::PrepMeta {
+        configuration: 0,
+        scenario: 7,
+        removed: 3,
+        fire: cruiser::protocol::fire::FireReport {
+            steps: 1,
+            max_overlap: 0.0,
+            energy: 0.0,
+            converged: true,
+        },
+        elapsed_seconds: 1.0,
+    };
+    let back = cruiser::protocol::checkpoint::from_text(
+        &cruiser::protocol::checkpoint::to_text(&sim, &progress, &meta),
+        "c",
+    )
+    .unwrap();
+    assert_eq!(back.system.cruiser.as_ref().unwrap().shape(), Shape::V);
+    assert_eq!(back.system.cruiser, sim.sys.cruiser);
+}

@@ -28,6 +28,8 @@ fn scene(cruiser: bool) -> Scenario {
     sc.cruiser.radius_fraction = 0.2;
     sc.cruiser.notch_width = 0.8;
     sc.cruiser.notch_depth = 0.8;
+    // A shift this small cruiser can take (the pocket must land in its rear half).
+    sc.protocol.deltas = vec![0.2];
     sc.validate().unwrap();
     sc
 }

@@ -21,6 +21,7 @@ use super::fire::FireReport;
 use super::relax::RelaxProgress;
 use crate::engine::simulation::Simulation;
 use crate::model::cruiser::{Cruiser, Notch};
+use crate::model::indentation::Shape;
 use crate::model::particles::Particles;
 use crate::model::system::System;
 use crate::model::walls::SimBox;
@@ -161,6 +162,10 @@ pub fn to_text(sim: &Simulation, progress: &RelaxProgress, meta: &PrepMeta) -> S
     match &sys.cruiser {
         None => kv(&mut s, "cruiser", "none".into()),
         Some(c) => {
+            let shape = c.shape();
+            if shape != Shape::Rectangle {
+                kv(&mut s, "notch_shape", shape.to_text());
+            }
             let r = reference.and_then(|r| r.cruiser).unwrap_or([f64::NAN; 2]);
             let v = [
                 c.pos[0],
@@ -277,7 +282,7 @@ pub fn from_text(text: &str, file: &str) -> Result<SettleCheckpoint, CheckpointE
     }
     let header_end =
         header_end.ok_or_else(|| err(0, "no `[particles]` section (truncated?)".into()))?;
-    const KEYS: [&str; 23] = [
+    const KEYS: [&str; 24] = [
         "stage",
         "configuration",
         "scenario",
@@ -300,6 +305,7 @@ pub fn from_text(text: &str, file: &str) -> Result<SettleCheckpoint, CheckpointE
         "friction",
         "friction_cruiser_torque",
         "friction_spring_energy",
+        "notch_shape",
         "cruiser",
     ];
     for (ln, k, _) in &kv {
@@ -438,17 +444,29 @@ pub fn from_text(text: &str, file: &str) -> Result<SettleCheckpoint, CheckpointE
         if v[6] <= 0.0 || v[7] <= 0.0 {
             return Err(err(cln, "cruiser radius and mass must be positive".into()));
         }
-        Cruiser::validate_geometry(v[6], &notch).map_err(|e| err(cln, e.to_string()))?;
-        let c = Cruiser {
-            pos: [v[0], v[1]],
-            vel: [v[2], v[3]],
-            force: [v[4], v[5]],
-            radius: v[6],
-            mass: v[7],
-            heading: [v[8], v[9]],
-            notch,
-            fixed,
+        // The indentation's shape, when it is not the rectangle.
+        let shape = match kv.iter().find(|(_, k, _)| k == "notch_shape") {
+            None => Shape::Rectangle,
+            Some((ln, _, v)) => {
+                Shape::from_text(v).map_err(|e| err(*ln, format!("notch_shape: {e}")))?
+            }
         };
+        let mut c = Cruiser::with_shape([v[0], v[1]], v[6], [v[8], v[9]], notch, &shape)
+            .map_err(|e| err(cln, e.to_string()))?;
+        // The stored state exactly, not re-derived (a polygon's sizes are derived:
+        // they must agree with the stored columns).
+        if (c.notch.width - notch.width).abs() > 1e-9 || (c.notch.depth - notch.depth).abs() > 1e-9
+        {
+            return Err(err(
+                cln,
+                "notch_width, notch_depth differ from the notch_shape polygon's".into(),
+            ));
+        }
+        c.vel = [v[2], v[3]];
+        c.force = [v[4], v[5]];
+        c.mass = v[7];
+        c.heading = [v[8], v[9]];
+        c.fixed = fixed;
         (Some(c), has_ref.then_some([v[12], v[13]]))
     };
 

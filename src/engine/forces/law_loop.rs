@@ -4,7 +4,8 @@
 
 use crate::engine::candidates::Candidates;
 use crate::model::contact_laws::{self, LawOut};
-use crate::model::cruiser::{Cruiser, Segment};
+use crate::model::cruiser::{Cruiser, Segment, Segments};
+use crate::model::indentation::Indentation;
 use crate::model::params::{BodyStiffness, ModelParams, NotchRule};
 use crate::model::system::System;
 
@@ -180,8 +181,9 @@ pub(super) fn walls_and_cruiser<S: ForceSink>(
 }
 
 /// Particle-cruiser contacts, by the scene's notch rule ([`NotchRule`]):
-/// MODEL.md's channel partition (a centre in the notch channel feels the three
-/// notch walls, any other centre the circular body) or the continuous rule.
+/// MODEL.md's channel partition (a centre in the notch channel feels the notch
+/// walls, any other centre the circular body) or the continuous rule, for the
+/// cruiser's indentation of any shape.
 fn cruiser_contacts<S: ForceSink>(
     c: &Cruiser,
     sys: &System,
@@ -189,44 +191,31 @@ fn cruiser_contacts<S: ForceSink>(
     ctx: &LawContext,
     sink: &mut S,
 ) {
-    let p = &sys.particles;
-    let segs = c.notch_segments();
     if ctx.notch_rule == NotchRule::Channel && ctx.body_stiffness == BodyStiffness::PairMean {
-        // MODEL.md's laws, written out: the loop every default run takes.
-        for &i in &cand.cruiser {
-            let i = i as usize;
-            let pos = [p.x[i], p.y[i]];
-            if c.in_channel(pos) {
-                let v_ic = [p.vx[i] - c.vel[0], p.vy[i] - c.vel[1]];
-                for s in &segs {
-                    let o = contact_laws::notch_wall(
-                        s.offset_to(pos),
-                        s.normal,
-                        v_ic,
-                        p.d[i],
-                        ctx.eps_wall,
-                        ctx.b_notch,
-                        ctx.wall_energy_factor,
-                    );
-                    if o.overlap > 0.0 {
-                        sink.notch(i, &o);
-                    }
-                }
-            } else {
-                let o = contact_laws::cruiser_body(
-                    [pos[0] - c.pos[0], pos[1] - c.pos[1]],
-                    p.d[i],
-                    c.radius,
-                    c.heading,
-                    ctx.eps,
+        // MODEL.md's laws, written out: the loop every default run takes, with
+        // the rectangle's own channel test and walls (the arithmetic of before).
+        match &c.indentation {
+            Indentation::Rectangle => {
+                let segs = c.rectangle_segments();
+                channel_partition(
+                    c,
+                    &segs,
+                    |pos| c.in_rectangle_channel(pos),
+                    sys,
+                    cand,
+                    ctx,
+                    sink,
                 );
-                if o.overlap > 0.0 {
-                    sink.body(i, &o);
-                }
+            }
+            Indentation::Polygon(_) => {
+                let segs = c.notch_segments();
+                channel_partition(c, &segs, |pos| c.in_channel(pos), sys, cand, ctx, sink);
             }
         }
         return;
     }
+    let p = &sys.particles;
+    let segs = c.notch_segments();
     for &i in &cand.cruiser {
         let i = i as usize;
         let pos = [p.x[i], p.y[i]];
@@ -245,8 +234,81 @@ fn cruiser_contacts<S: ForceSink>(
     }
 }
 
+/// The notch walls as the force loop visits them: each wall's acting segment and
+/// the offset from its nearest point to a centre.
+trait Walls {
+    /// Call `f` once per wall.
+    fn each(&self, p: [f64; 2], f: impl FnMut(&Segment, [f64; 2]));
+}
+
+/// The rectangle's three walls, each on its own (MODEL.md).
+impl Walls for [Segment; 3] {
+    #[inline(always)]
+    fn each(&self, p: [f64; 2], mut f: impl FnMut(&Segment, [f64; 2])) {
+        for s in self {
+            f(s, s.offset_to(p));
+        }
+    }
+}
+
+/// Any indentation's walls, a smooth chain acting through its nearest segment.
+impl Walls for Segments {
+    #[inline(always)]
+    fn each(&self, p: [f64; 2], f: impl FnMut(&Segment, [f64; 2])) {
+        self.for_each_wall(p, f);
+    }
+}
+
+/// MODEL.md's channel partition with its own stiffness: a centre for which
+/// `in_channel` holds feels the walls `segs`, any other the body spring.
+#[inline(always)]
+fn channel_partition<S: ForceSink>(
+    c: &Cruiser,
+    segs: &impl Walls,
+    in_channel: impl Fn([f64; 2]) -> bool,
+    sys: &System,
+    cand: &Candidates,
+    ctx: &LawContext,
+    sink: &mut S,
+) {
+    let p = &sys.particles;
+    for &i in &cand.cruiser {
+        let i = i as usize;
+        let pos = [p.x[i], p.y[i]];
+        if in_channel(pos) {
+            let v_ic = [p.vx[i] - c.vel[0], p.vy[i] - c.vel[1]];
+            segs.each(pos, |s, offset| {
+                let o = contact_laws::notch_wall(
+                    offset,
+                    s.normal,
+                    v_ic,
+                    p.d[i],
+                    ctx.eps_wall,
+                    ctx.b_notch,
+                    ctx.wall_energy_factor,
+                );
+                if o.overlap > 0.0 {
+                    sink.notch(i, &o);
+                }
+            });
+        } else {
+            let o = contact_laws::cruiser_body(
+                [pos[0] - c.pos[0], pos[1] - c.pos[1]],
+                p.d[i],
+                c.radius,
+                c.heading,
+                ctx.eps,
+            );
+            if o.overlap > 0.0 {
+                sink.body(i, &o);
+            }
+        }
+    }
+}
+
 /// Which side of the notch rule's boundary a centre is on: in the channel
-/// (MODEL.md's partition), or outside the body material (the continuous rule).
+/// (MODEL.md's partition; for a shaped indentation its region), or outside the
+/// body material (the continuous rule).
 /// The laws a particle feels switch only when this changes.
 #[inline]
 pub fn cruiser_region(c: &Cruiser, pos: [f64; 2], rule: NotchRule) -> bool {
@@ -274,7 +336,7 @@ fn body_k(c: &Cruiser, d: f64, ctx: &LawContext) -> f64 {
 #[inline]
 pub fn cruiser_particle<S: ForceSink>(
     c: &Cruiser,
-    segs: &[Segment; 3],
+    segs: &Segments,
     i: usize,
     pos: [f64; 2],
     vel: [f64; 2],
@@ -285,9 +347,9 @@ pub fn cruiser_particle<S: ForceSink>(
 ) {
     let walls = |sink: &mut S| {
         let v_ic = [vel[0] - c.vel[0], vel[1] - c.vel[1]];
-        for s in segs {
+        segs.for_each_wall(pos, |s, offset| {
             let o = contact_laws::notch_wall(
-                s.offset_to(pos),
+                offset,
                 s.normal,
                 v_ic,
                 d,
@@ -298,7 +360,7 @@ pub fn cruiser_particle<S: ForceSink>(
             if o.overlap > 0.0 {
                 sink.notch(i, &o);
             }
-        }
+        });
     };
     let ric = [pos[0] - c.pos[0], pos[1] - c.pos[1]];
     match ctx.notch_rule {
