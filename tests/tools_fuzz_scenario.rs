@@ -82,6 +82,7 @@ const TABLES: &[(&str, &[(&str, char)])] = &[
             ("ejections", 'i'),
             ("configurations", 'i'),
             ("check_interval", 'f'),
+            ("relax_check_interval", 'f'),
             ("tolerance", 'f'),
             ("max_time", 'f'),
             ("settle_max_time", 'f'),

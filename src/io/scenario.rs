@@ -311,6 +311,14 @@ pub struct ProtocolSpec {
     pub configurations: u32,
     /// **(choice)** Energy check interval `Delta_t` in time units (1000 = 1e5 steps).
     pub check_interval: f64,
+    /// **(option, not in MODEL.md)** The check interval of the relaxations after
+    /// an ejection only, in time units; absent (default): `check_interval`, as
+    /// MODEL.md says. The settling under gravity keeps `check_interval`, so a
+    /// campaign with a shorter relaxation interval starts from the same packings
+    /// and its differences from MODEL.md's campaign are the stopping rule's alone
+    /// (the error-against-run-time study, `validation/PERFORMANCE.md`; `--fast`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub relax_check_interval: Option<f64>,
     /// Relaxation tolerance on `eta = |V(t) - V(t - Delta_t)| / |V(t - Delta_t)|`.
     pub tolerance: f64,
     /// **(choice, not in MODEL.md)** Longest relaxation after an ejection (time
@@ -361,6 +369,7 @@ impl Default for ProtocolSpec {
             ejections: 20,
             configurations: 10,
             check_interval: 1000.0,
+            relax_check_interval: None,
             tolerance: 1e-5,
             max_time: 20_000.0,
             settle_max_time: 50_000.0,
@@ -701,6 +710,17 @@ impl Scenario {
             1e7,
             false,
         )?;
+        if let Some(t) = pr.relax_check_interval {
+            check_range(
+                "protocol.relax_check_interval",
+                t,
+                self.model.dt,
+                false,
+                1e7,
+                false,
+            )?;
+            check_range("protocol.max_time", pr.max_time, t, false, 1e9, false)?;
+        }
         check_range("protocol.tolerance", pr.tolerance, 0.0, true, 1.0, true)?;
         check_range(
             "protocol.max_time",
@@ -775,11 +795,21 @@ impl Scenario {
         p
     }
 
-    /// Steps per energy check, `Delta_t / dt`, rounded.
+    /// Steps per energy check of the settling, `Delta_t / dt`, rounded.
     pub fn steps_per_check(&self) -> u64 {
         (self.protocol.check_interval / self.model.dt)
             .round()
             .max(1.0) as u64
+    }
+
+    /// Steps per energy check of a relaxation after an ejection
+    /// (`relax_check_interval`, else `check_interval`).
+    pub fn relax_steps_per_check(&self) -> u64 {
+        let dt_check = self
+            .protocol
+            .relax_check_interval
+            .unwrap_or(self.protocol.check_interval);
+        (dt_check / self.model.dt).round().max(1.0) as u64
     }
 }
 

@@ -81,7 +81,7 @@ pub fn simulation(sc: &Scenario, sys: System) -> Result<Simulation, ProtocolErro
 /// Settings of the relaxation after an ejection.
 pub fn relax_settings(sc: &Scenario) -> relax::RelaxSettings {
     relax::RelaxSettings {
-        steps_per_check: sc.steps_per_check(),
+        steps_per_check: sc.relax_steps_per_check(),
         tolerance: sc.protocol.tolerance,
         max_steps: (sc.protocol.max_time / sc.model.dt).round() as u64,
         stride: sc.output.series_stride,
@@ -94,6 +94,7 @@ pub fn relax_settings(sc: &Scenario) -> relax::RelaxSettings {
 pub fn settle_settings(sc: &Scenario) -> relax::RelaxSettings {
     relax::RelaxSettings {
         max_steps: (sc.protocol.settle_max_time / sc.model.dt).round() as u64,
+        steps_per_check: sc.steps_per_check(),
         ..relax_settings(sc)
     }
 }
@@ -296,4 +297,31 @@ pub fn place_and_unjam(
         c.fixed = hold;
     }
     Ok((simulation(sc, sys)?, removed, fire))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn relax_check_interval_changes_the_relaxations_only() {
+        let mut sc = Scenario::default();
+        assert_eq!(relax_settings(&sc).steps_per_check, 100_000);
+        assert_eq!(settle_settings(&sc).steps_per_check, 100_000);
+        sc.protocol.relax_check_interval = Some(250.0);
+        sc.validate().unwrap();
+        assert_eq!(relax_settings(&sc).steps_per_check, 25_000);
+        assert_eq!(settle_settings(&sc).steps_per_check, 100_000);
+        // Absent, the fingerprint (and so every committed output) is MODEL.md's.
+        let mut d = Scenario::default();
+        assert_eq!(
+            crate::protocol::fingerprint::fingerprint(&d),
+            crate::protocol::fingerprint::fingerprint(&Scenario::default())
+        );
+        d.protocol.relax_check_interval = Some(1000.0);
+        assert_ne!(
+            crate::protocol::fingerprint::fingerprint(&d),
+            crate::protocol::fingerprint::fingerprint(&Scenario::default())
+        );
+    }
 }

@@ -18,6 +18,17 @@ bin=${CRUISER:-}
 if [ -z "$bin" ]; then cargo build --release -q; bin=./target/release/cruiser; fi
 out=output/sensitivity/$v
 mkdir -p output/sensitivity
+# Variants whose option acts after the preparation (the shift's landing, the
+# relaxations' stopping rule) start from the model variant's prepared packings:
+# the preparation reads none of their keys, so it would compute the same states.
+case $v in
+  first_free|stop_dt*)
+    src=output/sensitivity/model/prepared
+    if [ ! -d "$out/prepared" ] && [ -f "$src/config_009.csv" ]; then
+      mkdir -p "$out"; cp -r "$src" "$out/prepared"
+      echo "$v: prepared packings copied from $src"
+    fi ;;
+esac
 status=0
 /usr/bin/time -v "$bin" scenario "$toml" --paper --backend native --threads 2 --quiet --output "$out" "$@" \
   2> "$out.log" || status=$?
