@@ -107,7 +107,8 @@ fn a_movie_from_a_run_directory_and_its_refusals() {
         "{err}"
     );
     let (w, h, n) = gif_frames(&gif);
-    assert_eq!(n, 41, "frames 0..=40");
+    // At most the frames asked for, from t = 0 at a whole-step stride.
+    assert!((36..=40).contains(&n), "{n} frames for --frames 40");
     assert!(w == 400 && h > 300, "{w} x {h}");
     let (ok, err) = movie(&[
         run.to_str().unwrap(),

@@ -253,7 +253,8 @@ pub fn run(a: &MovieArgs) -> Result<String> {
             let friction =
                 std::fs::read_to_string(layout::prepared_friction_path(out, configuration)).ok();
             let steps = (until / sc.model.dt).round().max(1.0) as u64;
-            let every = (steps / a.frames.max(1) as u64).max(1);
+            // Frames at t = 0, every, 2 every, ...: at most `frames` of them.
+            let every = steps.div_ceil(a.frames.saturating_sub(1).max(1) as u64).max(1);
             let (ids, shots) = crate::protocol::replay::first_ejection(
                 &sc,
                 &sys,

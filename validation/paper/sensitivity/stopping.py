@@ -1,0 +1,165 @@
+#!/usr/bin/env python3
+"""Error against run time of cheaper stopping rules, at the ensemble level (issue 17).
+
+Usage: stopping.py [--reference DIR] [VARIANT_DIR ...]
+  default reference: validation/paper/full/horizontal (MODEL.md's committed campaign)
+  default variants:  every stop_dt*/ and dt10/ directory next to this file
+
+Every variant is the paper's horizontal campaign (10 configurations x delta 0.5, 2,
+3.5 x N = 1..20) with one stopping rule changed. For each quantity the paper reports,
+the error of the variant's ensemble mean against the reference's, in standard errors
+of the reference campaign (its spread over configurations / sqrt(configurations)):
+  D(N)       the displacement after N ejections, per delta, every N (worst N named)
+  n(N)       the particles ejected at the N-th ejection, per delta, every N (worst N)
+  mean n     the particles ejected per ejection, per delta
+  paired     D(0.5) - D(3.5), D(0.5) - D(2), D(2) - D(3.5) at the last N
+A rule is judged on D at the last N, mean n, the gains and the paired differences
+(see `criterion`). For scale: two independent ensembles of the same size differ by
+|N(0, 2)| standard errors, 1.13 on average; a rule whose runs decorrelate from the
+reference's (the dynamics is chaotic) shows that much even if it is unbiased.
+  gains      the phase gains I, II, III (mean over ejections), per delta
+The cost is the relaxation steps summed over the campaign (machine-independent; the
+CPU time is proportional to it at fixed particle number), as a fraction of the
+reference's. Prints Markdown and writes stopping_error.svg next to this file (the
+worst error of each rule against its cost, and the Pareto front).
+
+Only runs that reached the last N in both the variant and the reference enter a
+comparison; variants whose preparation differs from the reference (dt10 reads
+Delta_t = 10 for the settling too) are marked "unpaired packings": their errors then
+include the change of the packings, not the stopping rule's alone.
+"""
+import csv, glob, math, os, statistics as st, sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.abspath(os.path.join(HERE, "..", "..", ".."))
+
+
+def load(d):
+    with open(f"{d}/summary.csv") as f:
+        R = [{k: (v if k == "converged" else float(v)) for k, v in r.items()} for r in csv.DictReader(f)]
+    runs = {}
+    for r in R:
+        runs.setdefault((int(r["configuration"]), r["delta"]), {})[int(r["ejection"])] = r
+    return runs
+
+
+def mse(v):
+    m = st.mean(v)
+    return m, (st.stdev(v) / math.sqrt(len(v)) if len(v) > 1 else float("nan"))
+
+
+def complete(runs, nmax):
+    return {k: v for k, v in runs.items() if len(v) == nmax and all(n in v for n in range(1, nmax + 1))}
+
+
+def errors(ref, var):
+    """{quantity: (error in reference SE, detail)} over the runs complete in both"""
+    nmax = max(max(v) for v in ref.values())
+    R, V = complete(ref, nmax), complete(var, nmax)
+    keys = sorted(set(R) & set(V))
+    deltas = sorted({k[1] for k in keys})
+    out = {}
+
+    def cmp(name, fr, fv, ks):
+        a = [fr(k) for k in ks]
+        b = [fv(k) for k in ks]
+        mr, ser = mse(a)
+        mv, _ = mse(b)
+        out[name] = (abs(mv - mr) / ser if ser > 0 else float("nan"), mr, mv, ser, len(ks))
+
+    for dl in deltas:
+        ks = [k for k in keys if k[1] == dl]
+        worst = None
+        for n in range(1, nmax + 1):
+            cmp("tmp", lambda k: R[k][n]["displacement"], lambda k: V[k][n]["displacement"], ks)
+            if worst is None or out["tmp"][0] > worst[1][0]:
+                worst = (n, out["tmp"])
+        out[f"D(N) delta {dl} (worst N = {worst[0]})"] = worst[1]
+        cmp(f"D({nmax}) delta {dl}", lambda k: R[k][nmax]["displacement"], lambda k: V[k][nmax]["displacement"], ks)
+        worst = None
+        for n in range(1, nmax + 1):
+            cmp("tmp", lambda k: R[k][n]["ejected"], lambda k: V[k][n]["ejected"], ks)
+            if worst is None or out["tmp"][0] > worst[1][0]:
+                worst = (n, out["tmp"])
+        out[f"n(N) delta {dl} (worst N = {worst[0]})"] = worst[1]
+        cmp(f"mean n delta {dl}", lambda k: st.mean(r["ejected"] for r in R[k].values()), lambda k: st.mean(r["ejected"] for r in V[k].values()), ks)
+        for g, lab in [("gained_i", "I"), ("gained_ii", "II"), ("gained_iii", "III")]:
+            cmp(f"gain {lab} delta {dl}", lambda k: st.mean(r[g] for r in R[k].values()), lambda k: st.mean(r[g] for r in V[k].values()), ks)
+    del out["tmp"]
+    for lo, hi in [(0.5, 3.5), (0.5, 2.0), (2.0, 3.5)]:
+        cs = sorted({k[0] for k in keys if (k[0], lo) in R and (k[0], hi) in R and (k[0], lo) in V and (k[0], hi) in V})
+        if len(cs) < 2:
+            continue
+        cmp(
+            f"paired D({lo}) - D({hi})",
+            lambda c: R[(c, lo)][nmax]["displacement"] - R[(c, hi)][nmax]["displacement"],
+            lambda c: V[(c, lo)][nmax]["displacement"] - V[(c, hi)][nmax]["displacement"],
+            cs,
+        )
+    steps_r = sum(r["relax_steps"] for k in keys for r in R[k].values())
+    steps_v = sum(r["relax_steps"] for k in keys for r in V[k].values())
+    atlimit = sum(1 for k in keys for r in V[k].values() if r["converged"] != "true")
+    return out, steps_v / steps_r, len(keys), atlimit
+
+
+def criterion(q):
+    """The quantities the preset's one-standard-error rule is judged on: the paper's
+    headline numbers (D at the last N, mean n, phase gains, paired differences). The
+    worst over the 20 values of N of D(N) or n(N) is printed too but not judged: it is
+    a maximum over 20 noisy comparisons, above one standard error by chance alone."""
+    return "worst N" not in q
+
+
+def worst(e):
+    q = max((q for q in e if criterion(q)), key=lambda q: e[q][0])
+    return e[q][0], q
+
+
+def main():
+    args = sys.argv[1:]
+    ref = os.path.join(ROOT, "validation/paper/full/horizontal")
+    if args[:1] == ["--reference"]:
+        ref, args = args[1], args[2:]
+    dirs = args or sorted(os.path.dirname(p) for p in glob.glob(os.path.join(HERE, "*", "summary.csv")) if os.path.basename(os.path.dirname(p)).startswith(("stop_dt", "dt10")))
+    R = load(ref)
+    res = []
+    for d in dirs:
+        name = os.path.basename(os.path.normpath(d))
+        e, cost, nruns, atlimit = errors(R, load(d))
+        res.append((name, e, cost, nruns, atlimit))
+    names = list(res[0][1]) if res else []
+    print("| quantity | reference mean (SE) | " + " | ".join(f"{n}{' (unpaired packings)' if n == 'dt10' else ''}" for n, *_ in res) + " |")
+    print("|---|---|" + "---|" * len(res))
+    for q in names:
+        ref_m, ref_se = res[0][1][q][1], res[0][1][q][3]
+        print(f"| {q} | {ref_m:.3f} ({ref_se:.3f}) | " + " | ".join(f"{r[1][q][2]:.3f}: {r[1][q][0]:.2f} SE" if q in r[1] else "-" for r in res) + " |")
+    print("| worst error, criterion quantities | | " + " | ".join(f"**{worst(r[1])[0]:.2f} SE** ({worst(r[1])[1]})" for r in res) + " |")
+    print("| worst error, also every N of D(N), n(N) | | " + " | ".join(f"{max(v[0] for v in r[1].values()):.2f} SE" for r in res) + " |")
+    print("| relaxation steps / reference | 1 | " + " | ".join(f"{r[2]:.3f}" for r in res) + " |")
+    print("| runs compared; relaxations at the time limit | | " + " | ".join(f"{r[3]}; {r[4]}" for r in res) + " |")
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    pts = [(1.0, 0.0, "MODEL.md (Delta_t = 1000)")] + [(r[2], worst(r[1])[0], r[0]) for r in res]
+    front = []
+    for c, e, n in sorted(pts):
+        if not front or e < front[-1][1]:
+            front.append((c, e, n))
+    for c, e, n in pts:
+        ax.plot([c], [e], "o", color="C3" if n == "dt10" else "C0")
+        ax.annotate(n, (c, e), textcoords="offset points", xytext=(5, 4), fontsize=8)
+    ax.step([p[0] for p in front], [p[1] for p in front], where="post", color="C2", lw=1, label="Pareto front")
+    ax.axhline(1.0, color="k", lw=0.8, ls="--", label="one standard error")
+    ax.set_xscale("log")
+    ax.set_xlabel("relaxation steps / MODEL.md's (cost)")
+    ax.set_ylabel("worst error: D(20), n, gains, paired (reference SE)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(os.path.join(HERE, "stopping_error.svg"))
+
+
+main()
