@@ -40,6 +40,11 @@ enum Command {
         /// The paper-sized campaign: 10 configurations, deltas 0.5, 2, 3.5, 20 ejections.
         #[arg(long)]
         paper: bool,
+        /// A cheaper stopping rule for the relaxations after an ejection (a tenth of
+        /// check_interval: Delta_t = 100 instead of 1000; the settling is MODEL.md's),
+        /// measured against the paper campaign in validation/PERFORMANCE.md. Not the default.
+        #[arg(long)]
+        fast: bool,
         /// Worker threads (default: all cores).
         #[arg(long, default_value_t = 0)]
         threads: usize,
@@ -283,6 +288,7 @@ fn real_main() -> Result<()> {
             ejections,
             backend,
             paper,
+            fast,
             threads,
             output,
             shard,
@@ -294,6 +300,7 @@ fn real_main() -> Result<()> {
             ejections,
             backend,
             paper,
+            fast,
             threads,
             output,
             shard,

@@ -254,7 +254,9 @@ pub fn run(a: &MovieArgs) -> Result<String> {
                 std::fs::read_to_string(layout::prepared_friction_path(out, configuration)).ok();
             let steps = (until / sc.model.dt).round().max(1.0) as u64;
             // Frames at t = 0, every, 2 every, ...: at most `frames` of them.
-            let every = steps.div_ceil(a.frames.saturating_sub(1).max(1) as u64).max(1);
+            let every = steps
+                .div_ceil(a.frames.saturating_sub(1).max(1) as u64)
+                .max(1);
             let (ids, shots) = crate::protocol::replay::first_ejection(
                 &sc,
                 &sys,

@@ -24,6 +24,8 @@ pub struct ScenarioArgs {
     pub backend: Option<Backend>,
     /// The paper-sized campaign: 10 configurations, deltas 0.5, 2, 3.5, 20 ejections.
     pub paper: bool,
+    /// The `--fast` preset: [`FAST_RELAX_CHECK_INTERVAL`] for the relaxations.
+    pub fast: bool,
     /// Worker threads (0: all cores).
     pub threads: usize,
     /// Output directory (default: `output.dir`, else `output/<name>`).
@@ -32,6 +34,19 @@ pub struct ScenarioArgs {
     pub shard: Option<Shard>,
     /// No progress bars.
     pub quiet: bool,
+}
+
+/// The `--fast` preset's relaxation check interval as a fraction of the scene's
+/// `check_interval` (1000 -> 100 time units in the paper's scenes): the cheapest
+/// stopping rule of the ensemble-level error study whose errors on the paper's
+/// reported quantities stay below one standard error of the paper campaign
+/// (validation/PERFORMANCE.md, "Error against run time"). The settling keeps the
+/// scene's interval, so the packings are the default's. Never the default.
+pub const FAST_RELAX_CHECK_FRACTION: f64 = 0.1;
+
+/// Apply the `--fast` preset to a scenario.
+pub fn apply_fast(sc: &mut Scenario) {
+    sc.protocol.relax_check_interval = Some(sc.protocol.check_interval * FAST_RELAX_CHECK_FRACTION);
 }
 
 /// The output directory of a scene: `output.dir`, else `output/<name>`.
@@ -53,6 +68,7 @@ pub fn run(args: ScenarioArgs) -> Result<()> {
         ejections,
         backend,
         paper,
+        fast,
         threads,
         output,
         shard,
@@ -78,6 +94,9 @@ pub fn run(args: ScenarioArgs) -> Result<()> {
     if let Some(b) = backend {
         sc.backend = b;
     }
+    if fast {
+        apply_fast(&mut sc);
+    }
     sc.validate()
         .with_context(|| format!("{} (after command-line overrides)", path.display()))?;
     let dt_crit = sc
@@ -90,7 +109,25 @@ pub fn run(args: ScenarioArgs) -> Result<()> {
             100.0 * sc.model.dt / dt_crit
         );
     }
-    let out = output.unwrap_or_else(|| default_out(&sc));
+    // A --fast campaign never resumes into (or is refused by) the default's directory.
+    let out = output.unwrap_or_else(|| {
+        let d = default_out(&sc);
+        if fast {
+            d.with_file_name(format!(
+                "{}-fast",
+                d.file_name().and_then(|n| n.to_str()).unwrap_or("scene")
+            ))
+        } else {
+            d
+        }
+    });
+    if fast {
+        eprintln!(
+            "--fast: relaxations checked every {} time units instead of {} (not MODEL.md's rule; its ensemble-level error is in validation/PERFORMANCE.md)",
+            sc.protocol.relax_check_interval.unwrap_or(f64::NAN),
+            sc.protocol.check_interval
+        );
+    }
     eprintln!(
         "scene {} from {}: {} configuration(s) x deltas {:?} x {} ejections, backend {:?}, output {}",
         sc.name,
