@@ -2,7 +2,7 @@
 """The delta-ordering study (issue 15): every variant's figures side by side.
 
 Usage: analyze.py [VARIANT_DIR ...]   (default: every directory next to this file
-that holds a summary.csv, plus MODEL.md's committed campaign
+that holds a summary.csv, except downward_* and stop_dt*, plus MODEL.md's committed campaign
 validation/paper/full/horizontal as `model (committed)`)
 
 For each variant: D(N) at the last N per delta (mean and standard error over
@@ -102,7 +102,12 @@ def main():
         if os.path.exists(f"{c}/summary.csv"):
             named.append(("model (committed)", c))
         for p in sorted(glob.glob(os.path.join(HERE, "*", "summary.csv"))):
-            named.append((os.path.basename(os.path.dirname(p)), os.path.dirname(p)))
+            name = os.path.basename(os.path.dirname(p))
+            # Other scenes (downward_*) and the stopping-rule study (stop_dt*,
+            # stopping.py) are not rows of the horizontal delta-ordering table.
+            if name.startswith(("downward", "stop_dt")):
+                continue
+            named.append((name, os.path.dirname(p)))
     else:
         named = [(os.path.basename(os.path.normpath(d)), d) for d in dirs]
     res = [analyse(n, d) for n, d in named]
