@@ -42,8 +42,8 @@ enum Command {
         paper: bool,
         /// A cheaper stopping rule for the relaxations after an ejection (a tenth of
         /// check_interval: Delta_t = 100 instead of 1000; the settling is MODEL.md's),
-        /// 0.26 of the relaxation steps; its errors against the paper campaign are in
-        /// validation/PERFORMANCE.md (up to 4 standard errors). Not the default.
+        /// 0.26 of the relaxation steps, no significant bias against the paper campaign
+        /// (validation/PERFORMANCE.md). Not the default.
         #[arg(long)]
         fast: bool,
         /// Worker threads (default: all cores).

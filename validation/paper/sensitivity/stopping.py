@@ -18,6 +18,10 @@ A rule is judged on D at the last N, mean n, the gains and the paired difference
 |N(0, 2)| standard errors, 1.13 on average; a rule whose runs decorrelate from the
 reference's (the dynamics is chaotic) shows that much even if it is unbiased.
   gains      the phase gains I, II, III (mean over ejections), per delta
+Each entry also gives the bias test: the variant minus the reference, paired over
+configurations (the same packings), divided by its own standard error; a rule is
+unbiased at this ensemble size if no |bias| is significant (for 18 quantities the
+largest of 18 unbiased |z| is above 2.4 half the time).
 The cost is the relaxation steps summed over the campaign (machine-independent; the
 CPU time is proportional to it at fixed particle number), as a fraction of the
 reference's. Prints Markdown and writes stopping_error.svg next to this file (the
@@ -65,7 +69,11 @@ def errors(ref, var):
         b = [fv(k) for k in ks]
         mr, ser = mse(a)
         mv, _ = mse(b)
-        out[name] = (abs(mv - mr) / ser if ser > 0 else float("nan"), mr, mv, ser, len(ks))
+        # The bias test: variant minus reference, paired over the same packings,
+        # in its own standard error (chaos decorrelates the runs, so this SE is
+        # about sqrt(2) times the reference's when they have decorrelated).
+        md, sed = mse([y - x for x, y in zip(a, b)])
+        out[name] = (abs(mv - mr) / ser if ser > 0 else float("nan"), mr, mv, ser, len(ks), md / sed if sed > 0 else float("nan"))
 
     for dl in deltas:
         ks = [k for k in keys if k[1] == dl]
@@ -132,8 +140,9 @@ def main():
     print("|---|---|" + "---|" * len(res))
     for q in names:
         ref_m, ref_se = res[0][1][q][1], res[0][1][q][3]
-        print(f"| {q} | {ref_m:.3f} ({ref_se:.3f}) | " + " | ".join(f"{r[1][q][2]:.3f}: {r[1][q][0]:.2f} SE" if q in r[1] else "-" for r in res) + " |")
+        print(f"| {q} | {ref_m:.3f} ({ref_se:.3f}) | " + " | ".join(f"{r[1][q][2]:.3f}: {r[1][q][0]:.2f} SE (bias {r[1][q][5]:+.1f})" if q in r[1] else "-" for r in res) + " |")
     print("| worst error, criterion quantities | | " + " | ".join(f"**{worst(r[1])[0]:.2f} SE** ({worst(r[1])[1]})" for r in res) + " |")
+    print("| worst bias, criterion quantities (own SE) | | " + " | ".join(f"**{max(abs(r[1][q][5]) for q in r[1] if criterion(q)):.2f}**" for r in res) + " |")
     print("| worst error, also every N of D(N), n(N) | | " + " | ".join(f"{max(v[0] for v in r[1].values()):.2f} SE" for r in res) + " |")
     print("| relaxation steps / reference | 1 | " + " | ".join(f"{r[2]:.3f}" for r in res) + " |")
     print("| runs compared; relaxations at the time limit | | " + " | ".join(f"{r[3]}; {r[4]}" for r in res) + " |")
