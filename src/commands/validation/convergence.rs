@@ -366,7 +366,62 @@ pub fn run(s: &Settings) -> SectionResult {
     if !s.quick {
         scale_study(&mut r, s, delta, window);
     }
+    if let Ok(text) = std::fs::read_to_string(ENSEMBLE_STUDY) {
+        r.markdown.push_str(&ensemble_section(&text));
+    }
     r
+}
+
+/// The ensemble-level stopping-rule study's summary (written by
+/// `validation/paper/sensitivity/stopping.py` from committed campaigns).
+pub const ENSEMBLE_STUDY: &str = "validation/paper/sensitivity/stopping.csv";
+
+/// The ensemble-level study as a report subsection: one row per rule of the CSV.
+pub fn ensemble_section(csv_text: &str) -> String {
+    let mut md = String::from(
+        "### Ensemble level: cheaper stopping rules on the paper campaign\n\n\
+         Each rule reran the paper's horizontal campaign (10 configurations x delta 0.5, 2, 3.5 \
+         x N = 1..20); its errors on the reported quantities (D(20), mean n and the phase gains \
+         per delta, the paired delta differences) are in standard errors of MODEL.md's committed \
+         campaign, the bias (rule minus MODEL.md, paired over the same packings) in its own \
+         standard error. Details, the noise floor and the Pareto plot: `validation/PERFORMANCE.md`; \
+         `validation/paper/sensitivity/stopping.py` writes this table.\n\n\
+         | rule | relaxation steps / MODEL.md's | worst error (reference SE) | on | worst bias (own SE) | runs | same packings |\n\
+         |---|---|---|---|---|---|---|\n",
+    );
+    for line in csv_text.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() == 7 {
+            let _ = writeln!(md, "| {} |", f.join(" | "));
+        }
+    }
+    md.push('\n');
+    md
+}
+
+#[cfg(test)]
+mod ensemble_tests {
+    use super::*;
+
+    #[test]
+    fn the_ensemble_section_has_one_row_per_rule() {
+        let csv = "rule,relax_steps_fraction,worst_error_se,worst_error_quantity,worst_bias_se,runs,paired_packings\n\
+                   stop_dt100,0.2620,4.090,paired D(2.0) - D(3.5),2.140,30,yes\n\
+                   dt10,0.0950,5.700,D(20) delta 3.5,3.250,30,no\n\
+                   a short line\n";
+        let md = ensemble_section(csv);
+        assert!(
+            md.contains(
+                "| stop_dt100 | 0.2620 | 4.090 | paired D(2.0) - D(3.5) | 2.140 | 30 | yes |"
+            ),
+            "{md}"
+        );
+        assert!(
+            md.contains("| dt10 | 0.0950 | 5.700 | D(20) delta 3.5 | 3.250 | 30 | no |"),
+            "{md}"
+        );
+        assert_eq!(md.matches("\n| ").count(), 3, "{md}");
+    }
 }
 
 /// The 1500-disc scene with the paper's cruiser size (R = 0.162 L = 7.56).

@@ -146,6 +146,13 @@ def main():
     print("| worst error, also every N of D(N), n(N) | | " + " | ".join(f"{max(v[0] for v in r[1].values()):.2f} SE" for r in res) + " |")
     print("| relaxation steps / reference | 1 | " + " | ".join(f"{r[2]:.3f}" for r in res) + " |")
     print("| runs compared; relaxations at the time limit | | " + " | ".join(f"{r[3]}; {r[4]}" for r in res) + " |")
+    # The summary `cruiser validate` quotes in REPORT.md (section 2, ensemble level).
+    with open(os.path.join(HERE, "stopping.csv"), "w") as f:
+        f.write("rule,relax_steps_fraction,worst_error_se,worst_error_quantity,worst_bias_se,runs,paired_packings\n")
+        for name, e, cost, nruns, _ in res:
+            we, wq = worst(e)
+            wb = max(abs(e[q][5]) for q in e if criterion(q))
+            f.write(f"{name},{cost:.4f},{we:.3f},{wq},{wb:.3f},{nruns},{'no' if name == 'dt10' else 'yes'}\n")
     try:
         import matplotlib
         matplotlib.use("Agg")
