@@ -399,31 +399,6 @@ pub fn ensemble_section(csv_text: &str) -> String {
     md
 }
 
-#[cfg(test)]
-mod ensemble_tests {
-    use super::*;
-
-    #[test]
-    fn the_ensemble_section_has_one_row_per_rule() {
-        let csv = "rule,relax_steps_fraction,worst_error_se,worst_error_quantity,worst_bias_se,runs,paired_packings\n\
-                   stop_dt100,0.2620,4.090,paired D(2.0) - D(3.5),2.140,30,yes\n\
-                   dt10,0.0950,5.700,D(20) delta 3.5,3.250,30,no\n\
-                   a short line\n";
-        let md = ensemble_section(csv);
-        assert!(
-            md.contains(
-                "| stop_dt100 | 0.2620 | 4.090 | paired D(2.0) - D(3.5) | 2.140 | 30 | yes |"
-            ),
-            "{md}"
-        );
-        assert!(
-            md.contains("| dt10 | 0.0950 | 5.700 | D(20) delta 3.5 | 3.250 | 30 | no |"),
-            "{md}"
-        );
-        assert_eq!(md.matches("\n| ").count(), 3, "{md}");
-    }
-}
-
 /// The 1500-disc scene with the paper's cruiser size (R = 0.162 L = 7.56).
 pub fn scene_large() -> Scenario {
     let mut sc = scene(false);
@@ -959,4 +934,29 @@ fn report(
         relaxation time grows with the system (the paper's Delta_t = 1000 against 100 here). The discretisation error per contact depends only on \
         omega_0 dt and zeta (the same laws, masses and stiffnesses), so the dt conclusions carry over unchanged (the 1500-disc check below, with the paper's cruiser size, confirms the series errors). The chaotic spread of D depends on the configuration (see the 1500-disc check), so the paper scene's must be measured, by ensembles, not extrapolated. The tolerance and Delta_t rows carry over in relative terms only: \
         with ~7x more discs the potential is ~7x larger, so a given eta corresponds to a ~7x larger absolute energy change.\n", prep.particles.len());
+}
+
+#[cfg(test)]
+mod ensemble_tests {
+    use super::*;
+
+    #[test]
+    fn the_ensemble_section_has_one_row_per_rule() {
+        let csv = "rule,relax_steps_fraction,worst_error_se,worst_error_quantity,worst_bias_se,runs,paired_packings\n\
+                   stop_dt100,0.2620,4.090,paired D(2.0) - D(3.5),2.140,30,yes\n\
+                   dt10,0.0950,5.700,D(20) delta 3.5,3.250,30,no\n\
+                   a short line\n";
+        let md = ensemble_section(csv);
+        assert!(
+            md.contains(
+                "| stop_dt100 | 0.2620 | 4.090 | paired D(2.0) - D(3.5) | 2.140 | 30 | yes |"
+            ),
+            "{md}"
+        );
+        assert!(
+            md.contains("| dt10 | 0.0950 | 5.700 | D(20) delta 3.5 | 3.250 | 30 | no |"),
+            "{md}"
+        );
+        assert_eq!(md.matches("\n| ").count(), 3, "{md}");
+    }
 }
