@@ -168,6 +168,9 @@ def main():
     for c, e, n in pts:
         ax.plot([c], [e], "o", color="C3" if n == "dt10" else "C0")
         ax.annotate(n, (c, e), textcoords="offset points", xytext=(5, 4), fontsize=8)
+    for k, r in enumerate(res):
+        wb = max(abs(r[1][q][5]) for q in r[1] if criterion(q))
+        ax.plot([r[2]], [wb], "x", color="C1", label="worst bias (own SE)" if k == 0 else None)
     ax.step([p[0] for p in front], [p[1] for p in front], where="post", color="C2", lw=1, label="Pareto front")
     ax.axhline(1.0, color="k", lw=0.8, ls="--", label="one standard error")
     ax.set_xscale("log")
