@@ -149,6 +149,12 @@ enum Command {
         /// Prepared bench state (prepared and saved there if missing).
         #[arg(long, default_value = cruiser::commands::bench::BENCH_STATE)]
         state: PathBuf,
+        /// Timings per backend and workload, interleaved; the least CPU time is kept.
+        #[arg(long, default_value_t = 3)]
+        rounds: u32,
+        /// Start of the settling workload (the state after FIRE; computed and saved there if missing).
+        #[arg(long, default_value = cruiser::commands::bench::SETTLING_STATE)]
+        settling_state: PathBuf,
     },
     /// Run the validation checks (LAMMPS, error vs run time, stability, backend and
     /// analytic agreement), print a table and write validation/REPORT.md.
@@ -328,6 +334,8 @@ fn real_main() -> Result<()> {
             skin,
             kernel_reps,
             state,
+            settling_state,
+            rounds,
         } => {
             cruiser::commands::bench::run(&cruiser::commands::bench::BenchOptions {
                 json,
@@ -341,6 +349,8 @@ fn real_main() -> Result<()> {
                 native_only,
                 skin,
                 kernel_reps,
+                settling_state,
+                rounds,
             })?;
         }
         Command::Validate {

@@ -31,6 +31,16 @@ use crate::model::system::System;
 /// Where the prepared bench state is cached (relative to the crate root).
 pub const BENCH_STATE: &str = "validation/bench_state.csv";
 
+/// Where the start of the settling workload is cached: configuration 0 of
+/// `scenarios/upward.toml` after FIRE, as the settling under gravity starts.
+pub const SETTLING_STATE: &str = "validation/bench_settling_state.csv";
+
+/// Steps of settling under gravity (native backend) before the settling
+/// workload is timed: its first steps start from rest, and the packing falls and
+/// bounces most between 4e3 and 2e4 steps (rebuilds every 130-250 steps, against
+/// one in 3000 in the relaxed state).
+pub const SETTLING_WARMUP: u64 = 4000;
+
 /// One timed run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BenchLine {
@@ -46,7 +56,7 @@ pub struct BenchLine {
     pub seconds: f64,
     /// `particles * steps / seconds`.
     pub particle_steps_per_s: f64,
-    /// CPU seconds of the timing thread (Linux schedstat; equals `seconds` where
+    /// CPU seconds of the timing thread ([`thread_cpu_seconds`]; equals `seconds` where
     /// unavailable). On a shared machine this, not the wall clock, is the cost.
     pub cpu_seconds: f64,
     /// Which state was timed (`relaxed`, `ejection`, `lattice`).
@@ -109,12 +119,18 @@ pub struct Timing {
     pub cpu: f64,
 }
 
-/// CPU time of the calling thread in seconds: `/proc/thread-self/schedstat` (ns
-/// resolution) on Linux, `None` elsewhere.
+/// CPU time of the calling thread in seconds (`CLOCK_THREAD_CPUTIME_ID`, exact to
+/// the nanosecond; `/proc/thread-self/schedstat`, which is only brought up to date
+/// at the scheduler's ticks, would be off by up to 4 ms per reading), `None`
+/// where the clock is missing.
 pub fn thread_cpu_seconds() -> Option<f64> {
-    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
-    let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
-    Some(ns * 1e-9)
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `t` is a valid, writable timespec.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
+    (rc == 0).then_some(t.tv_sec as f64 + 1e-9 * t.tv_nsec as f64)
 }
 
 /// Time `f` (wall and thread CPU).
@@ -160,10 +176,61 @@ pub fn bench_state(path: &Path, scenario: &Path) -> anyhow::Result<System> {
         rep.relax.converged,
         path.display()
     );
+    save(&sys, path)?;
+    Ok(sys)
+}
+
+fn save(sys: &System, path: &Path) -> anyhow::Result<()> {
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir)?;
     }
-    crate::io::state_file::write(&sys, path)?;
+    crate::io::state_file::write(sys, path)?;
+    Ok(())
+}
+
+/// Steps 1-3 of [`crate::protocol::prepare`] for configuration `config` of `sc`
+/// (placement, insertion, FIRE at g = 0 with the cruiser held), returning the
+/// state as the settling under gravity starts from it (clock at 0, cruiser
+/// held only if the scene holds it while settling): the same arithmetic, so
+/// settling it with the scene's simulation gives `prepare`'s packing
+/// (`tests::fire_state_then_settling_is_prepare`).
+pub fn fire_state(sc: &Scenario, config: u32) -> anyhow::Result<System> {
+    use crate::protocol::{config_rng, fire, placement, simulation};
+    let mut rng = config_rng(sc.seed, config);
+    let mut sys = placement::random_packing(&sc.packing, &mut rng);
+    if sc.cruiser.enabled {
+        let mut c = sc.cruiser.build(sys.sim_box.side);
+        c.fixed = true;
+        placement::insert_cruiser(&mut sys, c);
+    }
+    let mut fire_scene = sc.clone();
+    fire_scene.model.gravity = 0.0;
+    fire_scene.model.damping = 0.0;
+    let mut sim = simulation(&fire_scene, sys)?;
+    fire::minimise(&mut sim, &sc.fire);
+    let mut sys = sim.sys;
+    sys.time = 0.0;
+    if let Some(c) = &mut sys.cruiser {
+        c.fixed = sc.protocol.hold_cruiser_while_settling;
+    }
+    Ok(sys)
+}
+
+/// The start of the settling workload: read `path` if it exists, else compute
+/// [`fire_state`] of configuration 0 of `scenario` (native backend) and save it.
+pub fn settling_state(path: &Path, scenario: &Path) -> anyhow::Result<System> {
+    if path.exists() {
+        return Ok(crate::io::state_file::read(path)?);
+    }
+    let mut sc = Scenario::load(scenario)?;
+    sc.backend = Backend::Native;
+    eprintln!(
+        "bench: {} not found; FIRE of configuration 0 of {} (a minute)",
+        path.display(),
+        scenario.display()
+    );
+    let sys = fire_state(&sc, 0)?;
+    save(&sys, path)?;
     Ok(sys)
 }
 
@@ -193,10 +260,28 @@ pub struct BackendOptions {
     pub skin: f64,
     /// Native only (no rapier).
     pub native_only: bool,
+    /// Timings per backend (interleaved); the least CPU time is kept.
+    pub rounds: u32,
 }
 
-/// Native, rapier amortised and rapier every-step on `sys`, in that order.
-/// `warm` untimed steps first.
+/// Builds a backend's detector for a state.
+type MakeDetector = Box<dyn Fn(&System) -> Box<dyn Detector>>;
+
+/// One backend of [`run_backends`]: its names, state and detector.
+struct Case {
+    backend: &'static str,
+    detection: String,
+    sys: System,
+    steps: u64,
+    warm: u64,
+    detector: MakeDetector,
+}
+
+/// Native, native on storage sorted by cell, rapier amortised (at the scenario
+/// default skin, and at `o.skin` if it differs) and rapier every-step on `sys`,
+/// in that order, `warm` untimed steps first. Each is timed `o.rounds` times,
+/// the rounds interleaved (so a burst of load hits every backend alike), and
+/// the line keeps the round with the least CPU time.
 pub fn run_backends(
     sys: &System,
     model: &ModelParams,
@@ -204,67 +289,83 @@ pub fn run_backends(
     warm: u64,
 ) -> anyhow::Result<Vec<BenchLine>> {
     let n = sys.particles.len();
-    let mut out = Vec::new();
-    let (t, sim) = time_steps(sys, model, Box::new(VerletList::new(o.skin)), warm, o.steps)?;
-    let c = sim.candidates();
-    eprintln!(
-        "bench: native: {} candidate pairs ({:.2} per particle), {} wall, {} cruiser candidates, {} detections in {} steps",
-        c.pairs.len(),
-        c.pairs.len() as f64 / n as f64,
-        c.walls.len(),
-        c.cruiser.len(),
-        sim.detections(),
-        sim.steps
-    );
-    out.push(BenchLine::new("native", "verlet", n, o.steps, t));
-    let mut sorted = sys.clone();
-    {
-        let mut s = Simulation::new(sorted, model.clone(), Box::new(VerletList::new(o.skin)));
-        s.sort_by_cell();
-        sorted = s.sys;
-    }
-    let (t, _) = time_steps(
-        &sorted,
-        model,
-        Box::new(VerletList::new(o.skin)),
+    let skin = o.skin;
+    let mut cases = vec![Case {
+        backend: "native",
+        detection: "verlet".into(),
+        sys: sys.clone(),
+        steps: o.steps,
         warm,
-        o.steps,
-    )?;
-    out.push(BenchLine::new("native", "verlet-sorted", n, o.steps, t));
-    if o.native_only {
-        return Ok(out);
+        detector: Box::new(move |_| Box::new(VerletList::new(skin))),
+    }];
+    let mut sorted = Simulation::new(sys.clone(), model.clone(), Box::new(VerletList::new(skin)));
+    sorted.sort_by_cell();
+    cases.push(Case {
+        backend: "native",
+        detection: "verlet-sorted".into(),
+        sys: sorted.sys,
+        steps: o.steps,
+        warm,
+        detector: Box::new(move |_| Box::new(VerletList::new(skin))),
+    });
+    if !o.native_only {
+        // The scenario default first (what a campaign runs), then `--skin` if it differs.
+        let tuned = RapierDetector::TUNED_SKIN;
+        let mut skins = vec![(tuned, "amortised".to_string())];
+        if skin != tuned {
+            skins.push((skin, format!("amortised-{skin}")));
+        }
+        for (sk, label) in skins {
+            cases.push(Case {
+                backend: "rapier",
+                detection: label,
+                sys: sys.clone(),
+                steps: o.steps,
+                warm,
+                detector: Box::new(move |s| {
+                    Box::new(RapierDetector::new(s, RapierMode::Amortised { skin: sk }))
+                }),
+            });
+        }
+        if o.every_step_steps > 0 {
+            cases.push(Case {
+                backend: "rapier",
+                detection: "every-step".into(),
+                sys: sys.clone(),
+                steps: o.every_step_steps,
+                warm: warm.min(5),
+                detector: Box::new(|s| Box::new(RapierDetector::new(s, RapierMode::EveryStep))),
+            });
+        }
     }
-    let det = RapierDetector::new(sys, RapierMode::Amortised { skin: o.skin });
-    let (t, sim) = time_steps(sys, model, Box::new(det), warm, o.steps)?;
-    eprintln!(
-        "bench: rapier amortised: {} detections in {} steps",
-        sim.detections(),
-        sim.steps
-    );
-    out.push(BenchLine::new("rapier", "amortised", n, o.steps, t));
-    let tuned = RapierDetector::TUNED_SKIN;
-    if o.skin != tuned {
-        let det = RapierDetector::new(sys, RapierMode::Amortised { skin: tuned });
-        let (t, sim) = time_steps(sys, model, Box::new(det), warm, o.steps)?;
-        eprintln!(
-            "bench: rapier amortised (skin {tuned}): {} detections in {} steps",
-            sim.detections(),
-            sim.steps
-        );
-        out.push(BenchLine::new("rapier", "amortised-0.6", n, o.steps, t));
+    let mut best: Vec<Option<Timing>> = vec![None; cases.len()];
+    for round in 0..o.rounds.max(1) {
+        for (c, b) in cases.iter().zip(&mut best) {
+            let (t, sim) = time_steps(&c.sys, model, (c.detector)(&c.sys), c.warm, c.steps)?;
+            if round == 0 {
+                let cd = sim.candidates();
+                eprintln!(
+                    "bench: {} {}: {} candidate pairs ({:.2} per particle), {} wall, {} cruiser candidates, {} detections in {} steps",
+                    c.backend,
+                    c.detection,
+                    cd.pairs.len(),
+                    cd.pairs.len() as f64 / n as f64,
+                    cd.walls.len(),
+                    cd.cruiser.len(),
+                    sim.detections(),
+                    sim.steps
+                );
+            }
+            if b.is_none_or(|b| t.cpu < b.cpu) {
+                *b = Some(t);
+            }
+        }
     }
-    if o.every_step_steps > 0 {
-        let det = RapierDetector::new(sys, RapierMode::EveryStep);
-        let (t, _) = time_steps(sys, model, Box::new(det), warm.min(5), o.every_step_steps)?;
-        out.push(BenchLine::new(
-            "rapier",
-            "every-step",
-            n,
-            o.every_step_steps,
-            t,
-        ));
-    }
-    Ok(out)
+    Ok(cases
+        .iter()
+        .zip(best)
+        .map(|(c, t)| BenchLine::new(c.backend, &c.detection, n, c.steps, t.unwrap_or_default()))
+        .collect())
 }
 
 /// CPU microseconds per call of the integrator's force pass
@@ -330,12 +431,16 @@ pub struct BenchOptions {
     pub scaling_max: usize,
     /// Bench-state file.
     pub state: PathBuf,
+    /// Start of the settling workload ([`SETTLING_STATE`]).
+    pub settling_state: PathBuf,
     /// Verlet skin.
     pub skin: f64,
     /// Native only.
     pub native_only: bool,
     /// Repetitions of the force-pass micro-benchmark (0 skips it).
     pub kernel_reps: u32,
+    /// Timings per backend and workload, interleaved; the least CPU time is kept.
+    pub rounds: u32,
 }
 
 impl Default for BenchOptions {
@@ -349,9 +454,11 @@ impl Default for BenchOptions {
             scaling: false,
             scaling_max: 1_000_000,
             state: PathBuf::from(BENCH_STATE),
+            settling_state: PathBuf::from(SETTLING_STATE),
             skin: VerletList::DEFAULT_SKIN,
             native_only: false,
             kernel_reps: 500,
+            rounds: 3,
         }
     }
 }
@@ -695,16 +802,32 @@ pub fn run(o: &BenchOptions) -> anyhow::Result<()> {
         every_step_steps: o.every_step_steps,
         skin: o.skin,
         native_only: o.native_only,
+        rounds: o.rounds,
     };
-    // Two workloads: the relaxed packing (the long tail of every relaxation, few
-    // rebuilds) and the first steps after an ejection (delta = 0.5, the strongest
-    // kick: fast particles, frequent rebuilds).
+    // Three workloads: the relaxed packing (the long tail of every relaxation, few
+    // rebuilds), the first steps after an ejection (delta = 0.5, the strongest
+    // kick: fast particles, frequent rebuilds) and the settling under gravity of
+    // the preparation (the whole packing falls and bounces).
     let mut workloads = vec![("relaxed", sys.clone(), 50)];
     if sys.cruiser.is_some() {
         let mut kicked = sys.clone();
         let ids = crate::protocol::ejection::shift_pocketed(&mut kicked, 0.5);
         eprintln!("bench: ejection workload: {} particles shifted", ids.len());
         workloads.push(("ejection", kicked, 0));
+    }
+    if o.particles.is_none() {
+        let start = settling_state(&o.settling_state, Path::new("scenarios/upward.toml"))?;
+        let mut sim = Simulation::new(
+            start,
+            model.clone(),
+            Box::new(VerletList::new(VerletList::DEFAULT_SKIN)),
+        );
+        sim.run(SETTLING_WARMUP)?;
+        eprintln!(
+            "bench: settling workload: {SETTLING_WARMUP} steps of settling done ({} rebuilds)",
+            sim.detections()
+        );
+        workloads.push(("settling", sim.sys, 0));
     }
     let mut all = Vec::new();
     for (name, s, warm) in &workloads {
@@ -747,4 +870,57 @@ pub fn run(o: &BenchOptions) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fire_state_then_settling_is_prepare() {
+        // The settling workload's start: `prepare`'s own steps 1-3, so settling
+        // it as `prepare` does gives `prepare`'s packing, bit for bit.
+        let mut sc = Scenario::load(Path::new("scenarios/small-horizontal.toml")).unwrap();
+        sc.backend = Backend::Native;
+        sc.protocol.settle_max_time = 200.0;
+        let (want, _) = crate::protocol::prepare(&sc, 1, &mut |_, _, _| {}).unwrap();
+        let start = fire_state(&sc, 1).unwrap();
+        assert_eq!(start.time, 0.0);
+        assert!(!start.cruiser.as_ref().unwrap().fixed);
+        let mut sim = crate::protocol::simulation(&sc, start).unwrap();
+        let rs = crate::protocol::settle_settings(&sc);
+        crate::protocol::relax::relax(&mut sim, &rs, &mut |_, _| {}).unwrap();
+        let (p, q) = (&sim.sys.particles, &want.particles);
+        assert_eq!(p.len(), q.len());
+        for i in 0..p.len() {
+            assert_eq!(p.id[i], q.id[i]);
+            for (a, b) in [(p.x[i], q.x[i]), (p.y[i], q.y[i]), (p.vx[i], q.vx[i])] {
+                assert_eq!(a.to_bits(), b.to_bits(), "particle {i}");
+            }
+        }
+        let (c, d) = (sim.sys.cruiser.unwrap(), want.cruiser.unwrap());
+        assert_eq!(c.pos, d.pos);
+    }
+
+    #[test]
+    fn thread_cpu_time_counts_this_thread_only() {
+        let t0 = thread_cpu_seconds().unwrap();
+        // Busy work: at least a few milliseconds of CPU.
+        let mut x = 1.0f64;
+        for k in 0..3_000_000u64 {
+            x = (x * 1.000_000_1 + k as f64).sqrt();
+        }
+        std::hint::black_box(x);
+        let busy = thread_cpu_seconds().unwrap() - t0;
+        // Sleeping costs no CPU.
+        let t1 = thread_cpu_seconds().unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(30));
+        let idle = thread_cpu_seconds().unwrap() - t1;
+        assert!(busy > 1e-3, "busy {busy}");
+        assert!(idle < 5e-3, "idle {idle}");
+        // Nanosecond resolution, not the scheduler's tick: two readings in a row
+        // differ by far less than a tick (4 ms).
+        let (a, b) = (thread_cpu_seconds().unwrap(), thread_cpu_seconds().unwrap());
+        assert!((0.0..1e-3).contains(&(b - a)), "{a} {b}");
+    }
 }

@@ -16,36 +16,42 @@
 //!   pairs with everything; a thin cuboid flips its normal once a centre passes its
 //!   middle.)
 //!
-//! Each detection copies the positions of `sys` into the bodies
-//! ([`RigidBody::set_translation`]: we never step dynamics, so the pose is simply
-//! overwritten), then runs rapier's [`CollisionPipeline`] (broad phase + narrow phase
-//! with `dt = 0`; it runs with contact recycling disabled, so every manifold's `dist`
-//! is fresh) with a prediction distance. A [`PhysicsHooks`] implementation,
-//! [`ContactCollector`], sees every manifold in `modify_solver_contacts`, turns each
-//! one that has a solver contact (a point closer than the prediction distance) into a
-//! [`RapierContact`] and clears rapier's solver contacts. The contacts are collected
-//! through a `Mutex<Vec<_>>` (hooks take `&self` and must be `Sync`), then sorted and
-//! deduplicated into [`Candidates`] (the cruiser's sub-shape manifolds collapse into
-//! one candidate per particle: the shared force loop applies the channel rule itself).
-//!
 //! Modes ([`RapierMode`]):
-//! - [`RapierMode::EveryStep`]: detect at every [`Detector::update`] with a
-//!   prediction distance of [`RapierDetector::EVERY_STEP_MARGIN`] (a rounding guard:
-//!   rapier's `dist` and our overlap are computed by different arithmetic).
 //! - [`RapierMode::Amortised`] (default): detect with prediction distance `skin` and
 //!   reuse the candidates until the two largest particle displacements sum past the
 //!   skin, `|dx_1| + |dx_2| > skin`, or `|dx_C| + max|dx_i| > skin` (the rule of
 //!   [`super::native`] with `2 max|dx_i|` tightened to the two largest: an ejected
 //!   particle alone no longer halves the reuse interval), or
 //!   [`Detector::invalidate`] was called, or the particle set changed.
-//!   This mode takes rapier's **broad-phase pairs** (AABBs grown by the prediction
-//!   distance) through the `filter_contact_pair` hook, keeps a particle pair or a
-//!   particle-cruiser pair if the centres are within the radii plus the prediction
-//!   distance (relative margin 1e-9), and tells rapier to skip the manifolds. That
-//!   is a superset of the manifold route's candidates; the lists are sorted and a
-//!   non-touching candidate adds `+0.0`, so the forces are bit-identical to the
-//!   manifold route, at about a third of its cost per detection (see
-//!   [`ContactCollector`]). [`RapierMode::EveryStep`] keeps the manifold route.
+//!   A detection runs **rapier's broad phase alone** ([`BroadPhaseBvh::update`]):
+//!   the colliders are moved to the current positions (their poses overwritten;
+//!   only the moved ones are handed over), the broad phase's BVH reports the pairs
+//!   whose AABBs, grown by the prediction distance, started or stopped overlapping,
+//!   and [`BroadPairs`] keeps them per particle and emits the candidates, sorted: a
+//!   particle pair or a particle-cruiser pair (the compound collider's AABB) if the
+//!   centres are within the radii plus the prediction distance, a wall if the
+//!   centre is within the radius plus the prediction distance (relative margin
+//!   1e-9). That is a superset of the contacts; the lists are sorted and a
+//!   non-touching candidate adds nothing, so the forces are bit-identical to the
+//!   manifold route. (Until issue 17 the pairs reached us through rapier's
+//!   narrow phase and a `filter_contact_pair` hook; the narrow phase's pair
+//!   bookkeeping cost four times the broad phase, and the hook route two sorts.)
+//! - [`RapierMode::EveryStep`]: detect at every [`Detector::update`] with
+//!   rapier's whole [`CollisionPipeline`] (broad phase + narrow phase with `dt = 0`;
+//!   contact recycling disabled, so every manifold's `dist` is fresh) and a
+//!   prediction distance of [`RapierDetector::EVERY_STEP_MARGIN`] (a rounding guard:
+//!   rapier's `dist` and our overlap are computed by different arithmetic). Each
+//!   detection copies the positions of `sys` into the bodies
+//!   ([`RigidBody::set_translation`]: we never step dynamics, so the pose is simply
+//!   overwritten). A [`PhysicsHooks`] implementation, [`ContactCollector`], sees
+//!   every manifold in `modify_solver_contacts`, turns each one that has a solver
+//!   contact (a point closer than the prediction distance) into a
+//!   [`RapierContact`] and clears rapier's solver contacts. The contacts are
+//!   collected through a `Mutex<Vec<_>>` (hooks take `&self` and must be `Sync`),
+//!   then sorted and deduplicated into [`Candidates`] (the cruiser's sub-shape
+//!   manifolds collapse into one candidate per particle: the shared force loop
+//!   applies the channel rule itself). A diagnostic mode: it reports which
+//!   sub-shape a particle touches ([`RapierDetector::raw_contacts`]).
 //!
 //! Facts of rapier 0.36.1 this relies on (read in its source):
 //! - math types are glamx (`Vector = DVec2`, `Pose = DPose2`); build vectors with
@@ -64,7 +70,16 @@
 //!   did not change must have its collider flagged, else its pairs never reach the
 //!   hook (see `World::sync`);
 //! - contact recycling (stale `dist`) is off in the collision pipeline (it passes a
-//!   recycle distance of 0) and never applies to pairs with active hooks anyway.
+//!   recycle distance of 0) and never applies to pairs with active hooks anyway;
+//! - the broad phase ([`BroadPhaseBvh::update`], public, also driven without the
+//!   pipeline) grows each collider's AABB by half the prediction distance
+//!   (`Collider::compute_broad_phase_aabb`, `contact_skin` 0, no soft CCD), keeps
+//!   fattened leaves (change-detection margin 0.04), re-examines only the leaves of
+//!   the colliders it is handed, and reports `AddPair` / `DeletePair` events for
+//!   the pairs whose leaves start or stop overlapping (it drops pairs the
+//!   `ActiveCollisionTypes` exclude: fixed-fixed, i.e. wall-wall);
+//! - a collider's pose may be set directly (`Collider::set_translation`, the
+//!   POSITION change flag is what the broad phase looks at).
 //!
 //! The world is rebuilt from scratch when the particle count or the diameters (a
 //! storage permutation), the cruiser's presence or geometry, or the box side change.
@@ -73,11 +88,12 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 
 use rapier2d_f64::dynamics::{
-    IslandManager, MassProperties, RigidBody, RigidBodyBuilder, RigidBodyHandle, RigidBodySet,
+    IntegrationParameters, IslandManager, MassProperties, RigidBody, RigidBodyBuilder,
+    RigidBodyHandle, RigidBodySet,
 };
 use rapier2d_f64::geometry::{
-    BroadPhaseBvh, Collider, ColliderBuilder, ColliderHandle, ColliderSet, NarrowPhase,
-    SharedShape, SolverFlags,
+    BroadPhaseBvh, BroadPhasePairEvent, ColliderBuilder, ColliderHandle, ColliderPair, ColliderSet,
+    NarrowPhase, SharedShape, SolverFlags,
 };
 use rapier2d_f64::math::{Pose, Vector};
 use rapier2d_f64::pipeline::{
@@ -166,70 +182,21 @@ fn decode(ud: u128) -> Option<Tag> {
     }
 }
 
-/// The [`PhysicsHooks`] that turns rapier's manifolds into [`RapierContact`]s and
-/// clears rapier's solver contacts (so rapier's solver could never act on them).
-///
-/// In [`RapierMode::Amortised`] it works on rapier's broad-phase pairs instead
-/// (`broad_phase_only`): `filter_contact_pair` sees every pair whose AABBs, grown
-/// by the prediction distance, overlap, records it (particle pairs and
-/// particle-cruiser pairs only if the centres are closer than the radii plus the
-/// prediction distance, with a relative margin of 1e-9) and returns `None`, so
-/// rapier computes no manifold. That is a superset of the manifold contacts: the
-/// force loop evaluates every candidate exactly and a non-touching one adds
-/// `+0.0`, and the lists are sorted, so the forces are bit-identical to the
-/// manifold route, at a fraction of its cost. Cruiser candidates are then all
-/// reported as [`CruiserPart::Body`].
+/// The [`PhysicsHooks`] of [`RapierMode::EveryStep`]: turns rapier's manifolds into
+/// [`RapierContact`]s and clears rapier's solver contacts (so rapier's solver could
+/// never act on them). With `skip_manifolds` (the one pipeline step of a new
+/// [`RapierMode::Amortised`] world, see [`RapierDetector::detect_broad_phase`]) it
+/// stops every pair before its manifolds.
 #[derive(Debug, Default)]
 pub struct ContactCollector {
     hits: Mutex<Vec<RapierContact>>,
-    broad_phase_only: bool,
-    prediction: f64,
+    skip_manifolds: bool,
 }
 
 impl PhysicsHooks for ContactCollector {
-    fn filter_contact_pair(&self, ctx: &PairFilterContext) -> Option<SolverFlags> {
-        if !self.broad_phase_only {
-            // Rapier's default: go on to the manifolds.
-            return Some(SolverFlags::COMPUTE_RIGID_IMPULSES);
-        }
-        let (c1, c2) = (&ctx.colliders[ctx.collider1], &ctx.colliders[ctx.collider2]);
-        let near = |a: &Collider, b: &Collider, radii: f64| {
-            let reach = radii + self.prediction;
-            let reach = reach + 1e-9 * reach;
-            (a.translation() - b.translation()).length_squared() < reach * reach
-        };
-        let ball = |c: &Collider| c.shape().as_ball().map_or(0.0, |b| b.radius);
-        let contact = match (decode(c1.user_data), decode(c2.user_data)) {
-            (Some(Tag::Particle(i)), Some(Tag::Particle(j))) => near(c1, c2, ball(c1) + ball(c2))
-                .then_some(RapierContact::Pair(if i < j { [i, j] } else { [j, i] })),
-            (Some(Tag::Particle(i)), Some(Tag::Wall(w)))
-            | (Some(Tag::Wall(w)), Some(Tag::Particle(i))) => Some(RapierContact::Wall(i, w)),
-            (Some(Tag::Particle(i)), Some(Tag::Cruiser))
-            | (Some(Tag::Cruiser), Some(Tag::Particle(i))) => {
-                let (pc, cc) = if matches!(decode(c1.user_data), Some(Tag::Cruiser)) {
-                    (c2, c1)
-                } else {
-                    (c1, c2)
-                };
-                // Sub-shape 0 of the compound is the body ball; the notch walls
-                // lie inside it.
-                let r = cc
-                    .shape()
-                    .as_compound()
-                    .and_then(|k| k.shapes().first())
-                    .and_then(|(_, s)| s.as_ball())
-                    .map_or(f64::INFINITY, |b| b.radius);
-                near(pc, cc, ball(pc) + r).then_some(RapierContact::Cruiser {
-                    particle: i,
-                    part: CruiserPart::Body,
-                })
-            }
-            _ => None,
-        };
-        if let Some(c) = contact {
-            self.hits.lock().unwrap().push(c);
-        }
-        None
+    fn filter_contact_pair(&self, _ctx: &PairFilterContext) -> Option<SolverFlags> {
+        // Rapier's default: go on to the manifolds.
+        (!self.skip_manifolds).then_some(SolverFlags::COMPUTE_RIGID_IMPULSES)
     }
 
     fn modify_solver_contacts(&self, ctx: &mut ContactModificationContext) {
@@ -272,6 +239,198 @@ impl PhysicsHooks for ContactCollector {
             _ => return,
         };
         self.hits.lock().unwrap().push(contact);
+    }
+}
+
+/// Rapier's broad-phase pairs between [`RapierMode::Amortised`] detections, kept
+/// from the broad phase's add/delete events (it reports only changes) in one
+/// sorted list, so a detection emits sorted candidate lists without a sort.
+///
+/// The broad phase ([`BroadPhaseBvh`], a BVH over AABBs grown by half its
+/// prediction distance `P` each, fattened by its change-detection margin) keeps
+/// a superset of the pairs whose shapes are closer than `P` at the positions it
+/// was handed (`origin_*`: per collider, the position it was last handed over
+/// at). [`BroadPairs::covers`] says whether that still holds every pair closer
+/// than the candidates' skin at the current positions; the emission then keeps
+/// a particle pair or a particle-cruiser pair if the centres are within the
+/// radii plus the skin (relative margin 1e-9), a particle-wall pair if the
+/// centre is within the radius plus the skin of the wall. That is the candidate
+/// rule of the native backend, a superset of the contacts, so the forces are
+/// exact; the lists are sorted, so the touching candidates of a particle come in
+/// the same order whatever the history of the broad phase, and a non-touching
+/// one adds nothing: the forces are bit-identical to any other detection of this
+/// backend, and the lists equal the rule applied to every pair
+/// (`tests::amortised_candidates_are_the_skin_rule`).
+#[derive(Default)]
+struct BroadPairs {
+    /// The particle pairs `[i, j]`, `i < j`, sorted (one flat list: a scan of it
+    /// is the emission's inner loop).
+    pairs: Vec<[u32; 2]>,
+    /// Scratch: the particle pairs that appeared and vanished in one run of the
+    /// broad phase (merged into `pairs` by [`BroadPairs::merge`]), the merge's
+    /// output.
+    added: Vec<[u32; 2]>,
+    removed: Vec<[u32; 2]>,
+    merged: Vec<[u32; 2]>,
+    /// Per particle: bit `w` set while it forms a pair with box wall `w`.
+    walls: Vec<u8>,
+    /// Per particle: it forms a pair with the cruiser's compound collider.
+    cruiser: Vec<bool>,
+    /// The broad phase has not seen the colliders yet (a new world).
+    fresh: bool,
+    /// Particle and cruiser positions at the last run of the broad phase.
+    origin_x: Vec<f64>,
+    origin_y: Vec<f64>,
+    origin_c: [f64; 2],
+    /// Scratch: the colliders handed to the broad phase, its events.
+    modified: Vec<ColliderHandle>,
+    events: Vec<BroadPhasePairEvent>,
+}
+
+impl BroadPairs {
+    /// The empty store of a new world with `n` particles.
+    fn new(n: usize) -> Self {
+        Self {
+            walls: vec![0; n],
+            cruiser: vec![false; n],
+            fresh: true,
+            ..Default::default()
+        }
+    }
+
+    /// Record the positions of `sys` as those the broad phase was handed.
+    fn set_origin(&mut self, sys: &System) {
+        let p = &sys.particles;
+        self.origin_x.clear();
+        self.origin_x.extend_from_slice(&p.x);
+        self.origin_y.clear();
+        self.origin_y.extend_from_slice(&p.y);
+        self.origin_c = sys.cruiser.as_ref().map_or([0.0; 2], |c| c.pos);
+    }
+
+    /// Whether the pairs still hold every pair of `sys` closer than its radii
+    /// plus `P - slack`, where `P` is the broad phase's prediction distance: the
+    /// two largest particle displacements from `origin_*` sum to at most
+    /// `slack`, and the cruiser's plus the largest one too (a distance changes
+    /// by at most the sum of the two displacements; a wall pair needs the
+    /// largest one only). NaN positions never cover.
+    fn covers(&self, sys: &System, slack: f64) -> bool {
+        let p = &sys.particles;
+        if self.origin_x.len() != p.len() {
+            return false;
+        }
+        let m = Moved::of(&p.x, &p.y, &self.origin_x, &self.origin_y);
+        let (max1, max2) = (m.m1.sqrt(), m.m2.sqrt());
+        let dc = sys.cruiser.as_ref().map_or(0.0, |c| {
+            ((c.pos[0] - self.origin_c[0]).powi(2) + (c.pos[1] - self.origin_c[1]).powi(2)).sqrt()
+        });
+        let finite = p.x.iter().chain(&p.y).all(|v| v.is_finite());
+        finite && max1 + max2 <= slack && dc + max1 <= slack
+    }
+
+    /// Apply one broad-phase event (`add`: the pair appeared, else it is gone).
+    fn apply(&mut self, colliders: &ColliderSet, pair: ColliderPair, add: bool) {
+        let tag = |h: ColliderHandle| colliders.get(h).and_then(|c| decode(c.user_data));
+        let (Some(a), Some(b)) = (tag(pair.collider1), tag(pair.collider2)) else {
+            return;
+        };
+        match (a, b) {
+            (Tag::Particle(i), Tag::Particle(j)) => {
+                let ij = if i < j { [i, j] } else { [j, i] };
+                if add {
+                    self.added.push(ij);
+                } else {
+                    self.removed.push(ij);
+                }
+            }
+            (Tag::Particle(i), Tag::Wall(w)) | (Tag::Wall(w), Tag::Particle(i)) => {
+                let bit = 1u8 << (w as u8);
+                let m = &mut self.walls[i as usize];
+                *m = if add { *m | bit } else { *m & !bit };
+            }
+            (Tag::Particle(i), Tag::Cruiser) | (Tag::Cruiser, Tag::Particle(i)) => {
+                self.cruiser[i as usize] = add;
+            }
+            // Cruiser-wall (no law; the health check stops such a run), wall-wall.
+            _ => {}
+        }
+    }
+
+    /// Merge the particle pairs [`BroadPairs::apply`] collected into `pairs`
+    /// (sorted, no duplicates; a pair both removed and added stays).
+    fn merge(&mut self) {
+        if self.added.is_empty() && self.removed.is_empty() {
+            return;
+        }
+        self.added.sort_unstable();
+        self.added.dedup();
+        self.removed.sort_unstable();
+        self.removed.dedup();
+        let (old, add, rem) = (&self.pairs, &self.added, &self.removed);
+        let out = &mut self.merged;
+        out.clear();
+        out.reserve(old.len() + add.len());
+        let (mut a, mut r) = (0, 0);
+        for &q in old {
+            while r < rem.len() && rem[r] < q {
+                r += 1;
+            }
+            if r < rem.len() && rem[r] == q && add.binary_search(&q).is_err() {
+                continue;
+            }
+            while a < add.len() && add[a] < q {
+                out.push(add[a]);
+                a += 1;
+            }
+            if a < add.len() && add[a] == q {
+                a += 1;
+            }
+            out.push(q);
+        }
+        out.extend_from_slice(&add[a..]);
+        std::mem::swap(&mut self.pairs, &mut self.merged);
+        self.added.clear();
+        self.removed.clear();
+    }
+
+    /// The candidates from the pairs at the current positions of `sys` for the
+    /// skin `skin` (see the type's documentation), sorted.
+    fn emit(&self, sys: &System, skin: f64, cand: &mut Candidates) {
+        cand.clear();
+        let p = &sys.particles;
+        let (x, y, d) = (&p.x[..], &p.y[..], &p.d[..]);
+        // The arithmetic of the radii and reach is that of the collider shapes
+        // (balls of radius `d / 2`, the cruiser's of radius `R`).
+        let near = |dx: f64, dy: f64, radii: f64| {
+            let reach = radii + skin;
+            let reach = reach + 1e-9 * reach;
+            dx * dx + dy * dy < reach * reach
+        };
+        for &[i, j] in &self.pairs {
+            let (i_, j_) = (i as usize, j as usize);
+            if near(x[i_] - x[j_], y[i_] - y[j_], 0.5 * d[i_] + 0.5 * d[j_]) {
+                cand.pairs.push([i, j]);
+            }
+        }
+        for (i, &m) in self.walls.iter().enumerate() {
+            if m == 0 {
+                continue;
+            }
+            let reach = 0.5 * d[i] + skin;
+            let reach = reach + 1e-9 * reach;
+            for w in Wall::ALL {
+                if m & (1 << (w as u8)) != 0 && sys.sim_box.distance(w, x[i], y[i]) < reach {
+                    cand.walls.push((i as u32, w));
+                }
+            }
+        }
+        if let Some(c) = &sys.cruiser {
+            for (i, &on) in self.cruiser.iter().enumerate() {
+                if on && near(x[i] - c.pos[0], y[i] - c.pos[1], 0.5 * d[i] + c.radius) {
+                    cand.cruiser.push(i as u32);
+                }
+            }
+        }
     }
 }
 
@@ -544,12 +703,14 @@ pub struct RapierDetector {
     cruiser_rotates: bool,
     world: World,
     hooks: ContactCollector,
+    broad: BroadPairs,
     raw: Vec<RapierContact>,
     ref_x: Vec<f64>,
     ref_y: Vec<f64>,
     ref_c: [f64; 2],
     valid: bool,
     detections: u64,
+    broad_phase_runs: u64,
     world_builds: u64,
     verify: Option<Arc<VerifyStats>>,
 }
@@ -561,6 +722,7 @@ impl std::fmt::Debug for RapierDetector {
             .field("cruiser_rotates", &self.cruiser_rotates)
             .field("particles", &self.world.particles.len())
             .field("detections", &self.detections)
+            .field("broad_phase_runs", &self.broad_phase_runs)
             .field("world_builds", &self.world_builds)
             .finish()
     }
@@ -572,13 +734,26 @@ impl RapierDetector {
     /// nothing, so any positive margin is exact).
     pub const EVERY_STEP_MARGIN: f64 = 1e-9;
 
-    /// Skin (prediction distance) at which [`RapierMode::Amortised`] is fastest on
-    /// the paper's packing after an ejection (`cruiser bench`): rapier's cost is per
-    /// detection and grows slowly with the prediction distance, so it wants about
-    /// twice the native optimum ([`super::native::VerletList::DEFAULT_SKIN`]). Any
-    /// skin gives bit-identical trajectories with this backend (sorted candidate
-    /// lists, supersets of the contacts).
+    /// The candidates' skin of [`RapierMode::Amortised`] when a scene sets none.
+    /// Any skin gives bit-identical trajectories with this backend (sorted
+    /// candidate lists, supersets of the contacts), but not the same energy
+    /// budget to the last bit: the pair kernel sums the dashpots' power in four
+    /// lanes by position in the candidate list, so another list (another skin)
+    /// adds the same terms in another order. 0.6 is the skin every default run so
+    /// far used (issue 8's tuning, when a detection cost 6-13 ms); since issue 17
+    /// a detection costs about a native rebuild, and 0.3 would be faster near
+    /// rest (fewer candidates), at the price of the budget's last bits.
     pub const TUNED_SKIN: f64 = 0.6;
+
+    /// The broad phase's prediction distance of [`RapierMode::Amortised`], in
+    /// skins (see `detect_broad_phase`): a larger one runs rapier's broad phase
+    /// less often and gives it more pairs to keep (`cruiser bench`, issue 17).
+    pub const BROAD_PHASE_REACH: f64 = 3.0;
+
+    /// The displacement, in skins, from which a collider is handed over to the
+    /// broad phase when it runs ([`RapierMode::Amortised`], see
+    /// `BroadPairs::covers`); at most `(BROAD_PHASE_REACH - 1) / 2`.
+    pub const HANDOVER: f64 = 0.5;
 
     /// A detector mirroring `sys`, cruiser rotation locked.
     pub fn new(sys: &System, mode: RapierMode) -> Self {
@@ -600,12 +775,14 @@ impl RapierDetector {
             cruiser_rotates,
             world: World::build(sys, cruiser_rotates),
             hooks: ContactCollector::default(),
+            broad: BroadPairs::new(sys.particles.len()),
             raw: Vec::new(),
             ref_x: Vec::new(),
             ref_y: Vec::new(),
             ref_c: [0.0; 2],
             valid: false,
             detections: 0,
+            broad_phase_runs: 0,
             world_builds: 1,
             verify: None,
         }
@@ -622,8 +799,9 @@ impl RapierDetector {
         self.verify.get_or_insert_with(Default::default).clone()
     }
 
-    /// The contacts of the last detection, one per rapier manifold with a solver
-    /// contact (the cruiser may appear once per sub-shape), sorted.
+    /// The contacts of the last [`RapierMode::EveryStep`] detection, one per rapier
+    /// manifold with a solver contact (the cruiser may appear once per sub-shape),
+    /// sorted; empty in [`RapierMode::Amortised`], which computes no manifold.
     pub fn raw_contacts(&self) -> &[RapierContact] {
         &self.raw
     }
@@ -633,11 +811,10 @@ impl RapierDetector {
         self.world_builds
     }
 
-    fn prediction(&self) -> f64 {
-        match self.mode {
-            RapierMode::EveryStep => Self::EVERY_STEP_MARGIN,
-            RapierMode::Amortised { skin } => skin,
-        }
+    /// How many times rapier's broad phase ran ([`RapierMode::Amortised`]; each of
+    /// [`Detector::detections`] either runs it or only filters its last pairs).
+    pub fn broad_phase_runs(&self) -> u64 {
+        self.broad_phase_runs
     }
 
     fn needs_detection(&self, sys: &System) -> bool {
@@ -693,16 +870,104 @@ impl RapierDetector {
         }
     }
 
-    fn detect(&mut self, sys: &System, cand: &mut Candidates) {
-        if !self.world.key.matches(sys) {
-            self.world = World::build(sys, self.cruiser_rotates);
-            self.world_builds += 1;
+    /// [`RapierMode::Amortised`]'s detection: rapier's broad phase (only when its
+    /// pairs no longer cover the skin), then the candidates from its pairs.
+    ///
+    /// Two levels, as a Verlet list over a coarser one: the broad phase runs with
+    /// the prediction distance `P = BROAD_PHASE_REACH * skin` at positions `x0`;
+    /// its pairs then hold every pair closer than its radii plus `skin` at any
+    /// later positions `x` with `|dx_1| + |dx_2| <= P - skin` (the two largest
+    /// displacements from `x0`; `|dx_C| + |dx_1|` for the cruiser), since a
+    /// distance changes by at most the sum of the two displacements. While that
+    /// holds, a refresh of the candidates is only a filter of those pairs at the
+    /// current positions ([`BroadPairs::emit`]); past it, rapier's broad phase
+    /// runs again. The colliders are moved to the positions of `sys` (their poses
+    /// simply overwritten: no body is ever integrated, and without the narrow
+    /// phase nothing reads the bodies; only the colliders that moved are handed
+    /// over), the broad phase reports the pairs that appeared or vanished, and
+    /// [`BroadPairs`] keeps them. Rapier's narrow phase would only have passed
+    /// each pair through a hook (this mode computes no manifold), at several
+    /// times the cost of the broad phase (issue 17's profile).
+    fn detect_broad_phase(&mut self, sys: &System, skin: f64, cand: &mut Candidates) {
+        let reach = Self::BROAD_PHASE_REACH * skin;
+        let w = &mut self.world;
+        let b = &mut self.broad;
+        let p = &sys.particles;
+        if b.fresh {
+            // A new world: one step of the whole pipeline (no manifolds) enters
+            // every collider into the broad phase and clears the colliders' change
+            // flags, which only a pipeline can do (left set, they make the broad
+            // phase re-insert every leaf at every update); its pairs are then in
+            // the narrow phase's graph, which is not used again.
+            w.sync(sys);
+            self.hooks.skip_manifolds = true;
+            w.detect(reach, &self.hooks);
+            self.hooks.skip_manifolds = false;
+            for pair in w.narrow_phase.contact_pairs() {
+                let cp = ColliderPair::new(pair.collider1, pair.collider2);
+                b.apply(&w.colliders, cp, true);
+            }
+            b.merge();
+            b.fresh = false;
+            b.set_origin(sys);
+            self.broad_phase_runs += 1;
+        } else if !b.covers(sys, reach - skin) {
+            // Only the colliders that moved more than `handover` from where the
+            // broad phase last saw them are handed over (see `BroadPairs::covers`).
+            let h2 = (Self::HANDOVER * skin).powi(2);
+            b.modified.clear();
+            for (i, &(_, ch)) in w.particles.iter().enumerate() {
+                let (x, y) = (p.x[i], p.y[i]);
+                let (dx, dy) = (x - b.origin_x[i], y - b.origin_y[i]);
+                // NaN (a blown-up particle) is handed over too.
+                if (dx * dx + dy * dy).partial_cmp(&h2) != Some(std::cmp::Ordering::Less) {
+                    w.colliders[ch].set_translation(Vector::new(x, y));
+                    b.modified.push(ch);
+                    b.origin_x[i] = x;
+                    b.origin_y[i] = y;
+                }
+            }
+            if let (Some((_, ch)), Some(c)) = (w.cruiser, &sys.cruiser) {
+                let (dx, dy) = (c.pos[0] - b.origin_c[0], c.pos[1] - b.origin_c[1]);
+                if (dx * dx + dy * dy).partial_cmp(&h2) != Some(std::cmp::Ordering::Less) {
+                    w.colliders[ch].set_translation(Vector::new(c.pos[0], c.pos[1]));
+                    b.modified.push(ch);
+                    b.origin_c = c.pos;
+                }
+            }
+            let params = IntegrationParameters {
+                normalized_prediction_distance: reach,
+                dt: 0.0,
+                ..Default::default()
+            };
+            w.broad_phase.update(
+                &params,
+                &w.colliders,
+                &w.bodies,
+                &b.modified,
+                &[],
+                &mut b.events,
+            );
+            let mut events = std::mem::take(&mut b.events);
+            for e in events.drain(..) {
+                match e {
+                    BroadPhasePairEvent::AddPair(pair) => b.apply(&w.colliders, pair, true),
+                    BroadPhasePairEvent::DeletePair(pair) => b.apply(&w.colliders, pair, false),
+                }
+            }
+            b.events = events;
+            b.merge();
+            self.broad_phase_runs += 1;
         }
+        b.emit(sys, skin, cand);
+        self.raw.clear();
+    }
+
+    /// [`RapierMode::EveryStep`]'s detection: rapier's whole collision pipeline,
+    /// its manifolds turned into contacts by [`ContactCollector`].
+    fn detect_manifolds(&mut self, sys: &System, cand: &mut Candidates) {
         self.world.sync(sys);
-        let prediction = self.prediction();
-        self.hooks.broad_phase_only = matches!(self.mode, RapierMode::Amortised { .. });
-        self.hooks.prediction = prediction;
-        self.world.detect(prediction, &self.hooks);
+        self.world.detect(Self::EVERY_STEP_MARGIN, &self.hooks);
 
         self.raw.clear();
         self.raw.append(&mut self.hooks.hits.lock().unwrap());
@@ -722,6 +987,18 @@ impl RapierDetector {
         cand.cruiser.dedup();
         if sys.cruiser.is_none() {
             cand.cruiser.clear();
+        }
+    }
+
+    fn detect(&mut self, sys: &System, cand: &mut Candidates) {
+        if !self.world.key.matches(sys) {
+            self.world = World::build(sys, self.cruiser_rotates);
+            self.world_builds += 1;
+            self.broad = BroadPairs::new(sys.particles.len());
+        }
+        match self.mode {
+            RapierMode::Amortised { skin } => self.detect_broad_phase(sys, skin, cand),
+            RapierMode::EveryStep => self.detect_manifolds(sys, cand),
         }
 
         let p = &sys.particles;
@@ -784,5 +1061,175 @@ impl Detector for RapierDetector {
 
     fn detections(&self) -> u64 {
         self.detections
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::cruiser::Cruiser;
+    use crate::model::lattice::jittered_lattice;
+    use rand::{Rng, SeedableRng};
+    use std::collections::BTreeSet;
+
+    #[test]
+    fn merge_keeps_the_pair_set_sorted() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut b = BroadPairs::new(50);
+        let mut model = BTreeSet::new();
+        for round in 0..200 {
+            let mut touched = BTreeSet::new();
+            for _ in 0..rng.random_range(0..40) {
+                let i = rng.random_range(0..50u32);
+                let j = rng.random_range(0..50u32);
+                let ij = [i.min(j), i.max(j)];
+                // As the broad phase reports them within one run: a pair at most
+                // once, a new pair added, a known one may vanish; some redundant
+                // additions of known pairs too.
+                if i == j || !touched.insert(ij) {
+                    continue;
+                }
+                if model.contains(&ij) && rng.random_bool(0.5) {
+                    b.removed.push(ij);
+                    model.remove(&ij);
+                } else {
+                    b.added.push(ij);
+                    model.insert(ij);
+                }
+            }
+            b.merge();
+            let want: Vec<[u32; 2]> = model.iter().copied().collect();
+            assert_eq!(b.pairs, want, "round {round}");
+        }
+        assert!(b.pairs.len() > 100, "the test should fill the set");
+    }
+
+    /// The candidate rule of [`BroadPairs::emit`] applied to every pair, wall and
+    /// the cruiser (brute force).
+    fn rule(sys: &System, skin: f64) -> Candidates {
+        let p = &sys.particles;
+        let mut c = Candidates::default();
+        let within = |dx: f64, dy: f64, radii: f64| {
+            let reach = radii + skin;
+            let reach = reach + 1e-9 * reach;
+            dx * dx + dy * dy < reach * reach
+        };
+        for i in 0..p.len() {
+            for j in i + 1..p.len() {
+                if within(
+                    p.x[i] - p.x[j],
+                    p.y[i] - p.y[j],
+                    0.5 * p.d[i] + 0.5 * p.d[j],
+                ) {
+                    c.pairs.push([i as u32, j as u32]);
+                }
+            }
+        }
+        for i in 0..p.len() {
+            let reach = 0.5 * p.d[i] + skin;
+            for w in Wall::ALL {
+                if sys.sim_box.distance(w, p.x[i], p.y[i]) < reach + 1e-9 * reach {
+                    c.walls.push((i as u32, w));
+                }
+            }
+        }
+        if let Some(cr) = &sys.cruiser {
+            for i in 0..p.len() {
+                let (dx, dy) = (p.x[i] - cr.pos[0], p.y[i] - cr.pos[1]);
+                if within(dx, dy, 0.5 * p.d[i] + cr.radius) {
+                    c.cruiser.push(i as u32);
+                }
+            }
+        }
+        c
+    }
+
+    #[test]
+    fn amortised_candidates_are_the_skin_rule() {
+        // A packing that flows (every body moves, as in the settling), a few
+        // fast particles (as after an ejection), a moving cruiser, and particles
+        // moved by hand: every refresh, whether rapier's broad phase ran or only
+        // its pairs were filtered, must give exactly the rule's lists.
+        let mut sys = jittered_lattice(900, 7);
+        let c = Cruiser::new([-3.0, 1.0], 4.0, [1.0, 0.0], Notch::default());
+        let p = &sys.particles;
+        let keep: Vec<bool> = (0..p.len())
+            .map(|i| (p.x[i] - c.pos[0]).hypot(p.y[i] - c.pos[1]) > 4.0)
+            .collect();
+        sys.particles.retain(|i| keep[i]);
+        sys.cruiser = Some(c);
+        let skin = 0.3;
+        let mut det = RapierDetector::new(&sys, RapierMode::Amortised { skin });
+        let mut cand = Candidates::default();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let n = sys.particles.len();
+        let mut refreshes = 0;
+        for step in 0..1500 {
+            let p = &mut sys.particles;
+            for i in 0..n {
+                // A slow flow downwards, jitter, and every 50th particle fast.
+                let fast = if i % 50 == 0 { 0.02 } else { 0.0 };
+                p.x[i] += fast + 0.002 * (rng.random::<f64>() - 0.5);
+                p.y[i] += -0.001 + 0.002 * (rng.random::<f64>() - 0.5);
+            }
+            let cr = sys.cruiser.as_mut().unwrap();
+            cr.pos[0] += 0.001;
+            if step == 700 {
+                // Moved by hand: ten particles jump across the box.
+                for i in 0..10 {
+                    sys.particles.x[i * 37] = -sys.particles.x[i * 37];
+                }
+                det.invalidate();
+            }
+            if det.update(&sys, &mut cand) {
+                refreshes += 1;
+                assert_eq!(cand, rule(&sys, skin), "step {step}");
+            }
+        }
+        let runs = det.broad_phase_runs();
+        assert!(refreshes > 20, "{refreshes} refreshes");
+        assert!(
+            runs > 3 && runs < refreshes,
+            "{runs} broad-phase runs in {refreshes} refreshes: both paths must be taken"
+        );
+        assert_eq!(det.world_builds(), 1);
+    }
+
+    #[test]
+    fn head_on_pairs_are_caught_in_time() {
+        // Where the rule is tight: pairs of particles closing head-on, each the
+        // other's partner in `|dx_1| + |dx_2|`, in a sparse box (the broad phase's
+        // AABBs hold no extra pairs nearby to hide a late run).
+        let skin = 0.3;
+        let mut sys = jittered_lattice(64, 2);
+        let n = sys.particles.len();
+        for i in 0..n {
+            sys.particles.x[i] *= 3.0;
+            sys.particles.y[i] *= 3.0;
+        }
+        sys.sim_box = crate::model::walls::SimBox::new(3.0 * sys.sim_box.side);
+        let speed = 0.011;
+        let mut det = RapierDetector::new(&sys, RapierMode::Amortised { skin });
+        let mut cand = Candidates::default();
+        let (mut refreshes, mut touching) = (0, 0);
+        for step in 0..4000 {
+            let p = &mut sys.particles;
+            for k in 0..n / 2 {
+                // Particle 2k runs at 2k + 1 along x and back, 2k + 1 at 2k.
+                let (a, b) = (2 * k, 2 * k + 1);
+                let dir = if (step / 900) % 2 == 0 { 1.0 } else { -1.0 };
+                let s = (p.x[b] - p.x[a]).signum();
+                p.x[a] += dir * s * speed;
+                p.x[b] -= dir * s * speed;
+                p.y[b] += 0.3 * (p.y[a] - p.y[b]);
+            }
+            if det.update(&sys, &mut cand) {
+                refreshes += 1;
+                assert_eq!(cand, rule(&sys, skin), "step {step}");
+            }
+            touching += cand.pairs.len();
+        }
+        assert!(refreshes > 50 && touching > 0, "{refreshes} refreshes");
+        assert!(det.broad_phase_runs() > 10);
     }
 }
