@@ -16,18 +16,56 @@
 use crate::engine::detection::detector::Moved;
 use crate::engine::forces::fast_pass::forces_only_prepared;
 use crate::engine::forces::kick_drift::kick_drift_pass;
-use crate::engine::forces::PairTable;
 use crate::engine::simulation::{BlowUp, Simulation};
+use crate::engine::team::Team;
+
+/// The choice of one thread or two for [`Simulation::run`]'s blocks: the
+/// wall time per step of each, measured on the blocks run so far.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Probe {
+    one: Option<f64>,
+    two: Option<f64>,
+    blocks: u64,
+}
+
+impl Probe {
+    /// Every this many blocks the slower choice is tried again.
+    pub const EXPLORE: u64 = 16;
+    /// Blocks shorter than this many steps are not timed (too noisy).
+    pub const MIN_STEPS: u64 = 20;
+
+    /// Whether the next block runs on two threads: two until timed, then one
+    /// until timed, then the faster, the other every [`Probe::EXPLORE`]th block.
+    pub fn choose(&mut self) -> bool {
+        self.blocks += 1;
+        match (self.one, self.two) {
+            (_, None) => true,
+            (None, _) => false,
+            (Some(a), Some(b)) => (b < a) != self.blocks.is_multiple_of(Self::EXPLORE),
+        }
+    }
+
+    /// A block of `steps` steps on two threads (`two`) or one took `seconds`.
+    pub fn record(&mut self, two: bool, seconds: f64, steps: u64) {
+        if steps < Self::MIN_STEPS {
+            return;
+        }
+        let x = seconds / steps as f64;
+        let e = if two { &mut self.two } else { &mut self.one };
+        *e = Some(e.map_or(x, |e| 0.75 * e + 0.25 * x));
+    }
+}
 
 impl Simulation {
     /// One step without the particles' closing half kick (friction and cruiser get
     /// theirs). `pending`: the previous step's closing particle half kick was
     /// deferred to this step's drift pass. `defer`: this step's will be (so its
-    /// forces may stay in the pair kernel's accumulators).
+    /// forces may stay in the pair kernel's accumulators). With a `team`: on two
+    /// threads.
     #[inline]
-    fn step_deferred(&mut self, pending: bool, defer: bool) {
+    fn step_deferred(&mut self, pending: bool, defer: bool, team: Option<&Team>) {
         let dt = self.model.dt;
-        let (mut rows_ready, moved) = self.kick_drift(dt, pending);
+        let (mut rows_ready, moved) = self.kick_drift(dt, pending, team);
         if self.detect_moved(moved) {
             rows_ready = false;
         }
@@ -35,7 +73,7 @@ impl Simulation {
         let power = if self.steps.is_multiple_of(self.check_every) {
             self.compute_forces(true)
         } else {
-            self.compute_forces_fast(rows_ready, defer && self.friction.is_none())
+            self.compute_forces_fast(rows_ready, defer && self.friction.is_none(), team)
         };
         self.add_friction(true);
         self.tally_step(dt, power);
@@ -61,14 +99,49 @@ impl Simulation {
     /// step, before a health check, or with friction. A deferred step's forces stay
     /// in the pair kernel's accumulators, where the drift pass reads them (`p.fx`,
     /// `p.fy` are stale until the end of the run).
+    ///
+    /// The steps run on two threads where [`Simulation::threads`] allows it and
+    /// it pays: in blocks of at most [`Simulation::BLOCK`] steps, each on one
+    /// thread or on two (a [`Team`] with a helper from the rayon pool), the
+    /// faster of the two as measured on the previous blocks (wall time per step,
+    /// the other tried every [`Probe::EXPLORE`]th block: on a loaded machine a
+    /// second thread may cost more than it saves). Element-wise passes and an
+    /// owner-computes pair loop: the same bits on one thread or two, and block
+    /// boundaries change nothing either (a block ends with the closing half
+    /// kick a deferred one would have added).
     pub fn run(&mut self, n: u64) -> Result<(), BlowUp> {
+        let mut left = n;
+        while left > 0 {
+            let block = left.min(Self::BLOCK);
+            let allowed = self.threads.two(self.sys.particles.len());
+            let two = allowed && (self.threads.forced() || self.probe.choose());
+            let t0 = std::time::Instant::now();
+            let r = if two {
+                Team::with_helper(|team| self.run_block(block, Some(team)))
+            } else {
+                self.run_block(block, None)
+            };
+            if allowed {
+                self.probe.record(two, t0.elapsed().as_secs_f64(), block);
+            }
+            r?;
+            left -= block;
+        }
+        Ok(())
+    }
+
+    /// Most steps [`Simulation::run`] takes in one block (one choice of threads).
+    pub const BLOCK: u64 = 500;
+
+    /// `n` steps of [`Simulation::run`] (with a `team`: on two threads).
+    fn run_block(&mut self, n: u64, team: Option<&Team>) -> Result<(), BlowUp> {
         let mut pending = false;
         for k in 0..n {
             let check = (self.steps + 1).is_multiple_of(self.check_every);
             let defer = !(check || k + 1 == n || self.friction.is_some());
-            self.step_deferred(pending, defer);
+            self.step_deferred(pending, defer, team);
             if !defer {
-                self.particle_half_kick(self.model.dt);
+                self.particle_half_kick(self.model.dt, team);
             }
             pending = defer;
             if check {
@@ -78,8 +151,9 @@ impl Simulation {
         Ok(())
     }
 
-    /// The particles' part of the closing half kick.
-    fn particle_half_kick(&mut self, dt: f64) {
+    /// The particles' part of the closing half kick (with a `team`: on two
+    /// threads).
+    fn particle_half_kick(&mut self, dt: f64, team: Option<&Team>) {
         fn kick(h: f64, vx: &mut [f64], vy: &mut [f64], fx: &[f64], fy: &[f64], inv_m: &[f64]) {
             let n = vx.len();
             let (vy, fx, fy, inv_m) = (&mut vy[..n], &fx[..n], &fy[..n], &inv_m[..n]);
@@ -94,13 +168,13 @@ impl Simulation {
         let n = p.len();
         let (vx, vy) = (&mut p.vx[..n], &mut p.vy[..n]);
         let (fx, fy, inv_m) = (&p.fx[..n], &p.fy[..n], &p.inv_m[..n]);
-        if PairTable::parallel(n) {
+        if let Some(team) = team {
             // Element-wise: the same bits on any number of threads.
             let k = n / 2;
             let ((vx0, vx1), (vy0, vy1)) = (vx.split_at_mut(k), vy.split_at_mut(k));
             let ((fx0, fx1), (fy0, fy1)) = (fx.split_at(k), fy.split_at(k));
             let (m0, m1) = inv_m.split_at(k);
-            rayon::join(
+            team.join(
                 || kick(h, vx0, vy0, fx0, fy0, m0),
                 || kick(h, vx1, vy1, fx1, fy1, m1),
             );
@@ -115,7 +189,8 @@ impl Simulation {
     /// [`forces::kick_drift_pass`](crate::engine::forces)). Returns whether the rows are
     /// ready and the summary, if the detector takes one.
     /// `pending`: first complete the previous step's deferred particle half kick.
-    fn kick_drift(&mut self, dt: f64, pending: bool) -> (bool, Option<Moved>) {
+    /// With a `team`: on two threads.
+    fn kick_drift(&mut self, dt: f64, pending: bool, team: Option<&Team>) -> (bool, Option<Moved>) {
         if let Some(f) = &mut self.friction {
             f.half_kick(dt);
             f.drift(&mut self.sys, dt);
@@ -132,6 +207,7 @@ impl Simulation {
             self.forces_in_acc,
             &mut self.table,
             refs,
+            team,
         );
         self.forces_in_acc = false;
         if let Some(c) = &mut self.sys.cruiser {
@@ -150,7 +226,13 @@ impl Simulation {
     /// `keep_in_acc`: the forces may stay in the kernel's accumulators (for the
     /// next drift pass; see [`Simulation::run`]). Returns the dashpots' dissipated
     /// power `[pair, notch]` (the pair part only when [`Simulation::tally`] is on).
-    fn compute_forces_fast(&mut self, rows_ready: bool, keep_in_acc: bool) -> [f64; 2] {
+    /// With a `team`: on two threads.
+    fn compute_forces_fast(
+        &mut self,
+        rows_ready: bool,
+        keep_in_acc: bool,
+        team: Option<&Team>,
+    ) -> [f64; 2] {
         let n = self.sys.particles.len();
         if !self.table_valid || !self.table.fits(&self.cand, n, self.ctx.eps) {
             self.table
@@ -170,6 +252,7 @@ impl Simulation {
             rows_ready,
             keep_in_acc,
             self.tally.is_some(),
+            team,
         );
         self.forces_in_acc = out.in_acc;
         self.sys.particles.fx = fx;

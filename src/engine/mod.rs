@@ -6,6 +6,8 @@
 //! - [`friction`]: the tangential pass and particle rotation (frictional scenes)
 //! - [`simulation`]: the velocity-Verlet step as the algorithm reads, and health
 //!   checks; [`fused_step`]: its optimised implementation, bit-identical
+//! - [`step_threads`]: how many threads one system's step may use; [`team`]:
+//!   the two threads of a step's forks
 
 pub mod candidates;
 pub mod detection;
@@ -13,3 +15,5 @@ pub mod forces;
 pub mod friction;
 pub mod fused_step;
 pub mod simulation;
+pub mod step_threads;
+pub mod team;

@@ -19,6 +19,8 @@ use crate::engine::detection::detector::{Detector, Moved};
 use crate::engine::forces::law_loop::{cruiser_energy, cruiser_region};
 use crate::engine::forces::{accumulate, Energies, LawContext, PairTable, SumSink};
 use crate::engine::friction::FrictionState;
+use crate::engine::fused_step::Probe;
+use crate::engine::step_threads::StepThreads;
 use crate::model::params::ModelParams;
 use crate::model::system::{cell_order, System};
 
@@ -134,6 +136,11 @@ pub struct Simulation {
     pub(super) forces_in_acc: bool,
     /// Rotation and tangential history; `None` in frictionless scenes.
     pub friction: Option<FrictionState>,
+    /// How many threads [`Simulation::run`]'s steps may use (the same bits on
+    /// any number).
+    pub threads: StepThreads,
+    /// The measured choice between one thread and two (see [`Simulation::run`]).
+    pub(super) probe: Probe,
     /// The energy budget's running sums; `None` (the default) sums nothing.
     pub tally: Option<Tally>,
     /// Per particle: the notch-rule region at the last step it was a cruiser
@@ -168,6 +175,8 @@ impl Simulation {
             scratch_fy: Vec::new(),
             forces_in_acc: false,
             friction: None,
+            threads: StepThreads::default(),
+            probe: Probe::default(),
             tally: None,
             tally_region: Vec::new(),
         };
@@ -584,43 +593,141 @@ mod tests {
     use super::*;
     use crate::engine::detection::native::VerletList;
 
+    /// Every bit of the state, the forces, the cruiser, the stats and the tally.
+    fn bits(s: &Simulation) -> Vec<u64> {
+        let p = &s.sys.particles;
+        let mut v: Vec<u64> = [&p.x, &p.y, &p.vx, &p.vy, &p.fx, &p.fy]
+            .iter()
+            .flat_map(|a| a.iter().map(|x| x.to_bits()))
+            .collect();
+        if let Some(c) = &s.sys.cruiser {
+            v.extend(
+                c.pos
+                    .iter()
+                    .chain(&c.vel)
+                    .chain(&c.force)
+                    .map(|x| x.to_bits()),
+            );
+        }
+        if let Some(t) = &s.tally {
+            v.extend(
+                [t.pair, t.notch, t.cruiser_work, t.partition]
+                    .iter()
+                    .map(|x| x.to_bits()),
+            );
+        }
+        let e = &s.stats.energies;
+        v.extend([e.pair, e.wall, e.cruiser, e.gravity].map(f64::to_bits));
+        v.push(s.sys.time.to_bits());
+        v
+    }
+
+    /// The paper's size: 4000 discs around a notched cruiser, moving fast enough
+    /// to re-detect, a few grains pushed into the cruiser as an ejection leaves
+    /// them.
+    fn paper_sized() -> System {
+        use crate::model::cruiser::{Cruiser, Notch};
+        let mut sys = crate::model::lattice::jittered_lattice(4100, 5);
+        let side = sys.sim_box.side;
+        let c = Cruiser::new([0.0, -0.2 * side], 0.1 * side, [0.0, 1.0], Notch::default());
+        let p = &sys.particles;
+        let keep: Vec<bool> = (0..p.len())
+            .map(|i| (p.x[i] - c.pos[0]).hypot(p.y[i] - c.pos[1]) > c.radius)
+            .collect();
+        sys.particles.retain(|i| keep[i]);
+        let p = &mut sys.particles;
+        for i in 0..p.len() {
+            p.vx[i] = 0.3 * ((i % 7) as f64 - 3.0) / 3.0;
+            p.vy[i] = 0.2 * ((i % 5) as f64 - 2.0) / 2.0;
+        }
+        for k in 0..4 {
+            p.x[50 * k] = c.pos[0] + 0.4 * k as f64 - 0.6;
+            p.y[50 * k] = c.pos[1] - c.radius + 1.5;
+        }
+        sys.cruiser = Some(c);
+        sys
+    }
+
     #[test]
     fn two_threads_give_the_same_bits_as_one() {
-        // Above `PairTable::PARALLEL_MIN`: the drift pass, the unpacking and the half
-        // kick split in two (any storage order), the pair loop too when sorted.
+        // At the paper's size (the split from `PairTable::PARALLEL_MIN`), both
+        // backends, the energy tally on, observed steps and run lengths that are
+        // not multiples of each other; and a large packing, sorted and not.
+        use crate::engine::detection::rapier::{RapierDetector, RapierMode};
+        let model = ModelParams::default();
+        let pool = |k: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(k)
+                .build()
+                .unwrap()
+        };
+        for rapier in [false, true] {
+            let run = |threads: usize| {
+                pool(threads).install(|| {
+                    let sys = paper_sized();
+                    let det: Box<dyn Detector> = if rapier {
+                        Box::new(RapierDetector::new(
+                            &sys,
+                            RapierMode::Amortised { skin: 0.6 },
+                        ))
+                    } else {
+                        Box::new(VerletList::new(0.3))
+                    };
+                    let mut s = Simulation::new(sys, model.clone(), det);
+                    s.check_every = 37;
+                    s.tally = Some(Tally::default());
+                    s.threads = if threads > 1 {
+                        StepThreads::Two
+                    } else {
+                        StepThreads::One
+                    };
+                    let mut trace = Vec::new();
+                    // A run longer than a block, too.
+                    for chunk in [1, 150, 3, 250, Simulation::BLOCK + 77] {
+                        s.run(chunk).unwrap();
+                        trace.push(bits(&s));
+                    }
+                    (trace, s.detections(), s.stats)
+                })
+            };
+            let (one, two) = (run(1), run(2));
+            assert!(one.1 >= 3, "the run should re-detect ({})", one.1);
+            assert_eq!(one.1, two.1);
+            assert_eq!(one.2, two.2);
+            for (k, (a, b)) in one.0.iter().zip(&two.0).enumerate() {
+                assert!(
+                    a == b,
+                    "rapier {rapier}: one and two threads differ after chunk {k}"
+                );
+            }
+        }
         let mut sys = crate::model::lattice::jittered_lattice(60_000, 5);
         // Fast enough for a few rebuilds in 30 steps.
         for (i, v) in sys.particles.vx.iter_mut().enumerate() {
             *v = if i % 3 == 0 { 2.0 } else { -0.7 };
         }
-        let model = ModelParams::default();
         for sorted in [false, true] {
             let run = |threads: usize| {
-                let pool = rayon::ThreadPoolBuilder::new()
-                    .num_threads(threads)
-                    .build()
-                    .unwrap();
-                pool.install(|| {
+                pool(threads).install(|| {
                     let mut s =
                         Simulation::new(sys.clone(), model.clone(), Box::new(VerletList::new(0.3)));
                     if sorted {
                         s.sort_by_cell();
                     }
+                    s.threads = if threads > 1 {
+                        StepThreads::Two
+                    } else {
+                        StepThreads::One
+                    };
                     s.run(30).unwrap();
                     let d = s.detections();
-                    (s.sys, d)
+                    (bits(&s), d)
                 })
             };
             let ((a, da), (b, db)) = (run(1), run(2));
             assert!(da >= 2, "the run should rebuild");
             assert_eq!(da, db);
-            let (p, q) = (&a.particles, &b.particles);
-            for i in 0..p.len() {
-                for (u, v) in [(p.x[i], q.x[i]), (p.y[i], q.y[i]), (p.vx[i], q.vx[i])] {
-                    assert_eq!(u.to_bits(), v.to_bits(), "particle {i}, sorted {sorted}");
-                }
-                assert_eq!(p.fy[i].to_bits(), q.fy[i].to_bits());
-            }
+            assert!(a == b, "sorted {sorted}");
         }
     }
 

@@ -6,9 +6,10 @@
 //! component sees exactly the operations of the scalar scatter, in order.
 
 use super::law_loop::LawContext;
-use super::pair_table::{pair_force, PairTable, Row, F2};
+use super::pair_table::{pair_force, PairTable, Part, Row, F2};
 use crate::engine::candidates::Candidates;
 use crate::engine::detection::detector::Moved;
+use crate::engine::team::Team;
 use crate::model::particles::Particles;
 use std::arch::x86_64::*;
 
@@ -21,20 +22,12 @@ struct Kernel<'a> {
     b: f64,
 }
 
-impl<'a> Kernel<'a> {
-    fn range(&self, a: usize, b: usize) -> Kernel<'a> {
-        Kernel {
-            pairs: &self.pairs[a..b],
-            dij: &self.dij[a..b],
-            kij: &self.kij[a..b],
-            ..*self
-        }
-    }
-}
-
 /// Gravity plus pair forces into the accumulators `t.acc` (overwritten); with
-/// `tally`, returns the power dissipated by the pair dashpots (else 0). The
-/// caller checked AVX2 support, the table and the array lengths.
+/// `tally`, returns the power dissipated by the pair dashpots (else 0). With a
+/// `team` (and the table split by [`PairTable::split_for_two`]) on two threads:
+/// the forces of the particles thread 1 owns then land in `t.acc1`
+/// (`t.split_forces`). The caller checked AVX2 support, the table and the array
+/// lengths.
 pub(super) fn pair_forces(
     cand: &Candidates,
     t: &mut PairTable,
@@ -42,6 +35,7 @@ pub(super) fn pair_forces(
     ctx: &LawContext,
     rows_ready: bool,
     tally: bool,
+    team: Option<&Team>,
 ) -> f64 {
     let n = p.len();
     if !(rows_ready && t.rows.len() == n && t.acc.len() == n) {
@@ -51,6 +45,32 @@ pub(super) fn pair_forces(
         unsafe { load_rows(p, ctx.g, &mut t.rows, &mut t.acc) };
     }
     let pairs = &cand.pairs[..];
+    t.split_forces = false;
+    if let (Some(team), Some(split)) = (team, t.two.as_mut()) {
+        t.acc1.resize(n, F2::default());
+        let (rows, acc0, acc1) = (&t.rows[..], &mut t.acc[..], &mut t.acc1[..]);
+        let owner = &split.owner[..];
+        let [part0, part1] = &split.part;
+        let [power0, power1] = &mut split.power;
+        let (b, g, m) = (ctx.b, ctx.g, &p.m[..]);
+        // SAFETY (every call): the caller checked AVX2 support.
+        team.join(
+            || unsafe { kernel_part(part0, rows, acc0, owner, 0, power0, b, tally) },
+            || unsafe {
+                // Thread 1's accumulators start from gravity, as `acc` does.
+                gravity(m, g, acc1);
+                kernel_part(part1, rows, acc1, owner, -1, power1, b, tally)
+            },
+        );
+        t.split_forces = true;
+        if !tally {
+            return 0.0;
+        }
+        // The one-thread kernel's lane sums over the whole list (each pair's
+        // power is in exactly one of the two arrays, `+0.0` in the other).
+        // SAFETY: the caller checked AVX2 support.
+        return unsafe { lane_sums(power0, power1) };
+    }
     let k = Kernel {
         pairs,
         dij: &t.dij[..pairs.len()],
@@ -59,49 +79,44 @@ pub(super) fn pair_forces(
         b: ctx.b,
     };
     let acc = &mut t.acc[..];
-    if let Some(s) = t.split {
-        // Owner computes, as in `super::pair_forces`: bit-identical to one thread.
-        let (a0, a1) = acc.split_at_mut(s.split);
-        let (k0, k1) = (k.range(0, s.end0), k.range(s.start1, pairs.len()));
-        // SAFETY (every call): the caller checked AVX2 support.
-        let (p0, p1) = if tally {
-            rayon::join(
-                || unsafe { kernel::<true, true>(&k0, 0, a0) },
-                || unsafe { kernel::<true, true>(&k1, s.split, a1) },
-            )
-        } else {
-            rayon::join(
-                || unsafe { kernel::<true, false>(&k0, 0, a0) },
-                || unsafe { kernel::<true, false>(&k1, s.split, a1) },
-            )
-        };
-        p0 + p1
-    } else if tally {
+    if tally {
         // SAFETY: the caller checked AVX2 support.
-        unsafe { kernel::<false, true>(&k, 0, acc) }
+        unsafe { kernel::<true>(&k, acc) }
     } else {
         // SAFETY: the caller checked AVX2 support.
-        unsafe { kernel::<false, false>(&k, 0, acc) }
+        unsafe { kernel::<false>(&k, acc) }
     }
 }
 
-/// The accumulators back to the force arrays (two threads for large `n`).
-pub(super) fn unpack_all(acc: &[F2], fx: &mut [f64], fy: &mut [f64]) {
-    let n = acc.len();
+/// The accumulators back to the force arrays (from `t.acc1` for the particles
+/// thread 1 summed, after a split pass); on two threads with a `team`.
+pub(super) fn unpack_all(t: &PairTable, fx: &mut [f64], fy: &mut [f64], team: Option<&Team>) {
+    let n = t.acc.len();
     let (fx, fy) = (&mut fx[..n], &mut fy[..n]);
-    if PairTable::parallel(n) {
+    let split = match (t.split_forces, &t.two) {
+        (true, Some(s)) => Some((&t.acc1[..n], &s.owner[..n])),
+        _ => None,
+    };
+    if let Some(team) = team {
         let k = n / 2;
-        let (a0, a1) = acc.split_at(k);
+        let (a0, a1) = t.acc.split_at(k);
         let (fx0, fx1) = fx.split_at_mut(k);
         let (fy0, fy1) = fy.split_at_mut(k);
-        rayon::join(
+        let (s0, s1) = match split {
+            Some((b, o)) => {
+                let ((b0, b1), (o0, o1)) = (b.split_at(k), o.split_at(k));
+                (Some((b0, o0)), Some((b1, o1)))
+            }
+            None => (None, None),
+        };
+        team.join(
             // SAFETY: the caller checked AVX2 support.
-            || unsafe { unpack(a0, fx0, fy0) },
-            || unsafe { unpack(a1, fx1, fy1) },
+            || unsafe { unpack(a0, s0, fx0, fy0) },
+            || unsafe { unpack(a1, s1, fx1, fy1) },
         );
     } else {
         // SAFETY: the caller checked AVX2 support.
-        unsafe { unpack(acc, fx, fy) };
+        unsafe { unpack(&t.acc, split, fx, fy) };
     }
 }
 
@@ -117,6 +132,9 @@ pub(super) struct Drift<'a> {
     pub m: &'a [f64],
     pub rows: &'a mut [Row],
     pub acc: &'a mut [F2],
+    /// After a split pass: thread 1's accumulators and the owners (the forces of
+    /// a particle with owner `-1` are read there).
+    pub split: Option<(&'a [F2], &'a [i64])>,
     pub refs: Option<(&'a [f64], &'a [f64])>,
 }
 
@@ -133,6 +151,13 @@ impl<'a> Drift<'a> {
         let (m0, m1) = self.m.split_at(k);
         let (r0, r1) = self.rows.split_at_mut(k);
         let (a0, a1) = self.acc.split_at_mut(k);
+        let (s0, s1) = match self.split {
+            Some((b, o)) => {
+                let ((b0, b1), (o0, o1)) = (b.split_at(k), o.split_at(k));
+                (Some((b0, o0)), Some((b1, o1)))
+            }
+            None => (None, None),
+        };
         let (f0, f1) = match self.refs {
             Some((rx, ry)) => {
                 let ((rx0, rx1), (ry0, ry1)) = (rx.split_at(k), ry.split_at(k));
@@ -152,6 +177,7 @@ impl<'a> Drift<'a> {
                 m: m0,
                 rows: r0,
                 acc: a0,
+                split: s0,
                 refs: f0,
             },
             Drift {
@@ -165,6 +191,7 @@ impl<'a> Drift<'a> {
                 m: m1,
                 rows: r1,
                 acc: a1,
+                split: s1,
                 refs: f1,
             },
         )
@@ -194,10 +221,18 @@ pub(super) fn kick_drift<const PENDING: bool, const FROM_ACC: bool>(
         m,
         rows,
         acc,
+        split,
         refs,
     } = d;
     let n = x.len();
     assert!(rows.len() == n && acc.len() == n);
+    // The forces of thread 1's particles after a split pass (read from the
+    // accumulators only).
+    let (acc1, owner) = match split {
+        Some((b, o)) if FROM_ACC => (&b[..n], &o[..n]),
+        _ => (&[][..], &[][..]),
+    };
+    let with_split = FROM_ACC && split.is_some();
     let (x, y, vx, vy) = (&mut x[..n], &mut y[..n], &mut vx[..n], &mut vy[..n]);
     let (fx, fy, inv_m, m) = (&fx[..n], &fy[..n], &inv_m[..n], &m[..n]);
     let (rx, ry) = match refs {
@@ -212,6 +247,7 @@ pub(super) fn kick_drift<const PENDING: bool, const FROM_ACC: bool>(
     let (mut m1, mut m2) = (zero, zero);
     let rp = rows.as_mut_ptr() as *mut f64;
     let ap = acc.as_mut_ptr() as *mut f64;
+    let bp = acc1.as_ptr() as *const f64;
     let mut i = 0;
     while i < full {
         // SAFETY: i + 4 <= n = the length of every array (checked above);
@@ -220,8 +256,16 @@ pub(super) fn kick_drift<const PENDING: bool, const FROM_ACC: bool>(
             let s = _mm256_mul_pd(hv, _mm256_loadu_pd(inv_m.as_ptr().add(i)));
             let (fxv, fyv) = if FROM_ACC {
                 // [fx0, fy0, fx1, fy1], [fx2, fy2, fx3, fy3] -> [fx0..fx3], [fy0..fy3]
-                let a01 = _mm256_loadu_pd(ap.add(2 * i));
-                let a23 = _mm256_loadu_pd(ap.add(2 * i + 4));
+                let mut a01 = _mm256_loadu_pd(ap.add(2 * i));
+                let mut a23 = _mm256_loadu_pd(ap.add(2 * i + 4));
+                if with_split {
+                    // Each particle's force from its owner's accumulators.
+                    let o = _mm256_loadu_si256(owner.as_ptr().add(i) as *const __m256i);
+                    let o01 = _mm256_castsi256_pd(_mm256_permute4x64_epi64::<0b01_01_00_00>(o));
+                    let o23 = _mm256_castsi256_pd(_mm256_permute4x64_epi64::<0b11_11_10_10>(o));
+                    a01 = _mm256_blendv_pd(a01, _mm256_loadu_pd(bp.add(2 * i)), o01);
+                    a23 = _mm256_blendv_pd(a23, _mm256_loadu_pd(bp.add(2 * i + 4)), o23);
+                }
                 (
                     _mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_unpacklo_pd(a01, a23)),
                     _mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_unpackhi_pd(a01, a23)),
@@ -284,7 +328,11 @@ pub(super) fn kick_drift<const PENDING: bool, const FROM_ACC: bool>(
     }
     for i in full..n {
         let s = h * inv_m[i];
-        let [fxi, fyi] = if FROM_ACC { acc[i].0 } else { [fx[i], fy[i]] };
+        let [fxi, fyi] = match (FROM_ACC, with_split && owner[i] != 0) {
+            (true, true) => acc1[i].0,
+            (true, false) => acc[i].0,
+            _ => [fx[i], fy[i]],
+        };
         let (mut u, mut w) = (vx[i], vy[i]);
         if PENDING {
             (u, w) = (u + s * fxi, w + s * fyi);
@@ -337,42 +385,153 @@ fn load_rows(p: &Particles, g: f64, rows: &mut [Row], acc: &mut [F2]) {
     }
 }
 
-/// Accumulators back to the force arrays.
+/// The accumulators `acc` set to gravity, `[0.0, 0.0 + (-m g)]`, as
+/// [`load_rows`] sets them.
 #[target_feature(enable = "avx2")]
-fn unpack(acc: &[F2], fx: &mut [f64], fy: &mut [f64]) {
+fn gravity(m: &[f64], g: f64, acc: &mut [F2]) {
     let n = acc.len();
-    let (fx, fy) = (&mut fx[..n], &mut fy[..n]);
-    for i in 0..n {
-        fx[i] = acc[i].0[0];
-        fy[i] = acc[i].0[1];
+    let m = &m[..n];
+    if g != 0.0 {
+        for i in 0..n {
+            acc[i] = F2([0.0, 0.0 + -m[i] * g]);
+        }
+    } else {
+        acc.fill(F2::default());
     }
 }
 
-/// `acc` holds particles `lo..lo + acc.len()`; with `OWNED` contributions to
-/// other particles are skipped, without it `lo = 0` and `acc` holds them all.
-/// With `TALLY` it returns the power dissipated by the dashpots of the pairs whose
-/// first particle it owns (each pair counted once over the threads), else 0.
+/// Accumulators back to the force arrays; with `split`, the particles owned by
+/// thread 1 (owner `-1`) from its accumulators.
 #[target_feature(enable = "avx2")]
-unsafe fn kernel<const OWNED: bool, const TALLY: bool>(
-    k: &Kernel,
-    lo: usize,
+fn unpack(acc: &[F2], split: Option<(&[F2], &[i64])>, fx: &mut [f64], fy: &mut [f64]) {
+    let n = acc.len();
+    let (fx, fy) = (&mut fx[..n], &mut fy[..n]);
+    match split {
+        None => {
+            for i in 0..n {
+                fx[i] = acc[i].0[0];
+                fy[i] = acc[i].0[1];
+            }
+        }
+        Some((acc1, owner)) => {
+            let (acc1, owner) = (&acc1[..n], &owner[..n]);
+            for i in 0..n {
+                let a = if owner[i] != 0 { acc1[i] } else { acc[i] };
+                fx[i] = a.0[0];
+                fy[i] = a.0[1];
+            }
+        }
+    }
+}
+
+/// The one-thread kernel's tally from the two threads' per-pair powers: the
+/// sum over the whole list, lane by lane in chunks of four, then the tail, as
+/// [`kernel`] sums it (`power0[k] + power1[k]` is pair `k`'s power: it is
+/// `+0.0` in one of the two).
+#[target_feature(enable = "avx2")]
+fn lane_sums(power0: &[f64], power1: &[f64]) -> f64 {
+    let m = power0.len();
+    let power1 = &power1[..m];
+    let full = m / 4 * 4;
+    let mut power = _mm256_setzero_pd();
+    let mut c = 0;
+    while c < full {
+        // SAFETY: c + 4 <= full <= the length of both arrays.
+        let pw = unsafe {
+            _mm256_add_pd(
+                _mm256_loadu_pd(power0.as_ptr().add(c)),
+                _mm256_loadu_pd(power1.as_ptr().add(c)),
+            )
+        };
+        power = _mm256_add_pd(power, pw);
+        c += 4;
+    }
+    let mut tail = 0.0;
+    for c in full..m {
+        tail += power0[c] + power1[c];
+    }
+    let mut lanes = [0.0; 4];
+    // SAFETY: a store into a local array of four f64.
+    unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), power) };
+    lanes.iter().sum::<f64>() + tail
+}
+
+/// The pair kernel on the whole list, into `acc` (all particles). With `TALLY`
+/// it returns the power dissipated by the dashpots, else 0.
+#[target_feature(enable = "avx2")]
+unsafe fn kernel<const TALLY: bool>(k: &Kernel, acc: &mut [F2]) -> f64 {
+    assert!(acc.len() == k.rows.len());
+    // SAFETY: forwarded (the caller checked AVX2 support).
+    unsafe { core::<false, TALLY>(k, acc, &[], 0, &[], &mut []) }
+}
+
+/// One thread's part of a split pass ([`TwoThreads`](super::pair_table::TwoThreads)):
+/// its pairs, added only to the particles it owns (`owner[q] == me`), in `acc`;
+/// with `tally`, the power of each pair whose first particle it owns written at
+/// the pair's place in the whole list (`power`), `+0.0` for the others.
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn kernel_part(
+    part: &Part,
+    rows: &[Row],
     acc: &mut [F2],
+    owner: &[i64],
+    me: i64,
+    power: &mut [f64],
+    b: f64,
+    tally: bool,
+) {
+    let n = rows.len();
+    assert!(acc.len() == n && owner.len() == n);
+    let m = part.pairs.len();
+    assert!(part.dij.len() == m && part.kij.len() == m && part.at.len() == m);
+    // Every place was taken from the whole list, which `power` is as long as.
+    assert!(part.at.iter().all(|&k| (k as usize) < power.len()));
+    let k = Kernel {
+        pairs: &part.pairs,
+        dij: &part.dij,
+        kij: &part.kij,
+        rows,
+        b,
+    };
+    // SAFETY: forwarded (the caller checked AVX2 support); the checks above.
+    unsafe {
+        if tally {
+            core::<true, true>(&k, acc, owner, me, &part.at, power);
+        } else {
+            core::<true, false>(&k, acc, owner, me, &[], &mut []);
+        }
+    }
+}
+
+/// The kernel's body: the arithmetic of [`pair_force`], four pairs at a time, and
+/// the scatter in pair order. Without `SPLIT` every particle is added to and the
+/// tally is summed lane by lane and returned; with `SPLIT` only the particles
+/// with `owner[q] == me`, and the tally is written per pair to `power[at[c]]`.
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn core<const SPLIT: bool, const TALLY: bool>(
+    k: &Kernel,
+    acc: &mut [F2],
+    owner: &[i64],
+    me: i64,
+    at: &[u32],
+    power_out: &mut [f64],
 ) -> f64 {
     let n = k.rows.len();
-    let nf = acc.len();
     // Every index was checked against the particle count when the table was
-    // built, and the rows were sized to it.
-    assert!(OWNED || (lo == 0 && nf == n));
+    // built, and the rows, the accumulators and the owners were sized to it.
+    assert!(acc.len() == n && (!SPLIT || owner.len() == n));
     let (pairs, dij, kij) = (k.pairs, k.dij, k.kij);
     assert!(dij.len() == pairs.len() && kij.len() == pairs.len());
+    assert!(!(SPLIT && TALLY) || at.len() == pairs.len());
     let sp = k.rows.as_ptr() as *const f64;
     let ap = acc.as_mut_ptr() as *mut f64;
     let bv = _mm256_set1_pd(k.b);
     let zero = _mm256_setzero_pd();
     let one = _mm256_set1_pd(1.0);
-    // SAFETY (both macros): indices < n = rows.len() (checked at table build);
-    // rows are 32-byte and accumulators 16-byte aligned; an accumulator index
-    // is < nf (OWNED: checked; else nf = n).
+    // SAFETY (both macros): indices < n = rows.len() = acc.len() (checked at
+    // table build and above); rows are 32-byte and accumulators 16-byte aligned.
     macro_rules! row {
         ($q:expr) => {
             _mm256_load_pd(sp.add($q as usize * 4))
@@ -380,14 +539,14 @@ unsafe fn kernel<const OWNED: bool, const TALLY: bool>(
     }
     macro_rules! add_to {
         ($q:expr, $f:expr, $op:ident) => {{
-            let q = ($q as usize).wrapping_sub(lo);
-            if !OWNED || q < nf {
+            let q = $q as usize;
+            if !SPLIT || *owner.get_unchecked(q) == me {
                 let a = ap.add(2 * q);
                 _mm_store_pd(a, $op(_mm_load_pd(a), $f));
             }
         }};
     }
-    let owns = |q: u32| !OWNED || (q as usize).wrapping_sub(lo) < nf;
+    let mine = |q: u32| !SPLIT || unsafe { *owner.get_unchecked(q as usize) } == me;
     let mut power = zero;
     let full = pairs.len() / 4 * 4;
     let mut c = 0;
@@ -425,14 +584,19 @@ unsafe fn kernel<const OWNED: bool, const TALLY: bool>(
         let f0 = _mm256_and_pd(_mm256_mul_pd(fmag, n0), touch);
         let f1 = _mm256_and_pd(_mm256_mul_pd(fmag, n1), touch);
         if TALLY {
-            let mut pw = _mm256_and_pd(_mm256_mul_pd(_mm256_mul_pd(bv, vn), vn), touch);
-            if OWNED {
-                // Lane l is pair c + l: count it only where its first particle is ours.
-                let m = |q: u32| if owns(q) { -1i64 } else { 0 };
+            let pw = _mm256_and_pd(_mm256_mul_pd(_mm256_mul_pd(bv, vn), vn), touch);
+            if SPLIT {
+                // Lane l is pair c + l: its power where its first particle is ours.
+                let m = |q: u32| if mine(q) { -1i64 } else { 0 };
                 let own = _mm256_castsi256_pd(_mm256_set_epi64x(m(i3), m(i2), m(i1), m(i0)));
-                pw = _mm256_and_pd(pw, own);
+                let mut lanes = [0.0; 4];
+                _mm256_storeu_pd(lanes.as_mut_ptr(), _mm256_and_pd(pw, own));
+                for (l, v) in lanes.into_iter().enumerate() {
+                    *power_out.get_unchecked_mut(*at.get_unchecked(c + l) as usize) = v;
+                }
+            } else {
+                power = _mm256_add_pd(power, pw);
             }
-            power = _mm256_add_pd(power, pw);
         }
         // [f0, f1] per lane, then the scatter in pair order.
         let u0 = _mm256_unpacklo_pd(f0, f1);
@@ -467,11 +631,15 @@ unsafe fn kernel<const OWNED: bool, const TALLY: bool>(
         let l = _mm_set_pd(f1, f0);
         add_to!(i, l, _mm_add_pd);
         add_to!(j, l, _mm_sub_pd);
-        if TALLY && owns(i) {
-            tail += pw;
+        if TALLY {
+            if SPLIT {
+                power_out[at[c] as usize] = if mine(i) { pw } else { 0.0 };
+            } else {
+                tail += pw;
+            }
         }
     }
-    if !TALLY {
+    if !TALLY || SPLIT {
         return 0.0;
     }
     let mut lanes = [0.0; 4];

@@ -10,6 +10,7 @@ use super::law_loop::{walls_and_cruiser, ForceSink, LawContext};
 use super::pair_table::{pair_forces, PairTable, F2};
 use super::sinks::SumSink;
 use crate::engine::candidates::Candidates;
+use crate::engine::team::Team;
 use crate::model::contact_laws::LawOut;
 use crate::model::system::System;
 
@@ -29,7 +30,7 @@ pub fn forces_only(
     fx: &mut [f64],
     fy: &mut [f64],
 ) -> [f64; 2] {
-    forces_only_prepared(sys, cand, table, ctx, fx, fy, false, false, false).fc
+    forces_only_prepared(sys, cand, table, ctx, fx, fy, false, false, false, None).fc
 }
 
 /// What the fast pass returns besides the particle forces.
@@ -52,7 +53,9 @@ pub struct FastOut {
 /// for the next [`kick_drift_pass`] to read ([`FastOut::in_acc`] says whether that
 /// happened: only on the AVX2 path). `tally`: also sum the power the pair dashpots
 /// dissipate (the energy budget; a separate kernel instantiation, so without it
-/// the pass computes nothing extra).
+/// the pass computes nothing extra). With a `team` the pair loop and the
+/// unpacking run on two threads (AVX2 path; [`PairTable::split_for_two`],
+/// bit-identical to one thread, the tally too).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn forces_only_prepared(
     sys: &System,
@@ -64,6 +67,7 @@ pub(crate) fn forces_only_prepared(
     rows_ready: bool,
     keep_in_acc: bool,
     tally: bool,
+    team: Option<&Team>,
 ) -> FastOut {
     let p = &sys.particles;
     let n = p.len();
@@ -89,18 +93,27 @@ pub(crate) fn forces_only_prepared(
         // The AVX2 kernel knows gravity along -y only; a tilted gravity (an
         // option for tests and inclines) takes the portable path.
         if ctx.tilt.is_none() && std::arch::is_x86_feature_detected!("avx2") {
-            let power_pair = avx2::pair_forces(cand, table, p, ctx, rows_ready, tally);
-            // The walls and the cruiser into the accumulators: each component sees
-            // the operations of `SumSink`, in the same order.
+            if team.is_some() && table.two.is_none() {
+                table.split_for_two(cand, &p.x, &p.y);
+            }
+            let power_pair = avx2::pair_forces(cand, table, p, ctx, rows_ready, tally, team);
+            // The walls and the cruiser into the accumulators (each particle's
+            // owner's, after a split pass): each component sees the operations
+            // of `SumSink`, in the same order.
+            let split = match (table.split_forces, &table.two) {
+                (true, Some(s)) => Some((&mut table.acc1[..n], &s.owner[..n])),
+                _ => None,
+            };
             let mut sink = AccSink {
                 acc: &mut table.acc[..n],
+                split,
                 fc,
                 power_notch: 0.0,
             };
             walls_and_cruiser(sys, cand, ctx, &mut sink);
             let (fc, power_notch) = (sink.fc, sink.power_notch);
             if !keep_in_acc {
-                avx2::unpack_all(&table.acc, fx, fy);
+                avx2::unpack_all(table, fx, fy, team);
             }
             return FastOut {
                 fc,
@@ -138,31 +151,49 @@ pub(crate) fn forces_only_prepared(
     }
 }
 
-/// [`SumSink<false>`] on the AVX2 kernel's `[fx, fy]` accumulators.
+/// [`SumSink<false>`] on the AVX2 kernel's `[fx, fy]` accumulators (after a split
+/// pass, a particle owned by thread 1, owner `-1`, in its accumulators).
 struct AccSink<'a> {
     acc: &'a mut [F2],
+    split: Option<(&'a mut [F2], &'a [i64])>,
     fc: [f64; 2],
     power_notch: f64,
+}
+
+impl AccSink<'_> {
+    /// Particle `i`'s accumulator.
+    #[inline(always)]
+    fn at(&mut self, i: usize) -> &mut F2 {
+        let theirs = matches!(&self.split, Some((_, owner)) if owner[i] != 0);
+        match (theirs, &mut self.split) {
+            (true, Some((acc1, _))) => &mut acc1[i],
+            _ => &mut self.acc[i],
+        }
+    }
 }
 
 impl ForceSink for AccSink<'_> {
     const ENERGY: bool = false;
     #[inline(always)]
     fn pair(&mut self, i: usize, j: usize, o: &LawOut) {
-        self.acc[i].0[0] += o.f[0];
-        self.acc[i].0[1] += o.f[1];
-        self.acc[j].0[0] -= o.f[0];
-        self.acc[j].0[1] -= o.f[1];
+        let a = self.at(i);
+        a.0[0] += o.f[0];
+        a.0[1] += o.f[1];
+        let b = self.at(j);
+        b.0[0] -= o.f[0];
+        b.0[1] -= o.f[1];
     }
     #[inline(always)]
     fn wall(&mut self, i: usize, o: &LawOut) {
-        self.acc[i].0[0] += o.f[0];
-        self.acc[i].0[1] += o.f[1];
+        let a = self.at(i);
+        a.0[0] += o.f[0];
+        a.0[1] += o.f[1];
     }
     #[inline(always)]
     fn body(&mut self, i: usize, o: &LawOut) {
-        self.acc[i].0[0] += o.f[0];
-        self.acc[i].0[1] += o.f[1];
+        let a = self.at(i);
+        a.0[0] += o.f[0];
+        a.0[1] += o.f[1];
         self.fc[0] -= o.f[0];
         self.fc[1] -= o.f[1];
     }
@@ -173,7 +204,7 @@ impl ForceSink for AccSink<'_> {
     }
     #[inline(always)]
     fn gravity(&mut self, i: usize, o: &LawOut) {
-        self.acc[i].0[1] += o.f[1];
+        self.at(i).0[1] += o.f[1];
     }
     #[inline(always)]
     fn cruiser_gravity(&mut self, o: &LawOut) {

@@ -8,6 +8,7 @@ use super::pair_table::PairTable;
 #[cfg(target_arch = "x86_64")]
 use super::pair_table::{Row, F2};
 use crate::engine::detection::detector::Moved;
+use crate::engine::team::Team;
 use crate::model::particles::Particles;
 
 /// The integrator's half kick and drift, `v += (h / m) F` then `x += dt v`,
@@ -23,7 +24,9 @@ use crate::model::particles::Particles;
 /// `pending`: first the previous step's closing half kick `v += (h / m) F` (the
 /// forces have not changed since), i.e. `v = (v + s F) + s F`. `forces_in_acc`:
 /// the forces are in the kernel's accumulators (see [`forces_only_prepared`]),
-/// not in `p.fx`, `p.fy`.
+/// not in `p.fx`, `p.fy` (after a two-thread pass, in the accumulators of each
+/// particle's owner). With a `team` the pass runs on two threads (element-wise,
+/// so the same bits).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn kick_drift_pass(
     p: &mut Particles,
@@ -34,6 +37,7 @@ pub(crate) fn kick_drift_pass(
     forces_in_acc: bool,
     table: &mut PairTable,
     refs: Option<(&[f64], &[f64])>,
+    team: Option<&Team>,
 ) -> (bool, Option<Moved>) {
     let n = p.len();
     #[cfg(target_arch = "x86_64")]
@@ -41,7 +45,10 @@ pub(crate) fn kick_drift_pass(
         if std::arch::is_x86_feature_detected!("avx2") {
             table.rows.resize(n, Row::default());
             table.acc.resize(n, F2::default());
-            // SAFETY: the CPU supports AVX2 (checked just above).
+            let split = match (forces_in_acc && table.split_forces, &table.two) {
+                (true, Some(s)) => Some((&table.acc1[..n], &s.owner[..n])),
+                _ => None,
+            };
             let n_ = n;
             let d = avx2::Drift {
                 x: &mut p.x[..n_],
@@ -54,6 +61,7 @@ pub(crate) fn kick_drift_pass(
                 m: &p.m[..n_],
                 rows: &mut table.rows[..],
                 acc: &mut table.acc[..],
+                split,
                 refs: refs.map(|(rx, ry)| (&rx[..n_], &ry[..n_])),
             };
             // SAFETY (both calls): the CPU supports AVX2 (checked just above).
@@ -65,11 +73,11 @@ pub(crate) fn kick_drift_pass(
                     (false, false) => avx2::kick_drift::<false, false>(d, h, dt, g),
                 }
             };
-            let moved = if PairTable::parallel(n) {
+            let moved = if let Some(team) = team {
                 // Element-wise, and the two largest displacements of the whole are
                 // the two largest of the two halves': the same bits as one thread.
                 let (d0, d1) = d.split_at(n / 8 * 4);
-                let (a, b) = rayon::join(|| run(d0), || run(d1));
+                let (a, b) = team.join(|| run(d0), || run(d1));
                 a.zip(b).map(|(mut a, b)| {
                     a.insert(b.m1);
                     a.insert(b.m2);
@@ -78,6 +86,8 @@ pub(crate) fn kick_drift_pass(
             } else {
                 run(d)
             };
+            // The accumulators now hold gravity only: no forces of a split pass.
+            table.split_forces = false;
             return (true, moved);
         }
     }

@@ -1,11 +1,11 @@
 //! The pair table and the portable pair kernel of the integrator's force pass.
 //!
 //! [`PairTable`] holds the per-pair constants `d_ij`, `k_ij` of the candidate
-//! pairs (computed once per detection), the two-thread split of the pair list and
-//! the AVX2 kernel's scratch rows. The portable kernel evaluates the pair law on
-//! it `LANES` pairs at a time, branch-free, with the arithmetic of
-//! [`crate::model::contact_laws::pair`] and the scatter order of the law loop, so
-//! its sums are bit-identical to [`super::law_loop::accumulate`]'s.
+//! pairs (computed once per detection), the two-thread split of the pair list
+//! ([`TwoThreads`]) and the AVX2 kernel's scratch rows. The portable kernel
+//! evaluates the pair law on it `LANES` pairs at a time, branch-free, with the
+//! arithmetic of [`crate::model::contact_laws::pair`] and the scatter order of the
+//! law loop, so its sums are bit-identical to [`super::law_loop::accumulate`]'s.
 
 use crate::engine::candidates::Candidates;
 use crate::model::particles::Particles;
@@ -24,14 +24,21 @@ pub struct PairTable {
     n: usize,
     /// `eps` it was built with.
     eps: f64,
-    /// Two-thread split of the pair loop, if it pays (see [`PairTable::PARALLEL_MIN`]).
-    pub(super) split: Option<Split>,
+    /// The two-thread split of the pair loop, once a two-thread step asked for it
+    /// ([`PairTable::split_for_two`]; AVX2 kernel only).
+    pub(super) two: Option<TwoThreads>,
+    /// The last force pass ran on two threads: the forces of the particles thread
+    /// 1 owns are in `acc1`, not `acc`.
+    pub(super) split_forces: bool,
     /// Scratch of the AVX2 kernel: `[x, y, vx, vy]` per particle (one aligned
     /// 256-bit load per particle instead of four gathers).
     pub(super) rows: Vec<Row>,
     /// Scratch of the AVX2 kernel: `[fx, fy]` per particle (one 128-bit
     /// read-modify-write per particle and pair instead of two scalar ones).
     pub(super) acc: Vec<F2>,
+    /// The accumulators of the second thread of a split pass (its own array, so
+    /// the two threads never write to one cache line).
+    pub(super) acc1: Vec<F2>,
 }
 
 /// One particle's `[x, y, vx, vy]`, 32-byte aligned.
@@ -44,13 +51,36 @@ pub(super) struct Row(pub(super) [f64; 4]);
 #[repr(C, align(16))]
 pub(super) struct F2(pub(super) [f64; 2]);
 
-/// The owner-computes split of the pair loop: particles `< split` are summed by the
-/// first thread over pairs `..end0`, the others by the second over pairs `start1..`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(super) struct Split {
-    pub(super) split: usize,
-    pub(super) end0: usize,
-    pub(super) start1: usize,
+/// The owner-computes split of the pair loop over two threads. Each particle is
+/// summed by one thread, its owner (the two halves of the packing, split at the
+/// median along its longer side, so that few pairs have a particle on each
+/// side). Each thread walks, in list order, the pairs that have a particle it
+/// owns, computes them and adds only to its own particles, in its own
+/// accumulators: every particle receives its terms in exactly the serial order,
+/// so the forces are bit-identical to one thread's, whatever the storage order
+/// and the order of the list. The pairs with a particle on each side are
+/// computed by both (a few percent of the list on the paper's packing).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub(super) struct TwoThreads {
+    /// Per particle: `-1` (every bit set) if thread 1 owns it, `0` if thread 0.
+    pub(super) owner: Vec<i64>,
+    /// Per thread: its pairs, in list order.
+    pub(super) part: [Part; 2],
+    /// Per thread and pair of the whole list: the power the pair's dashpot
+    /// dissipates if the thread owns its first particle, else `+0.0` (the
+    /// tally; summed after the join lane by lane as the one-thread kernel sums
+    /// it, so it is bit-identical too).
+    pub(super) power: [Vec<f64>; 2],
+}
+
+/// One thread's pairs of a [`TwoThreads`] split.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub(super) struct Part {
+    pub(super) pairs: Vec<[u32; 2]>,
+    pub(super) dij: Vec<f64>,
+    pub(super) kij: Vec<f64>,
+    /// Where each pair is in the whole list.
+    pub(super) at: Vec<u32>,
 }
 
 impl PairTable {
@@ -71,36 +101,70 @@ impl PairTable {
         }
         self.n = n;
         self.eps = eps;
-        self.split = None;
-        if Self::parallel(n) {
-            let split = n / 2;
-            let p = &cand.pairs;
-            let end0 = p
-                .iter()
-                .rposition(|&[i, j]| (i.min(j) as usize) < split)
-                .map_or(0, |k| k + 1);
-            let start1 = p
-                .iter()
-                .position(|&[i, j]| (i.max(j) as usize) >= split)
-                .unwrap_or(p.len());
-            // Worth it only if the two ranges barely overlap (storage sorted by
-            // cell, as `Simulation::sort_by_cell` makes it).
-            if end0.saturating_sub(start1) < p.len() / 8 {
-                self.split = Some(Split {
-                    split,
-                    end0,
-                    start1,
-                });
-            }
-        }
+        self.two = None;
+        self.split_forces = false;
     }
 
-    /// Particle count from which the pair loop runs on two threads (when the
-    /// rayon pool has two and the storage is sorted by cell), and the drift pass
-    /// and the unpacking of the forces as well (any storage order).
-    pub const PARALLEL_MIN: usize = 50_000;
+    /// Split the pair loop over two threads ([`TwoThreads`]) at the positions
+    /// `x`, `y` (any positions give the same forces; these only decide how evenly
+    /// the work is shared). The table must be built for `cand`.
+    pub(crate) fn split_for_two(&mut self, cand: &Candidates, x: &[f64], y: &[f64]) {
+        let n = x.len();
+        assert!(self.n == n && y.len() == n && self.dij.len() == cand.pairs.len());
+        let extent = |v: &[f64]| {
+            let (lo, hi) = v
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &c| {
+                    (a.min(c), b.max(c))
+                });
+            hi - lo
+        };
+        let along = if extent(x) >= extent(y) { x } else { y };
+        let mut sorted: Vec<f64> = along.iter().copied().filter(|v| !v.is_nan()).collect();
+        let median = if sorted.is_empty() {
+            0.0
+        } else {
+            let mid = sorted.len() / 2;
+            *sorted.select_nth_unstable_by(mid, f64::total_cmp).1
+        };
+        let mut two = self.two.take().unwrap_or_default();
+        two.owner.clear();
+        two.owner
+            .extend(along.iter().map(|&v| if v > median { -1 } else { 0 }));
+        for part in &mut two.part {
+            part.pairs.clear();
+            part.dij.clear();
+            part.kij.clear();
+            part.at.clear();
+        }
+        for (k, &[i, j]) in cand.pairs.iter().enumerate() {
+            let (oi, oj) = (two.owner[i as usize], two.owner[j as usize]);
+            for (t, part) in two.part.iter_mut().enumerate() {
+                let me = -(t as i64);
+                if oi == me || oj == me {
+                    part.pairs.push([i, j]);
+                    part.dij.push(self.dij[k]);
+                    part.kij.push(self.k[k]);
+                    part.at.push(k as u32);
+                }
+            }
+        }
+        for power in &mut two.power {
+            power.clear();
+            power.resize(cand.pairs.len(), 0.0);
+        }
+        self.two = Some(two);
+        self.split_forces = false;
+    }
 
-    /// Whether the per-particle passes over `n` particles run on two threads.
+    /// Particle count from which a step may run on two threads (when its rayon
+    /// pool has two or more): the drift pass, the pair loop and the unpacking
+    /// split in two. Below it the forks and joins (a few microseconds a step)
+    /// cost more than they save (`cruiser bench`, issue 17).
+    pub const PARALLEL_MIN: usize = 2_000;
+
+    /// Whether a step over `n` particles may run on two threads in the current
+    /// rayon pool.
     pub fn parallel(n: usize) -> bool {
         n >= Self::PARALLEL_MIN && rayon::current_num_threads() >= 2
     }
@@ -111,8 +175,8 @@ impl PairTable {
     }
 }
 
-/// The portable pair pass: forces into `fx`, `fy`; with `tally`, also returns the
-/// power dissipated by the pair dashpots (else 0).
+/// The portable pair pass (one thread): forces into `fx`, `fy`; with `tally`,
+/// also returns the power dissipated by the pair dashpots (else 0).
 pub(super) fn pair_forces(
     cand: &Candidates,
     t: &PairTable,
@@ -133,21 +197,10 @@ pub(super) fn pair_forces(
         vy: &p.vy,
         b,
     };
-    if let Some(s) = t.split {
-        // Owner computes: each half of the particles is summed by one thread, which
-        // walks (in list order) the part of the pair list that can touch it and
-        // adds only to its own particles. Every particle therefore receives its
-        // contributions in exactly the serial order: bit-identical to one thread.
-        let (fx0, fx1) = fx.split_at_mut(s.split);
-        let (fy0, fy1) = fy.split_at_mut(s.split);
-        let (k0, k1) = (k.range(0, s.end0), k.range(s.start1, pairs.len()));
-        let (p0, p1) = rayon::join(
-            || dispatch::<true>(&k0, 0, fx0, fy0, tally),
-            || dispatch::<true>(&k1, s.split, fx1, fy1, tally),
-        );
-        p0 + p1
+    if tally {
+        pair_kernel::<true, Portable>(&k, fx, fy)
     } else {
-        dispatch::<false>(&k, 0, fx, fy, tally)
+        pair_kernel::<false, Portable>(&k, fx, fy)
     }
 }
 
@@ -161,34 +214,6 @@ pub(super) struct Kernel<'a> {
     pub(super) vx: &'a [f64],
     pub(super) vy: &'a [f64],
     pub(super) b: f64,
-}
-
-impl<'a> Kernel<'a> {
-    fn range(&self, a: usize, b: usize) -> Kernel<'a> {
-        Kernel {
-            pairs: &self.pairs[a..b],
-            dij: &self.dij[a..b],
-            kij: &self.kij[a..b],
-            ..*self
-        }
-    }
-}
-
-/// The portable kernel (CPUs without AVX2; AVX2 ones take `avx2`), with or
-/// without the dissipation tally (a separate instantiation, so the plain one
-/// computes nothing extra).
-pub(super) fn dispatch<const OWNED: bool>(
-    k: &Kernel,
-    lo: usize,
-    fx: &mut [f64],
-    fy: &mut [f64],
-    tally: bool,
-) -> f64 {
-    if tally {
-        pair_kernel::<OWNED, true, Portable>(k, lo, fx, fy)
-    } else {
-        pair_kernel::<OWNED, false, Portable>(k, lo, fx, fy)
-    }
 }
 
 /// Forces of one chunk of `LANES` pairs from their separations.
@@ -236,14 +261,10 @@ pub(super) const LANES: usize = 4;
 
 /// Pair forces, `LANES` pairs at a time: gather, compute branch-free (vectorised),
 /// then scatter in pair order (the order of [`accumulate`], so sums are identical).
-/// `fx`, `fy` hold particles `lo..lo + fx.len()`; with `OWNED` the contributions to
-/// other particles are skipped, without it `lo = 0` and the arrays hold every
-/// particle. With `TALLY` it returns the power dissipated by the dashpots of the
-/// pairs whose first particle it owns (so two threads count each pair once), else 0.
+/// With `TALLY` it returns the power dissipated by the dashpots, else 0.
 #[inline(always)]
-pub(super) fn pair_kernel<const OWNED: bool, const TALLY: bool, C: Chunk>(
+pub(super) fn pair_kernel<const TALLY: bool, C: Chunk>(
     k: &Kernel,
-    lo: usize,
     fx: &mut [f64],
     fy: &mut [f64],
 ) -> f64 {
@@ -251,35 +272,20 @@ pub(super) fn pair_kernel<const OWNED: bool, const TALLY: bool, C: Chunk>(
     let n = x.len();
     // Every index was checked against the particle count when the table was built
     // and `forces_only` checked that every array has that length.
-    assert!(y.len() == n && vx.len() == n && vy.len() == n && fy.len() == fx.len());
-    assert!(OWNED || (lo == 0 && fx.len() == n));
-    let nf = fx.len();
+    assert!(y.len() == n && vx.len() == n && vy.len() == n && fx.len() == n && fy.len() == n);
     let (pairs, dij, kij, b) = (k.pairs, k.dij, k.kij, k.b);
     // Full chunks with a constant trip count (the gather stays in registers: a
     // variable count spills it to the stack, and narrow stores do not forward to
     // the wide loads of the vector code), then the tail one pair at a time.
     let full = pairs.len() / LANES * LANES;
-    let owns = |i: usize| !OWNED || i.wrapping_sub(lo) < nf;
     let mut power = [0.0; LANES];
     let mut scatter = |i: usize, j: usize, f0: f64, f1: f64| {
-        if OWNED {
-            let (i, j) = (i.wrapping_sub(lo), j.wrapping_sub(lo));
-            if i < nf {
-                fx[i] += f0;
-                fy[i] += f1;
-            }
-            if j < nf {
-                fx[j] -= f0;
-                fy[j] -= f1;
-            }
-        } else {
-            // SAFETY: i, j < n = fx.len() = fy.len() (see above).
-            unsafe {
-                *fx.get_unchecked_mut(i) += f0;
-                *fy.get_unchecked_mut(i) += f1;
-                *fx.get_unchecked_mut(j) -= f0;
-                *fy.get_unchecked_mut(j) -= f1;
-            }
+        // SAFETY: i, j < n = fx.len() = fy.len() (see above).
+        unsafe {
+            *fx.get_unchecked_mut(i) += f0;
+            *fy.get_unchecked_mut(i) += f1;
+            *fx.get_unchecked_mut(j) -= f0;
+            *fy.get_unchecked_mut(j) -= f1;
         }
     };
     for ((pc, dc), kc) in pairs[..full]
@@ -313,9 +319,7 @@ pub(super) fn pair_kernel<const OWNED: bool, const TALLY: bool, C: Chunk>(
         }
         if TALLY {
             for l in 0..LANES {
-                if owns(pc[l][0] as usize) {
-                    power[l] += pw[l];
-                }
+                power[l] += pw[l];
             }
         }
     }
@@ -331,7 +335,7 @@ pub(super) fn pair_kernel<const OWNED: bool, const TALLY: bool, C: Chunk>(
             b,
         );
         scatter(i, j, f0, f1);
-        if TALLY && owns(i) {
+        if TALLY {
             power[0] += pw;
         }
     }

@@ -9,6 +9,7 @@ use super::sinks::SumSink;
 use crate::engine::candidates::Candidates;
 use crate::engine::detection::detector::Detector;
 use crate::engine::detection::native::VerletList;
+use crate::engine::team::Team;
 use crate::model::cruiser::{Cruiser, Notch};
 use crate::model::params::ModelParams;
 use crate::model::particles::Particles;
@@ -127,6 +128,7 @@ fn fused_drift_pass_is_bit_identical_to_the_scalar_one() {
                 in_acc,
                 &mut t,
                 Some((&rx, &ry)),
+                None,
             );
             if in_acc {
                 (a.fx, a.fy) = (p0.fx.clone(), p0.fy.clone());
@@ -199,7 +201,7 @@ fn portable_and_avx2_kernels_agree_bit_for_bit() {
         b: ctx.b,
     };
     let (mut ax, mut ay) = (vec![0.0; n], vec![0.0; n]);
-    let _ = pair_kernel::<false, false, Portable>(&k, 0, &mut ax, &mut ay);
+    let _ = pair_kernel::<false, Portable>(&k, &mut ax, &mut ay);
     let (mut bx, mut by) = (vec![0.0; n], vec![0.0; n]);
     forces_only(&sys, &cand, &mut t, &ctx, &mut bx, &mut by);
     for i in 0..n {
@@ -208,62 +210,120 @@ fn portable_and_avx2_kernels_agree_bit_for_bit() {
     }
 }
 
-#[test]
-fn two_thread_kernel_is_bit_identical() {
-    // A dense random packing big enough for the split, sorted by cell.
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
-    let side = 250.0;
-    let mut p = Particles::default();
-    for k in 0..60_000u64 {
-        let d = if k % 2 == 0 { 1.0 } else { 1.4 };
-        let h = 0.5 * side - 1.0;
-        let pos = [rng.random_range(-h..h), rng.random_range(-h..h)];
-        let vel = [rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1)];
-        p.push(k, d, d * d, pos, vel);
-    }
-    let mut sys = System {
-        sim_box: SimBox::new(side),
-        particles: p,
-        cruiser: None,
-        time: 0.0,
-    };
-    let order = crate::model::system::cell_order(&sys);
-    sys.particles.permute(&order);
+/// The fast pass on `sys` with `cand` on one thread or on two (a helper thread
+/// for the [`Team`]): the forces, the cruiser's and the tally.
+fn fast_pass_on(
+    sys: &System,
+    cand: &Candidates,
+    ctx: &LawContext,
+    threads: usize,
+    keep_in_acc: bool,
+) -> (Vec<f64>, Vec<f64>, [f64; 2], f64, bool) {
     let n = sys.particles.len();
+    let team = Team::new();
+    std::thread::scope(|s| {
+        if threads > 1 {
+            s.spawn(|| team.help());
+        }
+        let team_ = (threads > 1).then_some(&team);
+        let mut t = PairTable::default();
+        t.build(cand, &sys.particles.d, ctx.eps);
+        let (mut fx, mut fy) = (vec![7.0; n], vec![-3.0; n]);
+        let out = forces_only_prepared(
+            sys,
+            cand,
+            &mut t,
+            ctx,
+            &mut fx,
+            &mut fy,
+            false,
+            keep_in_acc,
+            true,
+            team_,
+        );
+        if keep_in_acc {
+            // Read back through the next drift pass's view of the accumulators.
+            super::avx2::unpack_all(&t, &mut fx, &mut fy, None);
+        }
+        team.finish();
+        (fx, fy, out.fc, out.power_pair, t.split_forces)
+    })
+}
+
+#[test]
+fn two_thread_pass_is_bit_identical_to_one_thread() {
+    // The paper's size and a large one, random storage order (nothing sorted):
+    // forces, the cruiser's force and the dissipation tally to the bit.
+    if !avx2() {
+        return;
+    }
+    for (seed, n_target) in [(21, 4000usize), (22, 60_000)] {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let side = (n_target as f64 * 1.2 / 0.833).sqrt() * 1.1;
+        let h = 0.5 * side - 1.0;
+        let mut p = Particles::default();
+        for k in 0..n_target as u64 {
+            let d = if k % 2 == 0 { 1.0 } else { 1.4 };
+            let pos = [rng.random_range(-h..h), rng.random_range(-h..h)];
+            let vel = [rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1)];
+            p.push(k, d, d * d, pos, vel);
+        }
+        let c = Cruiser::new([0.0, -0.2 * side], 0.1 * side, [0.0, 1.0], Notch::default());
+        let (x, y) = (p.x.clone(), p.y.clone());
+        p.retain(|i| (x[i] - c.pos[0]).hypot(y[i] - c.pos[1]) > c.radius - 1.0);
+        let sys = System {
+            sim_box: SimBox::new(side),
+            particles: p,
+            cruiser: Some(c),
+            time: 0.0,
+        };
+        let mut cand = Candidates::default();
+        VerletList::new(0.3).update(&sys, &mut cand);
+        let ctx = LawContext::new(&ModelParams::default());
+        for keep in [false, true] {
+            let (ax, ay, afc, apw, asplit) = fast_pass_on(&sys, &cand, &ctx, 1, keep);
+            let (bx, by, bfc, bpw, bsplit) = fast_pass_on(&sys, &cand, &ctx, 2, keep);
+            assert!(!asplit && bsplit, "the second pass must be the split one");
+            assert!(apw > 0.0);
+            assert_eq!(apw.to_bits(), bpw.to_bits(), "tally, n {n_target}");
+            assert_eq!(afc.map(f64::to_bits), bfc.map(f64::to_bits));
+            for i in 0..ax.len() {
+                assert_eq!(ax[i].to_bits(), bx[i].to_bits(), "fx {i}, n {n_target}");
+                assert_eq!(ay[i].to_bits(), by[i].to_bits(), "fy {i}, n {n_target}");
+            }
+            // And both are the law loop's.
+            let (mut cx, mut cy) = (vec![0.0; ax.len()], vec![0.0; ax.len()]);
+            let mut sink = SumSink::<false>::new(&mut cx, &mut cy);
+            accumulate(&sys, &cand, &ctx, &mut sink);
+            assert!(cx.iter().zip(&ax).all(|(u, v)| u.to_bits() == v.to_bits()));
+        }
+    }
+}
+
+#[test]
+fn split_owners_balance_the_pairs() {
+    let sys = random_system(4);
     let mut cand = Candidates::default();
     VerletList::new(0.3).update(&sys, &mut cand);
-    let ctx = LawContext::new(&ModelParams::default());
-    let (mut ax, mut ay) = (vec![0.0; n], vec![0.0; n]);
-    let mut sink = SumSink::<false>::new(&mut ax, &mut ay);
-    accumulate(&sys, &cand, &ctx, &mut sink);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(2)
-        .build()
-        .unwrap();
-    let (bx, by, split, tally2) = pool.install(|| {
-        let mut t = PairTable::default();
-        t.build(&cand, &sys.particles.d, ctx.eps);
-        let (mut bx, mut by) = (vec![0.0; n], vec![0.0; n]);
-        let out = forces_only_prepared(
-            &sys, &cand, &mut t, &ctx, &mut bx, &mut by, false, false, true,
-        );
-        (bx, by, t.split, out.power_pair)
-    });
-    // Each pair counted once over the two threads: the one-thread sum.
-    let one = {
-        let (mut cx, mut cy) = (vec![0.0; n], vec![0.0; n]);
-        let mut sink = SumSink::<false>::new(&mut cx, &mut cy);
-        accumulate(&sys, &cand, &ctx, &mut sink);
-        sink.power_pair
-    };
-    assert!(
-        one > 0.0 && (tally2 - one).abs() < 1e-12 * one,
-        "{tally2} vs {one}"
-    );
-    assert!(split.is_some(), "the split should apply to sorted storage");
-    for i in 0..n {
-        assert_eq!(ax[i].to_bits(), bx[i].to_bits(), "fx {i}");
-        assert_eq!(ay[i].to_bits(), by[i].to_bits(), "fy {i}");
+    let mut t = PairTable::default();
+    t.build(&cand, &sys.particles.d, 1.0);
+    t.split_for_two(&cand, &sys.particles.x, &sys.particles.y);
+    let two = t.two.as_ref().unwrap();
+    let n = sys.particles.len();
+    let ones = two.owner.iter().filter(|&&o| o != 0).count();
+    assert!(ones.abs_diff(n - ones) <= 2, "{ones} of {n}");
+    let (p0, p1) = (two.part[0].pairs.len(), two.part[1].pairs.len());
+    let m = cand.pairs.len();
+    // Every pair in the part of each thread owning one of its particles, in
+    // list order; few in both.
+    assert!(p0 + p1 >= m && p0 + p1 < m + m / 10, "{p0} + {p1} of {m}");
+    for (t_, part) in two.part.iter().enumerate() {
+        assert!(part.at.windows(2).all(|w| w[0] < w[1]));
+        for (k, &[i, j]) in part.at.iter().zip(&part.pairs) {
+            assert_eq!(cand.pairs[*k as usize], [i, j]);
+            let me = -(t_ as i64);
+            assert!(two.owner[i as usize] == me || two.owner[j as usize] == me);
+        }
     }
 }
 
@@ -333,7 +393,7 @@ fn dissipation_tally_of_every_path_matches_the_dashpot_law() {
         t.build(&cand, &sys.particles.d, ctx.eps);
         let (mut bx, mut by) = (vec![0.0; n], vec![0.0; n]);
         let fast = forces_only_prepared(
-            &sys, &cand, &mut t, &ctx, &mut bx, &mut by, false, false, true,
+            &sys, &cand, &mut t, &ctx, &mut bx, &mut by, false, false, true, None,
         );
         // The tally never changes the forces.
         assert!(ax.iter().zip(&bx).all(|(a, b)| a.to_bits() == b.to_bits()));
@@ -355,7 +415,7 @@ fn dissipation_tally_of_every_path_matches_the_dashpot_law() {
         let mut u = PairTable::default();
         u.build(&cand, &sys.particles.d, ctx.eps);
         let off = forces_only_prepared(
-            &sys, &cand, &mut u, &ctx, &mut bx, &mut by, false, false, false,
+            &sys, &cand, &mut u, &ctx, &mut bx, &mut by, false, false, false, None,
         );
         assert_eq!(off.power_pair, 0.0);
         // The portable kernel's tally too.
@@ -371,7 +431,7 @@ fn dissipation_tally_of_every_path_matches_the_dashpot_law() {
             b: ctx.b,
         };
         let (mut cx, mut cy) = (vec![0.0; n], vec![0.0; n]);
-        let pw = pair_kernel::<false, true, Portable>(&k, 0, &mut cx, &mut cy);
+        let pw = pair_kernel::<true, Portable>(&k, &mut cx, &mut cy);
         assert!((pw - want[0]).abs() < 1e-12 * want[0]);
     }
 }
