@@ -18,6 +18,7 @@ use super::layout::{
 use super::run;
 use super::{prepare, ProtocolError};
 use crate::analysis::ensemble::{ensemble_stats, EjectionSummary, NStats, SUMMARY_HEADER};
+use crate::engine::step_threads::JobShare;
 use crate::io::output::atomic_write;
 use crate::io::scenario::Scenario;
 use crate::io::state_file;
@@ -325,6 +326,9 @@ pub fn run_campaign(sc: &Scenario, opt: &CampaignOptions) -> Result<Outcome, Pro
         failures.lock().expect("failures lock").push(f);
         true
     };
+    // A lone job (one configuration to prepare, the last run) takes the spare
+    // threads of the pool for its steps (`super::job`).
+    let (prep_share, run_share) = (JobShare::new(configs.len()), JobShare::new(runs.len()));
     let prepared_states: Vec<(u32, System)> = pool.install(|| {
         // One job per configuration and per run (`with_max_len(1)`): rayon's
         // default splitting hands each thread a block of runs done in sequence,
@@ -334,6 +338,7 @@ pub fn run_campaign(sc: &Scenario, opt: &CampaignOptions) -> Result<Outcome, Pro
             .par_iter()
             .with_max_len(1)
             .map(|&c| -> Result<Option<(u32, System)>, ProtocolError> {
+                let _job = super::job(&prep_share);
                 let fp = prepared_failure_path(&opt.out, c);
                 if skip_recorded(c, None, &fp) {
                     return Ok(None);
@@ -366,6 +371,7 @@ pub fn run_campaign(sc: &Scenario, opt: &CampaignOptions) -> Result<Outcome, Pro
         runs.par_iter()
             .with_max_len(1)
             .try_for_each(|r| -> Result<(), ProtocolError> {
+                let _job = super::job(&run_share);
                 let Some((_, prep)) = prepared_states.iter().find(|(c, _)| *c == r.configuration)
                 else {
                     // Its preparation failed (already reported).

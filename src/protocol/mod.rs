@@ -17,10 +17,13 @@ pub mod relax;
 pub mod run;
 
 use crate::engine::simulation::{BlowUp, Simulation};
+use crate::engine::step_threads::{JobGuard, JobShare, StepThreads};
 use crate::io::scenario::Scenario;
 use crate::model::system::System;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use std::cell::RefCell;
+use std::sync::Arc;
 
 /// A protocol step failed.
 #[derive(Debug, thiserror::Error)]
@@ -50,7 +53,38 @@ pub fn simulation(sc: &Scenario, sys: System) -> Result<Simulation, ProtocolErro
     let mut sim = Simulation::new(sys, model, det);
     sim.check_every = sc.run.check_every;
     sim.max_overlap = sc.run.max_overlap;
+    if let Some(t) = JOB_THREADS.with(|t| t.borrow().last().cloned()) {
+        sim.threads = t;
+    }
     Ok(sim)
+}
+
+thread_local! {
+    /// The step threads of the campaign jobs running on this thread, innermost
+    /// last (see [`job`]).
+    static JOB_THREADS: RefCell<Vec<StepThreads>> = const { RefCell::new(Vec::new()) };
+}
+
+/// Mark the caller a job of `share` (a campaign's preparation or run) until the
+/// returned guard is dropped: the simulations [`simulation`] builds meanwhile on
+/// this thread take a spare thread of the pool only while no other job waits
+/// and fewer run than the pool has threads (a lone preparation, the last run),
+/// [`StepThreads::Shared`].
+pub fn job(share: &Arc<JobShare>) -> Job {
+    JOB_THREADS.with(|t| t.borrow_mut().push(StepThreads::Shared(share.clone())));
+    Job(share.start())
+}
+
+/// A running job (see [`job`]).
+#[derive(Debug)]
+pub struct Job(#[allow(dead_code)] JobGuard);
+
+impl Drop for Job {
+    fn drop(&mut self) {
+        JOB_THREADS.with(|t| {
+            t.borrow_mut().pop();
+        });
+    }
 }
 
 /// Settings of the relaxation after an ejection.
