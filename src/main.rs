@@ -152,6 +152,9 @@ enum Command {
         /// Timings per backend and workload, interleaved; the least CPU time is kept.
         #[arg(long, default_value_t = 3)]
         rounds: u32,
+        /// Also time every workload on two threads against one (wall clock, bit-identical).
+        #[arg(long)]
+        threads: bool,
         /// Start of the settling workload (the state after FIRE; computed and saved there if missing).
         #[arg(long, default_value = cruiser::commands::bench::SETTLING_STATE)]
         settling_state: PathBuf,
@@ -336,6 +339,7 @@ fn real_main() -> Result<()> {
             state,
             settling_state,
             rounds,
+            threads,
         } => {
             cruiser::commands::bench::run(&cruiser::commands::bench::BenchOptions {
                 json,
@@ -351,6 +355,7 @@ fn real_main() -> Result<()> {
                 kernel_reps,
                 settling_state,
                 rounds,
+                threads,
             })?;
         }
         Command::Validate {

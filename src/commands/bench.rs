@@ -23,6 +23,7 @@ use crate::engine::detection::native::VerletList;
 use crate::engine::detection::rapier::{RapierDetector, RapierMode};
 use crate::engine::detection::Backend;
 use crate::engine::simulation::Simulation;
+use crate::engine::step_threads::StepThreads;
 use crate::io::scenario::Scenario;
 use crate::model::lattice::jittered_lattice;
 use crate::model::params::ModelParams;
@@ -234,7 +235,8 @@ pub fn settling_state(path: &Path, scenario: &Path) -> anyhow::Result<System> {
     Ok(sys)
 }
 
-/// Time `steps` steps of `sys` with `det` after `warmup` untimed steps.
+/// Time `steps` steps of `sys` with `det` after `warmup` untimed steps, on one
+/// thread (the CPU time of the calling thread is then the whole cost).
 pub fn time_steps(
     sys: &System,
     model: &ModelParams,
@@ -242,7 +244,20 @@ pub fn time_steps(
     warmup: u64,
     steps: u64,
 ) -> anyhow::Result<(Timing, Simulation)> {
+    time_steps_on(sys, model, det, warmup, steps, StepThreads::One)
+}
+
+/// [`time_steps`] with the steps' `threads`.
+pub fn time_steps_on(
+    sys: &System,
+    model: &ModelParams,
+    det: Box<dyn Detector>,
+    warmup: u64,
+    steps: u64,
+    threads: StepThreads,
+) -> anyhow::Result<(Timing, Simulation)> {
     let mut sim = Simulation::new(sys.clone(), model.clone(), det);
+    sim.threads = threads;
     sim.run(warmup)?;
     let (t, r) = timed(|| sim.run(steps));
     r?;
@@ -404,6 +419,87 @@ pub fn kernel_us(sys: &System, model: &ModelParams, reps: u32) -> (f64, f64) {
     (1e6 * best.0 / reps as f64, 1e6 * best.1 / reps as f64)
 }
 
+/// One workload's two-thread figure: wall seconds of the same steps on one
+/// thread and on two ([`StepThreads::Two`], a 2-thread pool), best of `rounds`
+/// (interleaved), and whether the two gave the same bits.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ThreadLine {
+    /// Workload name.
+    pub workload: String,
+    /// Backend.
+    pub backend: String,
+    /// Particles.
+    pub particles: usize,
+    /// Timed steps.
+    pub steps: u64,
+    /// Wall seconds on one thread.
+    pub wall_1: f64,
+    /// Wall seconds on two.
+    pub wall_2: f64,
+    /// The final states of the two runs are bit-identical.
+    pub identical: bool,
+}
+
+/// [`ThreadLine`]s of `sys` for the native backend and rapier (at its default
+/// skin) unless `native_only`.
+pub fn thread_lines(
+    workload: &str,
+    sys: &System,
+    model: &ModelParams,
+    o: &BackendOptions,
+    warm: u64,
+) -> anyhow::Result<Vec<ThreadLine>> {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build()?;
+    let mut out = Vec::new();
+    let mut backends = vec!["native"];
+    if !o.native_only {
+        backends.push("rapier");
+    }
+    for be in backends {
+        let det = |s: &System| -> Box<dyn Detector> {
+            if be == "native" {
+                Box::new(VerletList::new(o.skin))
+            } else {
+                Box::new(RapierDetector::new(
+                    s,
+                    RapierMode::Amortised {
+                        skin: RapierDetector::TUNED_SKIN,
+                    },
+                ))
+            }
+        };
+        let (mut w1, mut w2) = (f64::INFINITY, f64::INFINITY);
+        let mut identical = true;
+        for _ in 0..o.rounds.max(1) {
+            let (a, sa) = pool
+                .install(|| time_steps_on(sys, model, det(sys), warm, o.steps, StepThreads::One))?;
+            let (b, sb) = pool
+                .install(|| time_steps_on(sys, model, det(sys), warm, o.steps, StepThreads::Two))?;
+            w1 = w1.min(a.wall);
+            w2 = w2.min(b.wall);
+            let (p, q) = (&sa.sys.particles, &sb.sys.particles);
+            identical &=
+                p.x.iter()
+                    .zip(&q.x)
+                    .all(|(u, v)| u.to_bits() == v.to_bits())
+                    && p.vy
+                        .iter()
+                        .zip(&q.vy)
+                        .all(|(u, v)| u.to_bits() == v.to_bits());
+        }
+        out.push(ThreadLine {
+            workload: workload.into(),
+            backend: be.into(),
+            particles: sys.particles.len(),
+            steps: o.steps,
+            wall_1: w1,
+            wall_2: w2,
+            identical,
+        });
+    }
+    Ok(out)
+}
+
 /// Whether an executable called `name` is on `PATH`.
 pub fn on_path(name: &str) -> Option<PathBuf> {
     let path = std::env::var_os("PATH")?;
@@ -441,6 +537,8 @@ pub struct BenchOptions {
     pub kernel_reps: u32,
     /// Timings per backend and workload, interleaved; the least CPU time is kept.
     pub rounds: u32,
+    /// Also time every workload on two threads against one (wall clock).
+    pub threads: bool,
 }
 
 impl Default for BenchOptions {
@@ -459,6 +557,7 @@ impl Default for BenchOptions {
             native_only: false,
             kernel_reps: 500,
             rounds: 3,
+            threads: false,
         }
     }
 }
@@ -703,6 +802,11 @@ fn scaling_run(
             Box::new(VerletList::new(VerletList::DEFAULT_SKIN)),
         );
         sim.sort_by_cell();
+        sim.threads = if threads > 1 {
+            StepThreads::Two
+        } else {
+            StepThreads::One
+        };
         // The lattice's first steps are a (small) expansion: warm up past them.
         sim.run(5)?;
         let d0 = sim.detections();
@@ -721,7 +825,7 @@ pub fn scaling(max: usize, model: &ModelParams) -> anyhow::Result<Vec<ScalingRow
     let mut n = 1000;
     while n <= max {
         let (t, steps, bytes, ppp, det) = scaling_run(n, 1, model)?;
-        let wall_2 = if n >= crate::engine::forces::PairTable::PARALLEL_MIN {
+        let wall_2 = if n >= 10 * crate::engine::forces::PairTable::PARALLEL_MIN {
             Some(scaling_run(n, 2, model)?.0.wall)
         } else {
             None
@@ -865,6 +969,31 @@ pub fn run(o: &BenchOptions) -> anyhow::Result<()> {
                             );
                         }
                     }
+                }
+            }
+        }
+        if o.threads {
+            for l in thread_lines(name, s, &model, &bo, *warm)? {
+                let speedup = l.wall_1 / l.wall_2;
+                if o.json {
+                    println!(
+                        "{}",
+                        serde_json::json!({
+                            "workload": l.workload,
+                            "backend": l.backend,
+                            "particles": l.particles,
+                            "steps": l.steps,
+                            "wall_1_thread": l.wall_1,
+                            "wall_2_threads": l.wall_2,
+                            "speedup_2_threads": speedup,
+                            "bit_identical": l.identical,
+                        })
+                    );
+                } else {
+                    println!(
+                        "{:<8} {:<7} two threads     N = {:>7} {:>6} steps  wall {:>7.3} s on one, {:>7.3} s on two: speedup {speedup:.2} (bit-identical: {})",
+                        l.workload, l.backend, l.particles, l.steps, l.wall_1, l.wall_2, l.identical
+                    );
                 }
             }
         }
