@@ -17,44 +17,9 @@ use crate::engine::detection::detector::Moved;
 use crate::engine::forces::fast_pass::forces_only_prepared;
 use crate::engine::forces::kick_drift::kick_drift_pass;
 use crate::engine::simulation::{BlowUp, Simulation};
+#[cfg(doc)]
+use crate::engine::step_threads::Probe;
 use crate::engine::team::Team;
-
-/// The choice of one thread or two for [`Simulation::run`]'s blocks: the
-/// wall time per step of each, measured on the blocks run so far.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Probe {
-    one: Option<f64>,
-    two: Option<f64>,
-    blocks: u64,
-}
-
-impl Probe {
-    /// Every this many blocks the slower choice is tried again.
-    pub const EXPLORE: u64 = 16;
-    /// Blocks shorter than this many steps are not timed (too noisy).
-    pub const MIN_STEPS: u64 = 20;
-
-    /// Whether the next block runs on two threads: two until timed, then one
-    /// until timed, then the faster, the other every [`Probe::EXPLORE`]th block.
-    pub fn choose(&mut self) -> bool {
-        self.blocks += 1;
-        match (self.one, self.two) {
-            (_, None) => true,
-            (None, _) => false,
-            (Some(a), Some(b)) => (b < a) != self.blocks.is_multiple_of(Self::EXPLORE),
-        }
-    }
-
-    /// A block of `steps` steps on two threads (`two`) or one took `seconds`.
-    pub fn record(&mut self, two: bool, seconds: f64, steps: u64) {
-        if steps < Self::MIN_STEPS {
-            return;
-        }
-        let x = seconds / steps as f64;
-        let e = if two { &mut self.two } else { &mut self.one };
-        *e = Some(e.map_or(x, |e| 0.75 * e + 0.25 * x));
-    }
-}
 
 impl Simulation {
     /// One step without the particles' closing half kick (friction and cruiser get
@@ -104,7 +69,7 @@ impl Simulation {
     /// it pays: in blocks of at most [`Simulation::BLOCK`] steps, each on one
     /// thread or on two (a [`Team`] with a helper from the rayon pool), the
     /// faster of the two as measured on the previous blocks (wall time per step,
-    /// the other tried every [`Probe::EXPLORE`]th block: on a loaded machine a
+    /// tried again now and then, [`Probe`]: on a loaded machine a
     /// second thread may cost more than it saves). Element-wise passes and an
     /// owner-computes pair loop: the same bits on one thread or two, and block
     /// boundaries change nothing either (a block ends with the closing half

@@ -19,8 +19,7 @@ use crate::engine::detection::detector::{Detector, Moved};
 use crate::engine::forces::law_loop::{cruiser_energy, cruiser_region};
 use crate::engine::forces::{accumulate, Energies, LawContext, PairTable, SumSink};
 use crate::engine::friction::FrictionState;
-use crate::engine::fused_step::Probe;
-use crate::engine::step_threads::StepThreads;
+use crate::engine::step_threads::{Probe, StepThreads};
 use crate::model::params::ModelParams;
 use crate::model::system::{cell_order, System};
 

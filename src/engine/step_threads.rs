@@ -93,9 +93,110 @@ impl Drop for JobGuard {
     }
 }
 
+/// The measured choice between one thread and two for
+/// [`Simulation::run`](crate::engine::simulation::Simulation::run)'s blocks: the
+/// wall time per step of each, an average over the blocks timed so far.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Probe {
+    one: Option<f64>,
+    two: Option<f64>,
+    blocks: u64,
+    /// Blocks between two tries of the slower choice, doubled after each try
+    /// that leaves the choice as it was.
+    interval: u64,
+    /// The block of the next try.
+    next: u64,
+    /// The faster choice at the last block (`true`: two threads).
+    best: Option<bool>,
+}
+
+impl Probe {
+    /// Blocks between two tries of the slower choice right after the faster
+    /// one changed.
+    pub const EXPLORE: u64 = 16;
+    /// At most this many blocks between two tries: on a loaded machine two
+    /// threads can take three times as long, so each try costs about two
+    /// blocks and the tries together about 0.4 % (`cruiser bench --threads`).
+    pub const MAX_EXPLORE: u64 = 512;
+    /// Blocks shorter than this many steps are not timed (too noisy).
+    pub const MIN_STEPS: u64 = 20;
+
+    /// Whether the next block runs on two threads: two until timed, then one
+    /// until timed, then the faster, the other tried again after
+    /// [`Probe::EXPLORE`] blocks, then after twice as many while the choice
+    /// stays, up to [`Probe::MAX_EXPLORE`].
+    pub fn choose(&mut self) -> bool {
+        self.blocks += 1;
+        let (Some(a), Some(b)) = (self.one, self.two) else {
+            return self.two.is_none();
+        };
+        let best = b < a;
+        if self.best != Some(best) {
+            self.best = Some(best);
+            self.interval = Self::EXPLORE;
+            self.next = self.blocks + self.interval;
+        }
+        if self.blocks < self.next {
+            return best;
+        }
+        self.interval = (2 * self.interval).min(Self::MAX_EXPLORE);
+        self.next = self.blocks + self.interval;
+        !best
+    }
+
+    /// A block of `steps` steps on two threads (`two`) or one took `seconds`.
+    pub fn record(&mut self, two: bool, seconds: f64, steps: u64) {
+        if steps < Self::MIN_STEPS {
+            return;
+        }
+        let x = seconds / steps as f64;
+        // A try of the slower choice replaces its (old) figure; the chosen one
+        // is averaged over its blocks.
+        let tried = self.best.is_some_and(|b| b != two);
+        let e = if two { &mut self.two } else { &mut self.one };
+        *e = Some(match *e {
+            Some(e) if !tried => 0.75 * e + 0.25 * x,
+            _ => x,
+        });
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// How many of `blocks` blocks a probe runs on two threads when a step
+    /// costs `one` seconds on one thread and `two` on two.
+    fn blocks_on_two(p: &mut Probe, blocks: u64, one: f64, two: f64) -> u64 {
+        (0..blocks)
+            .filter(|_| {
+                let t = p.choose();
+                p.record(t, 100.0 * if t { two } else { one }, 100);
+                t
+            })
+            .count() as u64
+    }
+
+    #[test]
+    fn the_probe_keeps_the_faster_choice_and_rarely_tries_the_other() {
+        // Two threads three times slower (a loaded machine): after the first
+        // block on each, two only for the tries, which back off to every
+        // `MAX_EXPLORE` blocks.
+        let mut p = Probe::default();
+        let n = blocks_on_two(&mut p, 10_000, 1.0, 3.0);
+        let tries = 10_000 / Probe::MAX_EXPLORE + 6;
+        assert!(n >= 2 && n <= 1 + tries, "{n} blocks on two threads");
+        // Conditions change (the machine is quiet now): two is chosen within
+        // the current interval of tries, and then kept.
+        let n = blocks_on_two(&mut p, 2 * Probe::MAX_EXPLORE, 1.0, 0.6);
+        assert!(n >= Probe::MAX_EXPLORE, "{n}");
+        let n = blocks_on_two(&mut p, 1000, 1.0, 0.6);
+        assert!(n >= 1000 - 1000 / Probe::EXPLORE, "{n}");
+        // Too short to time: a block of 5 steps changes nothing.
+        let before = p.clone();
+        p.record(true, 1e9, 5);
+        assert_eq!(p.two, before.two);
+    }
 
     #[test]
     fn a_lone_job_gets_the_spare_thread() {
