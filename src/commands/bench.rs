@@ -436,7 +436,14 @@ pub struct ThreadLine {
     pub wall_1: f64,
     /// Wall seconds on two.
     pub wall_2: f64,
-    /// The final states of the two runs are bit-identical.
+    /// Wall seconds with the measured choice ([`StepThreads::Pool`], what a
+    /// lone campaign job gets).
+    pub wall_probe: f64,
+    /// Wall seconds of two independent one-thread copies run at once (two
+    /// campaign jobs): `2 wall_1 / wall_pair` is the speedup the machine
+    /// offers two threads that never wait for each other.
+    pub wall_pair: f64,
+    /// The final states of the runs are bit-identical.
     pub identical: bool,
 }
 
@@ -468,24 +475,33 @@ pub fn thread_lines(
                 ))
             }
         };
-        let (mut w1, mut w2) = (f64::INFINITY, f64::INFINITY);
+        let (mut w1, mut w2, mut wp, mut wpair) =
+            (f64::INFINITY, f64::INFINITY, f64::INFINITY, f64::INFINITY);
         let mut identical = true;
+        let same = |a: &Simulation, b: &Simulation| {
+            let (p, q) = (&a.sys.particles, &b.sys.particles);
+            let eq =
+                |u: &[f64], v: &[f64]| u.iter().zip(v).all(|(u, v)| u.to_bits() == v.to_bits());
+            eq(&p.x, &q.x) && eq(&p.y, &q.y) && eq(&p.vx, &q.vx) && eq(&p.vy, &q.vy)
+        };
+        let on =
+            |t: StepThreads| pool.install(|| time_steps_on(sys, model, det(sys), warm, o.steps, t));
         for _ in 0..o.rounds.max(1) {
-            let (a, sa) = pool
-                .install(|| time_steps_on(sys, model, det(sys), warm, o.steps, StepThreads::One))?;
-            let (b, sb) = pool
-                .install(|| time_steps_on(sys, model, det(sys), warm, o.steps, StepThreads::Two))?;
+            let (a, sa) = on(StepThreads::One)?;
+            let (b, sb) = on(StepThreads::Two)?;
+            let (c, sc) = on(StepThreads::Pool)?;
+            let t0 = std::time::Instant::now();
+            let (x, y) = std::thread::scope(|sc| {
+                let h = sc.spawn(|| on(StepThreads::One));
+                let x = on(StepThreads::One);
+                (x, h.join().expect("bench thread"))
+            });
+            let (x, y) = (x?.1, y?.1);
+            wpair = wpair.min(t0.elapsed().as_secs_f64());
             w1 = w1.min(a.wall);
             w2 = w2.min(b.wall);
-            let (p, q) = (&sa.sys.particles, &sb.sys.particles);
-            identical &=
-                p.x.iter()
-                    .zip(&q.x)
-                    .all(|(u, v)| u.to_bits() == v.to_bits())
-                    && p.vy
-                        .iter()
-                        .zip(&q.vy)
-                        .all(|(u, v)| u.to_bits() == v.to_bits());
+            wp = wp.min(c.wall);
+            identical &= same(&sa, &sb) && same(&sa, &sc) && same(&sa, &x) && same(&sa, &y);
         }
         out.push(ThreadLine {
             workload: workload.into(),
@@ -494,6 +510,8 @@ pub fn thread_lines(
             steps: o.steps,
             wall_1: w1,
             wall_2: w2,
+            wall_probe: wp,
+            wall_pair: wpair,
             identical,
         });
     }
@@ -986,13 +1004,18 @@ pub fn run(o: &BenchOptions) -> anyhow::Result<()> {
                             "wall_1_thread": l.wall_1,
                             "wall_2_threads": l.wall_2,
                             "speedup_2_threads": speedup,
+                            "wall_probe": l.wall_probe,
+                            "speedup_probe": l.wall_1 / l.wall_probe,
+                            "wall_two_copies_at_once": l.wall_pair,
+                            "speedup_two_copies": 2.0 * l.wall_1 / l.wall_pair,
                             "bit_identical": l.identical,
                         })
                     );
                 } else {
                     println!(
-                        "{:<8} {:<7} two threads     N = {:>7} {:>6} steps  wall {:>7.3} s on one, {:>7.3} s on two: speedup {speedup:.2} (bit-identical: {})",
-                        l.workload, l.backend, l.particles, l.steps, l.wall_1, l.wall_2, l.identical
+                        "{:<8} {:<7} two threads     N = {:>7} {:>6} steps  wall {:>7.3} s on one, {:>7.3} s on two: speedup {speedup:.2}; measured choice {:.2}; two copies at once {:.2} (bit-identical: {})",
+                        l.workload, l.backend, l.particles, l.steps, l.wall_1, l.wall_2,
+                        l.wall_1 / l.wall_probe, 2.0 * l.wall_1 / l.wall_pair, l.identical
                     );
                 }
             }
@@ -1004,6 +1027,34 @@ pub fn run(o: &BenchOptions) -> anyhow::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn thread_lines_time_every_choice_and_check_the_bits() {
+        // Above `PairTable::PARALLEL_MIN`, so the two-thread path runs; moving
+        // particles, so the runs re-detect. Timings are not asserted (a unit
+        // test is no benchmark), only that each is a time and that every run
+        // ended in the same bits.
+        let mut sys = jittered_lattice(2500, 5);
+        for (i, v) in sys.particles.vx.iter_mut().enumerate() {
+            *v = if i % 3 == 0 { 1.5 } else { -0.5 };
+        }
+        let o = BackendOptions {
+            steps: 40,
+            every_step_steps: 0,
+            skin: 0.3,
+            native_only: false,
+            rounds: 1,
+        };
+        let lines = thread_lines("test", &sys, &ModelParams::default(), &o, 2).unwrap();
+        assert_eq!(lines.len(), 2);
+        for l in &lines {
+            assert!(l.identical, "{}: the runs differ", l.backend);
+            for w in [l.wall_1, l.wall_2, l.wall_probe, l.wall_pair] {
+                assert!(w.is_finite() && w > 0.0, "{l:?}");
+            }
+            assert_eq!((l.particles, l.steps), (sys.particles.len(), 40));
+        }
+    }
 
     #[test]
     fn fire_state_then_settling_is_prepare() {
