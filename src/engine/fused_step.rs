@@ -17,7 +17,6 @@ use crate::engine::detection::detector::Moved;
 use crate::engine::forces::fast_pass::forces_only_prepared;
 use crate::engine::forces::kick_drift::kick_drift_pass;
 use crate::engine::simulation::{BlowUp, Simulation};
-#[cfg(doc)]
 use crate::engine::step_threads::Probe;
 use crate::engine::team::Team;
 
@@ -78,8 +77,11 @@ impl Simulation {
         let mut left = n;
         while left > 0 {
             let block = left.min(Self::BLOCK);
-            let allowed = self.threads.two(self.sys.particles.len());
-            let two = allowed && (self.threads.forced() || self.probe.choose());
+            // A block too short to time (a caller stepping one at a time, a
+            // trajectory stride) stays on one thread: the probe could never
+            // learn whether two pay, and a fork-join per few steps does not.
+            let allowed = block >= Probe::MIN_STEPS && self.threads.two(self.sys.particles.len());
+            let two = self.threads.forced() || (allowed && self.probe.choose());
             let t0 = std::time::Instant::now();
             let r = if two {
                 Team::with_helper(|team| self.run_block(block, Some(team)))
@@ -283,6 +285,33 @@ mod tests {
         );
         v.push(s.sys.time.to_bits());
         v
+    }
+
+    #[test]
+    fn short_runs_stay_on_one_thread_and_leave_the_probe_alone() {
+        use crate::engine::step_threads::{Probe, StepThreads};
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let sys = jittered_lattice(2500, 5);
+            let mut s =
+                Simulation::new(sys, ModelParams::default(), Box::new(VerletList::new(0.3)));
+            assert!(matches!(s.threads, StepThreads::Pool) && s.threads.two(2500));
+            // Stepping a few at a time (the LAMMPS cross-check steps one by one).
+            for _ in 0..30 {
+                s.run(Probe::MIN_STEPS - 1).unwrap();
+            }
+            assert_eq!(
+                s.probe,
+                Probe::default(),
+                "a short block was timed or forked"
+            );
+            // A block long enough to time is given to the probe.
+            s.run(Probe::MIN_STEPS).unwrap();
+            assert_ne!(s.probe, Probe::default());
+        });
     }
 
     #[test]
