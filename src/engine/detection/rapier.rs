@@ -747,8 +747,10 @@ impl RapierDetector {
 
     /// The broad phase's prediction distance of [`RapierMode::Amortised`], in
     /// skins (see `detect_broad_phase`): a larger one runs rapier's broad phase
-    /// less often and gives it more pairs to keep (`cruiser bench`, issue 17).
-    pub const BROAD_PHASE_REACH: f64 = 3.0;
+    /// less often and gives it more pairs to keep (`cruiser bench`, issue 17:
+    /// 4.5 rather than 3 lifts the settling workload, where the whole packing
+    /// falls, from 0.84-0.86x native to 0.88-0.91x; 6 gains no more).
+    pub const BROAD_PHASE_REACH: f64 = 4.5;
 
     /// The displacement, in skins, from which a collider is handed over to the
     /// broad phase when it runs ([`RapierMode::Amortised`], see
