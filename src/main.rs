@@ -190,6 +190,15 @@ enum Command {
         /// Prepared bench state (prepared and saved there if missing).
         #[arg(long, default_value = cruiser::commands::bench::BENCH_STATE)]
         state: PathBuf,
+        /// Timings per backend and workload, interleaved; the least CPU time is kept.
+        #[arg(long, default_value_t = 3)]
+        rounds: u32,
+        /// Also time every workload on two threads against one (wall clock, bit-identical).
+        #[arg(long)]
+        threads: bool,
+        /// Start of the settling workload (the state after FIRE; computed and saved there if missing).
+        #[arg(long, default_value = cruiser::commands::bench::SETTLING_STATE)]
+        settling_state: PathBuf,
     },
     /// Stress around the cruiser: per-particle stress, its surface load, coarse-grained
     /// fields (lab and cruiser frame) and force chains at the phase boundaries of one
@@ -448,6 +457,9 @@ fn real_main() -> Result<()> {
             skin,
             kernel_reps,
             state,
+            settling_state,
+            rounds,
+            threads,
         } => {
             cruiser::commands::bench::run(&cruiser::commands::bench::BenchOptions {
                 json,
@@ -461,6 +473,9 @@ fn real_main() -> Result<()> {
                 native_only,
                 skin,
                 kernel_reps,
+                settling_state,
+                rounds,
+                threads,
             })?;
         }
         Command::Stress {
