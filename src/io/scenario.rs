@@ -296,6 +296,9 @@ pub enum ShiftLanding {
     /// grains are shifted one after the other). In the paper-size scenes the
     /// packing's weight presses grains 1-3 d_s deep into the soft body, and at
     /// `delta = 3.5` the fixed shift lands on them, adding stiff pair energy.
+    /// Known defect: the search looks at grains only, not at the box walls, so in
+    /// a dense packing it can land a grain in a wall (validation/paper/
+    /// SENSITIVITY.md, candidate 5); to be bounded by the walls and the body.
     FirstFree,
 }
 
