@@ -722,13 +722,13 @@ impl Scenario {
                 1e7,
                 false,
             )?;
-            check_range("protocol.max_time", pr.max_time, t, false, 1e9, false)?;
         }
         check_range("protocol.tolerance", pr.tolerance, 0.0, true, 1.0, true)?;
+        // A relaxation runs at least one of its own check intervals.
         check_range(
             "protocol.max_time",
             pr.max_time,
-            pr.check_interval,
+            pr.relax_check_interval.unwrap_or(pr.check_interval),
             false,
             1e9,
             false,
@@ -800,19 +800,22 @@ impl Scenario {
 
     /// Steps per energy check of the settling, `Delta_t / dt`, rounded.
     pub fn steps_per_check(&self) -> u64 {
-        (self.protocol.check_interval / self.model.dt)
-            .round()
-            .max(1.0) as u64
+        self.steps_of(self.protocol.check_interval)
     }
 
     /// Steps per energy check of a relaxation after an ejection
     /// (`relax_check_interval`, else `check_interval`).
     pub fn relax_steps_per_check(&self) -> u64 {
-        let dt_check = self
-            .protocol
-            .relax_check_interval
-            .unwrap_or(self.protocol.check_interval);
-        (dt_check / self.model.dt).round().max(1.0) as u64
+        self.steps_of(
+            self.protocol
+                .relax_check_interval
+                .unwrap_or(self.protocol.check_interval),
+        )
+    }
+
+    /// A time interval in whole steps (at least one).
+    fn steps_of(&self, interval: f64) -> u64 {
+        (interval / self.model.dt).round().max(1.0) as u64
     }
 }
 

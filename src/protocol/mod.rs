@@ -346,6 +346,11 @@ mod tests {
         sc.validate().unwrap();
         assert_eq!(relax_settings(&sc).steps_per_check, 25_000);
         assert_eq!(settle_settings(&sc).steps_per_check, 100_000);
+        // A relaxation must have room for one of its own intervals.
+        let mut long = sc.clone();
+        long.protocol.relax_check_interval = Some(2.0 * long.protocol.max_time);
+        let err = long.validate().unwrap_err().to_string();
+        assert!(err.contains("protocol.max_time"), "{err}");
         // Absent, the fingerprint (and so every committed output) is MODEL.md's.
         let mut d = Scenario::default();
         assert_eq!(
