@@ -296,9 +296,11 @@ pub enum ShiftLanding {
     /// grains are shifted one after the other). In the paper-size scenes the
     /// packing's weight presses grains 1-3 d_s deep into the soft body, and at
     /// `delta = 3.5` the fixed shift lands on them, adding stiff pair energy.
-    /// Known defect: the search looks at grains only, not at the box walls, so in
-    /// a dense packing it can land a grain in a wall (validation/paper/
-    /// SENSITIVITY.md, candidate 5); to be bounded by the walls and the body.
+    /// The search is bounded: the landing centre must stay inside the body (so the
+    /// body spring ejects it) and clear of every wall
+    /// ([`crate::protocol::ejection::landing_limit`]); with no free spot before
+    /// either bound the grain keeps the fixed landing. (The first version walked
+    /// past both and landed grains in the walls: validation/paper/SENSITIVITY.md.)
     FirstFree,
 }
 

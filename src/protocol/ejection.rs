@@ -4,11 +4,13 @@
 //! ([`crate::model::cruiser::Cruiser::in_pocket`]); scenario validation refuses a
 //! `delta` that would land part of it outside the rear half
 //! ([`crate::model::cruiser::Cruiser::validate_shift`]). The option [`ShiftLanding::FirstFree`] moves a
-//! grain that would land on another further along `-e`, to the first free spot.
+//! grain that would land on another further along `-e`, to the first free spot
+//! inside the body and clear of the walls ([`landing_limit`]).
 
 use crate::io::scenario::ShiftLanding;
 use crate::model::particles::Particles;
 use crate::model::system::System;
+use crate::model::walls::SimBox;
 
 /// Storage indices of the particles whose centres are in the pocket.
 pub fn pocketed(sys: &System) -> Vec<usize> {
@@ -47,10 +49,17 @@ pub fn shift_pocketed_with(sys: &mut System, delta: f64, landing: ShiftLanding) 
         }
         ShiftLanding::FirstFree => {
             // One grain after the other, each against every grain where it is now
-            // (the ones shifted before it included).
+            // (the ones shifted before it included). The search is bounded by the
+            // body's rear rim and the walls; with no free spot before either, the
+            // grain keeps MODEL.md's fixed landing (counted in `landed_on_grains`).
+            let (centre, radius, sim_box) = (c.pos, c.radius, sys.sim_box);
             for &i in &idx {
                 let p = &sys.particles;
-                let t = first_free(p, i, [p.x[i], p.y[i]], [-ex, -ey], s);
+                let from = [p.x[i], p.y[i]];
+                let dir = [-ex, -ey];
+                let t_max = landing_limit(centre, radius, &sim_box, 0.5 * p.d[i], from, dir);
+                let t = first_free(p, i, from, dir, s);
+                let t = if t <= t_max { t } else { s };
                 let p = &mut sys.particles;
                 p.x[i] -= t * ex;
                 p.y[i] -= t * ey;
@@ -90,6 +99,35 @@ pub fn first_free(p: &Particles, i: usize, from: [f64; 2], dir: [f64; 2], t0: f6
         }
     }
     t
+}
+
+/// The furthest `t` a grain of radius `a` moved from `from` along the unit vector
+/// `dir` may go and still land where the first-free rule means it to: its centre
+/// inside the body (`|x - C| <= R`, so the body spring ejects it) and touching no
+/// wall (at least `a` from each). Negative if `from` itself is outside that region.
+pub fn landing_limit(
+    centre: [f64; 2],
+    radius: f64,
+    sim_box: &SimBox,
+    a: f64,
+    from: [f64; 2],
+    dir: [f64; 2],
+) -> f64 {
+    // Rim: |u + t dir| = R with u = from - C, the larger root.
+    let u = [from[0] - centre[0], from[1] - centre[1]];
+    let b = u[0] * dir[0] + u[1] * dir[1];
+    let disc = b * b - (u[0] * u[0] + u[1] * u[1] - radius * radius);
+    let mut t_max = if disc >= 0.0 { -b + disc.sqrt() } else { -1.0 };
+    // Walls: the centre stays within [-L/2 + a, L/2 - a] on each axis.
+    let lim = sim_box.half() - a;
+    for k in 0..2 {
+        if dir[k] > 0.0 {
+            t_max = t_max.min((lim - from[k]) / dir[k]);
+        } else if dir[k] < 0.0 {
+            t_max = t_max.min((-lim - from[k]) / dir[k]);
+        }
+    }
+    t_max
 }
 
 /// How many of the particles `idx` overlap another particle (a shifted grain that
@@ -196,5 +234,65 @@ mod tests {
         shift_pocketed_with(&mut alone, 2.0, ShiftLanding::Fixed);
         shift_pocketed_with(&mut a2, 2.0, ShiftLanding::FirstFree);
         assert_eq!(alone.particles.x[0].to_bits(), a2.particles.x[0].to_bits());
+    }
+
+    /// A body of radius `r` at (cx, 0) heading +x, a grain in its notch at
+    /// cx + r - 0.96, and grains in a row along `-e` from its fixed landing (at
+    /// cx - 1.46 for delta = 0.5 and r = 7.56) to cx - 4.6: the first free spot is at
+    /// cx - 5.6.
+    fn blocked_row(side: f64, cx: f64, r: f64) -> System {
+        let c = Cruiser::new([cx, 0.0], r, [1.0, 0.0], Notch::default());
+        let mut p = Particles::default();
+        p.push(1, 1.0, 1.0, [cx + r - 0.96, 0.0], [0.0; 2]);
+        for (k, x) in [-1.5, -2.5, -3.5, -4.6].into_iter().enumerate() {
+            p.push(2 + k as u64, 1.0, 1.0, [cx + x, 0.0], [0.0; 2]);
+        }
+        System {
+            sim_box: SimBox::new(side),
+            particles: p,
+            cruiser: Some(c),
+            time: 0.0,
+        }
+    }
+
+    #[test]
+    fn first_free_landing_is_bounded_by_the_walls_and_the_body() {
+        let first = |mut sys: System| {
+            assert_eq!(pocketed(&sys), vec![0]);
+            shift_pocketed_with(&mut sys, 0.5, ShiftLanding::FirstFree);
+            sys
+        };
+        // A wide box: the free spot (inside the body, r = 5.6 < R) is taken.
+        let wide = first(blocked_row(75.6, -1.0, 7.56));
+        let x = wide.particles.x[0];
+        assert!(
+            (x - (-6.6)).abs() < 1e-9,
+            "lands touching the last grain: {x}"
+        );
+        assert_eq!(landed_on_grains(&wide, &[0]), 0);
+        // Left wall at x = -6.6: that spot is in it (a grain of radius 0.5 needs
+        // x >= -6.1), so the grain keeps the fixed landing instead.
+        let walled = first(blocked_row(13.2, -1.0, 7.56));
+        let fixed: f64 = (-1.0 + 7.56 - 0.96) - (7.56 + 0.5);
+        assert_eq!(walled.particles.x[0].to_bits(), fixed.to_bits());
+        assert_eq!(landed_on_grains(&walled, &[0]), 1);
+        // A smaller body: its rear rim (r = 5) comes before the free spot (5.6).
+        let small = first(blocked_row(75.6, 0.0, 5.0));
+        let fixed: f64 = (5.0 - 0.96) - (5.0 + 0.5);
+        assert_eq!(small.particles.x[0].to_bits(), fixed.to_bits());
+    }
+
+    #[test]
+    fn landing_limit_is_the_nearer_of_rim_and_wall() {
+        let b = SimBox::new(20.0); // walls at +-10
+                                   // From the centre along -x: rim at t = 7.56, wall contact at t = 9.5.
+        let t = landing_limit([0.0, 0.0], 7.56, &b, 0.5, [0.0, 0.0], [-1.0, 0.0]);
+        assert!((t - 7.56).abs() < 1e-12);
+        // Body centred at x = -5: rim at t = 12.56, wall at t = 9.5.
+        let t = landing_limit([-5.0, 0.0], 7.56, &b, 0.5, [0.0, 0.0], [-1.0, 0.0]);
+        assert!((t - 9.5).abs() < 1e-12);
+        // Downward, floor at y = -10.
+        let t = landing_limit([0.0, -6.0], 7.56, &b, 0.7, [0.0, -6.0], [0.0, -1.0]);
+        assert!((t - 3.3).abs() < 1e-12);
     }
 }
