@@ -20,6 +20,27 @@ fn shipped_scenarios_load() {
     );
 }
 
+/// The committed studies' scenes (the sensitivity variants of the delta-ordering
+/// study, the indentation sweep's geometries) load too, so a campaign queued for
+/// hours never stops at its first line on a renamed key.
+#[test]
+fn study_scenarios_load() {
+    for (dir, at_least) in [
+        ("validation/paper/sensitivity", 8),
+        ("validation/geometry/scenes", 12),
+    ] {
+        let mut n = 0;
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.extension().is_some_and(|x| x == "toml") {
+                Scenario::load(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+                n += 1;
+            }
+        }
+        assert!(n >= at_least, "{dir}: {n} scenes, expected >= {at_least}");
+    }
+}
+
 #[test]
 fn paper_scenes_have_the_papers_setup() {
     for (name, start, heading) in [
