@@ -722,3 +722,36 @@ fn held_cruiser_settles_at_its_start_point_and_is_released() {
     );
     assert!(start[1] - cf.pos[1] > 0.1, "{:?} vs {start:?}", cf.pos);
 }
+
+#[test]
+fn rapier_preparation_skin_changes_no_bit() {
+    // The preparation runs rapier at its settling skin (0.3) unless the scene sets
+    // one; the relaxations keep the tuned 0.6. Premise: any rapier skin gives the
+    // same trajectory, so the prepared state equals the one prepared at 0.6
+    // throughout (what every rapier preparation before issue 17 computed), bit
+    // for bit, and the state prepared at the settling skin named explicitly.
+    use cruiser::engine::detection::rapier::RapierDetector;
+    use cruiser::engine::detection::Backend;
+    let mut sc = scene();
+    sc.backend = Backend::Rapier;
+    let bits = |s: &System| {
+        let p = &s.particles;
+        let c = s.cruiser.as_ref().unwrap();
+        let mut v: Vec<u64> = (0..p.len())
+            .flat_map(|i| [p.x[i], p.y[i], p.vx[i], p.vy[i]])
+            .chain(c.pos.into_iter().chain(c.vel))
+            .map(f64::to_bits)
+            .collect();
+        v.push(p.len() as u64);
+        v
+    };
+    let (default, rep) = prepare(&sc, 0, &mut |_, _, _| {}).unwrap();
+    assert!(rep.relax.steps > 1000, "a real settling: {:?}", rep.relax);
+    for skin in [RapierDetector::TUNED_SKIN, RapierDetector::SETTLING_SKIN] {
+        let mut s = sc.clone();
+        s.detection.skin = Some(skin);
+        let (other, rep2) = prepare(&s, 0, &mut |_, _, _| {}).unwrap();
+        assert_eq!(rep2.relax.steps, rep.relax.steps, "skin {skin}");
+        assert!(bits(&other) == bits(&default), "skin {skin}: states differ");
+    }
+}

@@ -293,7 +293,7 @@ struct Case {
 }
 
 /// Native, native on storage sorted by cell, rapier amortised (at the scenario
-/// default skin, and at `o.skin` if it differs) and rapier every-step on `sys`,
+/// default skin of the workload, `rapier_skin`, and at `o.skin` if it differs) and rapier every-step on `sys`,
 /// in that order, `warm` untimed steps first. Each is timed `o.rounds` times,
 /// the rounds interleaved (so a burst of load hits every backend alike), and
 /// the line keeps the round with the least CPU time.
@@ -302,6 +302,7 @@ pub fn run_backends(
     model: &ModelParams,
     o: &BackendOptions,
     warm: u64,
+    rapier_skin: f64,
 ) -> anyhow::Result<Vec<BenchLine>> {
     let n = sys.particles.len();
     let skin = o.skin;
@@ -325,7 +326,7 @@ pub fn run_backends(
     });
     if !o.native_only {
         // The scenario default first (what a campaign runs), then `--skin` if it differs.
-        let tuned = RapierDetector::TUNED_SKIN;
+        let tuned = rapier_skin;
         let mut skins = vec![(tuned, "amortised".to_string())];
         if skin != tuned {
             skins.push((skin, format!("amortised-{skin}")));
@@ -447,14 +448,15 @@ pub struct ThreadLine {
     pub identical: bool,
 }
 
-/// [`ThreadLine`]s of `sys` for the native backend and rapier (at its default
-/// skin) unless `native_only`.
+/// [`ThreadLine`]s of `sys` for the native backend and rapier (at the workload's
+/// default skin `rapier_skin`) unless `native_only`.
 pub fn thread_lines(
     workload: &str,
     sys: &System,
     model: &ModelParams,
     o: &BackendOptions,
     warm: u64,
+    rapier_skin: f64,
 ) -> anyhow::Result<Vec<ThreadLine>> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build()?;
     let mut out = Vec::new();
@@ -469,9 +471,7 @@ pub fn thread_lines(
             } else {
                 Box::new(RapierDetector::new(
                     s,
-                    RapierMode::Amortised {
-                        skin: RapierDetector::TUNED_SKIN,
-                    },
+                    RapierMode::Amortised { skin: rapier_skin },
                 ))
             }
         };
@@ -953,7 +953,14 @@ pub fn run(o: &BenchOptions) -> anyhow::Result<()> {
     }
     let mut all = Vec::new();
     for (name, s, warm) in &workloads {
-        let mut lines = run_backends(s, &model, &bo, *warm)?;
+        // Rapier's default skin where the protocol runs that workload: the
+        // preparation's while settling, the relaxations' otherwise.
+        let rapier_skin = if *name == "settling" {
+            RapierDetector::SETTLING_SKIN
+        } else {
+            RapierDetector::TUNED_SKIN
+        };
+        let mut lines = run_backends(s, &model, &bo, *warm, rapier_skin)?;
         for l in &mut lines {
             l.workload = name.to_string();
         }
@@ -991,7 +998,7 @@ pub fn run(o: &BenchOptions) -> anyhow::Result<()> {
             }
         }
         if o.threads {
-            for l in thread_lines(name, s, &model, &bo, *warm)? {
+            for l in thread_lines(name, s, &model, &bo, *warm, rapier_skin)? {
                 let speedup = l.wall_1 / l.wall_2;
                 if o.json {
                     println!(
@@ -1045,7 +1052,15 @@ mod tests {
             native_only: false,
             rounds: 1,
         };
-        let lines = thread_lines("test", &sys, &ModelParams::default(), &o, 2).unwrap();
+        let lines = thread_lines(
+            "test",
+            &sys,
+            &ModelParams::default(),
+            &o,
+            2,
+            RapierDetector::TUNED_SKIN,
+        )
+        .unwrap();
         assert_eq!(lines.len(), 2);
         for l in &lines {
             assert!(l.identical, "{}: the runs differ", l.backend);

@@ -197,7 +197,7 @@ pub fn prepare_resumable(
     };
     let (mut sim, meta, from) = match resume {
         Some(ck) => {
-            let mut sim = simulation(sc, ck.at_reference())?;
+            let mut sim = simulation(&preparation_scene(sc), ck.at_reference())?;
             ck.apply(&mut sim).map_err(|e| {
                 ProtocolError::Setup(format!(
                     "{}: {e}; delete it to prepare configuration {config} from the start",
@@ -311,7 +311,7 @@ pub fn place_and_unjam(
         removed = placement::insert_cruiser(&mut sys, c);
     }
     // Step 3 at g = 0, no damping (a pure energy minimisation), cruiser held.
-    let mut fire_scene = sc.clone();
+    let mut fire_scene = preparation_scene(sc);
     fire_scene.model.gravity = 0.0;
     fire_scene.model.damping = 0.0;
     let mut sim = simulation(&fire_scene, sys)?;
@@ -330,7 +330,16 @@ pub fn place_and_unjam(
     if let Some(c) = &mut sys.cruiser {
         c.fixed = hold;
     }
-    Ok((simulation(sc, sys)?, removed, fire))
+    Ok((simulation(&preparation_scene(sc), sys)?, removed, fire))
+}
+
+/// The scene the preparation's simulations run: `sc` with the preparation's
+/// detection settings ([`crate::engine::detection::DetectionSpec::for_preparation`]:
+/// the same trajectories, a cheaper skin for rapier while the packing falls).
+fn preparation_scene(sc: &Scenario) -> Scenario {
+    let mut s = sc.clone();
+    s.detection = sc.detection.for_preparation(sc.backend);
+    s
 }
 
 #[cfg(test)]

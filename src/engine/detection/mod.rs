@@ -52,6 +52,21 @@ pub struct DetectionSpec {
     pub mode: DetectionMode,
 }
 
+impl DetectionSpec {
+    /// The settings of the preparation (overlap removal, settling) for `backend`:
+    /// these, with rapier's skin, when omitted, its
+    /// [`rapier::RapierDetector::SETTLING_SKIN`] instead of the relaxations' tuned
+    /// one. Trajectories are the same bits at any rapier skin; only the energy
+    /// budget's lane sums see the skin, and the preparation keeps no budget.
+    pub fn for_preparation(&self, backend: Backend) -> DetectionSpec {
+        let mut d = self.clone();
+        if backend == Backend::Rapier && d.mode == DetectionMode::Amortised && d.skin.is_none() {
+            d.skin = Some(rapier::RapierDetector::SETTLING_SKIN);
+        }
+        d
+    }
+}
+
 /// The detector a scene asks for.
 pub fn for_spec(
     backend: Backend,
@@ -72,4 +87,27 @@ pub fn for_spec(
             Box::new(rapier::RapierDetector::new(sys, mode))
         }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn preparation_skin_only_where_rapier_amortised_has_none() {
+        let settle = Some(rapier::RapierDetector::SETTLING_SKIN);
+        let d = DetectionSpec::default();
+        assert_eq!(d.for_preparation(Backend::Rapier).skin, settle);
+        assert_eq!(d.for_preparation(Backend::Native), d);
+        let set = DetectionSpec {
+            skin: Some(0.45),
+            ..d.clone()
+        };
+        assert_eq!(set.for_preparation(Backend::Rapier), set);
+        let every = DetectionSpec {
+            mode: DetectionMode::EveryStep,
+            ..d
+        };
+        assert_eq!(every.for_preparation(Backend::Rapier), every);
+    }
 }

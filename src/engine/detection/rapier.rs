@@ -756,6 +756,13 @@ impl RapierDetector {
     /// rest (fewer candidates), at the price of the budget's last bits.
     pub const TUNED_SKIN: f64 = 0.6;
 
+    /// The skin of the preparation (overlap removal and settling) when a scene sets
+    /// none ([`super::DetectionSpec::for_preparation`]). No energy budget is kept
+    /// there, so a smaller skin changes no output bit; while the whole packing
+    /// falls it pays (`cruiser bench`, settling workload, issue 17: rapier/native
+    /// 0.93 at 0.3 against 0.89 at 0.6).
+    pub const SETTLING_SKIN: f64 = 0.3;
+
     /// The broad phase's prediction distance of [`RapierMode::Amortised`], in
     /// skins (see `detect_broad_phase`): a larger one runs rapier's broad phase
     /// less often and gives it more pairs to keep (`cruiser bench`, issue 17:
