@@ -7,24 +7,15 @@
 //!   index arithmetic) and then the dependent summary job.
 
 mod common_skip;
+mod common_tools;
 
+use common_tools::{scenario_cmd, tiny_scene, two_by_two, BIN};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-const BIN: &str = env!("CARGO_BIN_EXE_cruiser");
-
 fn scene_file() -> &'static Path {
     static P: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
-    P.get_or_init(|| {
-        let p = Path::new(env!("CARGO_TARGET_TMPDIR")).join("tools_cluster.toml");
-        let text = std::fs::read_to_string("tests/tools_data/tiny.toml")
-            .unwrap()
-            .replace("deltas = [2.0]", "deltas = [0.5, 2.0]")
-            .replace("ejections = 4", "ejections = 2")
-            .replace("configurations = 1", "configurations = 2");
-        std::fs::write(&p, text).unwrap();
-        p
-    })
+    tiny_scene(&P, "tools_cluster.toml", two_by_two)
 }
 
 /// The unsharded reference run, once.
@@ -33,14 +24,7 @@ fn reference() -> &'static Path {
     P.get_or_init(|| {
         let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("tools_cluster_ref");
         let _ = std::fs::remove_dir_all(&out);
-        let o = Command::new(BIN)
-            .arg("scenario")
-            .arg(scene_file())
-            .arg("--output")
-            .arg(&out)
-            .args(["--quiet", "--threads", "2"])
-            .output()
-            .unwrap();
+        let o = scenario_cmd(scene_file(), &out, "2").output().unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         out
     })

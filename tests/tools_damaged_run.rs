@@ -7,12 +7,12 @@
 //! - once the files it names are deleted, ends byte-identical to a run that was
 //!   never damaged.
 
+mod common_tools;
+
+use common_tools::{files_under, with_bytes, BIN, TINY};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-
-const BIN: &str = env!("CARGO_BIN_EXE_cruiser");
-const TINY: &str = "tests/tools_data/tiny.toml";
 
 fn run(out: &Path, ejections: u32) -> Output {
     Command::new(BIN)
@@ -30,25 +30,14 @@ fn stderr(o: &Output) -> String {
 
 /// Every file under `root` (but hidden ones: the locks) and its bytes.
 fn snapshot(root: &Path) -> BTreeMap<String, Vec<u8>> {
-    let mut m = BTreeMap::new();
-    let mut stack = vec![root.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.file_name().unwrap().to_string_lossy().starts_with('.') {
-                continue; // `.locks/`, temporary files
-            }
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                m.insert(
-                    p.strip_prefix(root).unwrap().display().to_string(),
-                    std::fs::read(&p).unwrap(),
-                );
-            }
-        }
-    }
-    m
+    // `.locks/`, temporary files
+    let hidden = |p: &PathBuf| {
+        p.strip_prefix(root)
+            .unwrap()
+            .components()
+            .any(|c| c.as_os_str().to_string_lossy().starts_with('.'))
+    };
+    with_bytes(root, files_under(root).into_iter().filter(|p| !hidden(p)))
 }
 
 /// The result files compared with the undamaged run.

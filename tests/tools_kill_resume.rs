@@ -6,6 +6,9 @@
 //!   before any work is done; a run directory that cannot be created fails
 //!   naming it, with the prepared packing already saved for the rerun.
 
+mod common_tools;
+
+use common_tools::{files_under, kill_after, name, scenario_cmd, tiny_scene, with_bytes};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::collections::BTreeMap;
@@ -13,59 +16,24 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-const BIN: &str = env!("CARGO_BIN_EXE_cruiser");
-const TINY: &str = "tests/tools_data/tiny.toml";
-
 /// The tiny scene with trajectories on (every 2000 steps, with forces), so the
 /// streamed `.dump` files are under test too.
 fn scene_file() -> &'static Path {
     static P: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
-    P.get_or_init(|| {
-        let p = Path::new(env!("CARGO_TARGET_TMPDIR")).join("tools_tiny_traj.toml");
-        let text = std::fs::read_to_string(TINY).unwrap()
-            + "\n[output]\ntrajectory_stride = 2000\ntrajectory_forces = true\n";
-        std::fs::write(&p, text).unwrap();
-        p
+    tiny_scene(&P, "tools_tiny_traj.toml", |text| {
+        text + "\n[output]\ntrajectory_stride = 2000\ntrajectory_forces = true\n"
     })
 }
 
 fn cmd(out: &Path) -> Command {
-    let mut c = Command::new(BIN);
-    c.arg("scenario")
-        .arg(scene_file())
-        .arg("--output")
-        .arg(out)
-        .args(["--quiet", "--threads", "1"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped());
-    c
-}
-
-fn files(root: &Path) -> Vec<PathBuf> {
-    let mut v = Vec::new();
-    let mut stack = vec![root.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        let Ok(rd) = std::fs::read_dir(&d) else {
-            continue;
-        };
-        for e in rd {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                v.push(p);
-            }
-        }
-    }
-    v.sort();
-    v
+    scenario_cmd(scene_file(), out, "1")
 }
 
 /// Every visible CSV parses as CSV with one record length; state files load;
 /// ejection files hold one summary row; every trajectory parses as a LAMMPS dump.
 fn assert_no_corrupt_file(root: &Path) {
-    for p in files(root) {
-        let name = p.file_name().unwrap().to_string_lossy().into_owned();
+    for p in files_under(root) {
+        let name = name(&p);
         if name.starts_with('.') || !(name.ends_with(".csv") || name.ends_with(".dump")) {
             continue;
         }
@@ -109,43 +77,22 @@ fn assert_no_corrupt_file(root: &Path) {
 /// The result files to compare: summary.csv, ensemble.csv, every ejection_*.csv,
 /// series_*.csv and trajectory_*.dump.
 fn results(root: &Path) -> BTreeMap<String, Vec<u8>> {
-    files(root)
-        .into_iter()
-        .filter(|p| {
-            let n = p.file_name().unwrap().to_string_lossy();
-            n == "summary.csv"
-                || n == "ensemble.csv"
-                || (!n.starts_with('.')
-                    && (((n.starts_with("ejection_") || n.starts_with("series_"))
-                        && n.ends_with(".csv"))
-                        || n.ends_with(".dump")))
-        })
-        .map(|p| {
-            (
-                p.strip_prefix(root).unwrap().display().to_string(),
-                std::fs::read(&p).unwrap(),
-            )
-        })
-        .collect()
+    let compared = files_under(root).into_iter().filter(|p| {
+        let n = name(p);
+        n == "summary.csv"
+            || n == "ensemble.csv"
+            || (!n.starts_with('.')
+                && (((n.starts_with("ejection_") || n.starts_with("series_"))
+                    && n.ends_with(".csv"))
+                    || n.ends_with(".dump")))
+    });
+    with_bytes(root, compared)
 }
 
 /// Run until it finishes or `delay` has passed, then SIGKILL it. Returns whether
 /// it was killed and how long it ran.
 fn run_for(out: &Path, delay: Duration) -> (bool, Duration) {
-    let t = Instant::now();
-    let mut child = cmd(out).stderr(Stdio::null()).spawn().unwrap();
-    loop {
-        if let Some(st) = child.try_wait().unwrap() {
-            assert!(st.success(), "run failed on its own: {st}");
-            return (false, t.elapsed());
-        }
-        if t.elapsed() >= delay {
-            child.kill().ok(); // SIGKILL on Unix
-            child.wait().unwrap();
-            return (true, t.elapsed());
-        }
-        std::thread::sleep(Duration::from_millis(2));
-    }
+    kill_after(cmd(out).stderr(Stdio::null()), delay)
 }
 
 fn run_to_completion(out: &Path) {

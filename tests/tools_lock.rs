@@ -6,38 +6,23 @@
 //!   nothing is written into it, and a later rerun completes it;
 //! - a preparation claimed by another process is waited for, with a message.
 
+mod common_tools;
+
+use common_tools::{files_under, name, scenario_cmd, tiny_scene, two_by_two, with_bytes};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Output};
 use std::time::Duration;
-
-const BIN: &str = env!("CARGO_BIN_EXE_cruiser");
 
 /// The tiny tools scene with two configurations, two deltas, two ejections.
 fn scene_file() -> &'static Path {
     static P: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
-    P.get_or_init(|| {
-        let p = Path::new(env!("CARGO_TARGET_TMPDIR")).join("tools_lock.toml");
-        let text = std::fs::read_to_string("tests/tools_data/tiny.toml")
-            .unwrap()
-            .replace("deltas = [2.0]", "deltas = [0.5, 2.0]")
-            .replace("ejections = 4", "ejections = 2")
-            .replace("configurations = 1", "configurations = 2");
-        std::fs::write(&p, text).unwrap();
-        p
-    })
+    tiny_scene(&P, "tools_lock.toml", two_by_two)
 }
 
 fn cmd(out: &Path, extra: &[&str]) -> Command {
-    let mut c = Command::new(BIN);
-    c.arg("scenario")
-        .arg(scene_file())
-        .arg("--output")
-        .arg(out)
-        .args(["--quiet", "--threads", "1"])
-        .args(extra)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped());
+    let mut c = scenario_cmd(scene_file(), out, "1");
+    c.args(extra);
     c
 }
 
@@ -49,29 +34,16 @@ fn ok(o: Output) -> String {
 
 /// Result files: summaries, every ejection and series file, prepared packings.
 fn results(root: &Path) -> BTreeMap<String, Vec<u8>> {
-    let mut m = BTreeMap::new();
-    let mut stack = vec![root.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-                continue;
-            }
-            let n = p.file_name().unwrap().to_string_lossy().into_owned();
-            let prepared_state =
-                n.starts_with("config_") && n.ends_with(".csv") && !n.contains("report");
-            if n == "summary.csv"
-                || n == "ensemble.csv"
-                || prepared_state
-                || (n.starts_with("ejection_") || n.starts_with("series_")) && n.ends_with(".csv")
-            {
-                let rel = p.strip_prefix(root).unwrap().display().to_string();
-                m.insert(rel, std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    m
+    let compared = files_under(root).into_iter().filter(|p| {
+        let n = name(p);
+        let prepared_state =
+            n.starts_with("config_") && n.ends_with(".csv") && !n.contains("report");
+        n == "summary.csv"
+            || n == "ensemble.csv"
+            || prepared_state
+            || (n.starts_with("ejection_") || n.starts_with("series_")) && n.ends_with(".csv")
+    });
+    with_bytes(root, compared)
 }
 
 /// `(configuration, delta) -> new ejections` from a process's messages

@@ -6,43 +6,31 @@
 //! ever left truncated. The in-process checks of every checkpoint, both backends
 //! and friction are in `prep_checkpoint.rs`.
 
+mod common_tools;
+
+use common_tools::{kill_after, scenario_cmd, tiny_scene};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
-
-const BIN: &str = env!("CARGO_BIN_EXE_cruiser");
 
 /// The tiny tools scene with a long settling (2e5 steps: a tolerance it never
 /// meets), a checkpoint every 5000 steps and one short ejection, so that nearly
 /// all of a run is the preparation.
 fn scene_file() -> &'static Path {
     static P: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
-    P.get_or_init(|| {
-        let p = Path::new(env!("CARGO_TARGET_TMPDIR")).join("tools_prep_kill.toml");
-        let text = std::fs::read_to_string("tests/tools_data/tiny.toml")
-            .unwrap()
-            .replace("ejections = 4", "ejections = 1")
+    tiny_scene(&P, "tools_prep_kill.toml", |text| {
+        text.replace("ejections = 4", "ejections = 1")
             .replace("tolerance = 1e-4", "tolerance = 1e-14")
             .replace("settle_max_time = 400.0", "settle_max_time = 2000.0")
             .replace("\nmax_time = 400.0", "\nmax_time = 40.0")
-            + "\n[output]\ncheckpoint_stride = 5000\n";
-        std::fs::write(&p, text).unwrap();
-        p
+            + "\n[output]\ncheckpoint_stride = 5000\n"
     })
 }
 
 fn cmd(out: &Path) -> Command {
-    let mut c = Command::new(BIN);
-    c.arg("scenario")
-        .arg(scene_file())
-        .arg("--output")
-        .arg(out)
-        .args(["--quiet", "--threads", "1"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped());
-    c
+    scenario_cmd(scene_file(), out, "1")
 }
 
 /// The compared results: the prepared packing, its report without the
@@ -81,24 +69,8 @@ fn assert_checkpoint_whole(out: &Path) {
 /// whether it was killed, how long it ran and its stderr.
 fn run_for(out: &Path, delay: Duration) -> (bool, Duration, String) {
     let log = out.with_extension("stderr");
-    let t = Instant::now();
-    let mut child = cmd(out)
-        .stderr(std::fs::File::create(&log).unwrap())
-        .spawn()
-        .unwrap();
-    let killed = loop {
-        if let Some(st) = child.try_wait().unwrap() {
-            assert!(st.success(), "run failed on its own: {st}");
-            break false;
-        }
-        if t.elapsed() >= delay {
-            child.kill().ok(); // SIGKILL on Unix
-            child.wait().unwrap();
-            break true;
-        }
-        std::thread::sleep(Duration::from_millis(2));
-    };
-    (killed, t.elapsed(), std::fs::read_to_string(&log).unwrap())
+    let (killed, took) = kill_after(cmd(out).stderr(std::fs::File::create(&log).unwrap()), delay);
+    (killed, took, std::fs::read_to_string(&log).unwrap())
 }
 
 const RESUMED: &str = cruiser::protocol::campaign::RESUMED_MESSAGE;
@@ -118,14 +90,7 @@ fn sigkill_during_preparation_resumes_from_the_checkpoint_identically() {
     )
     .unwrap();
     let t = Instant::now();
-    let o = Command::new(BIN)
-        .arg("scenario")
-        .arg(&plain)
-        .arg("--output")
-        .arg(&reference)
-        .args(["--quiet", "--threads", "1"])
-        .output()
-        .unwrap();
+    let o = scenario_cmd(&plain, &reference, "1").output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let full = t.elapsed();
     let want = results(&reference);
