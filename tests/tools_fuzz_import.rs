@@ -10,7 +10,9 @@
 
 mod common_fuzz;
 
-use common_fuzz::{apply, edit, run};
+use common_fuzz::{
+    apply, assert_error_starts, assert_sane_particles, edit, fuzz_sizes, random_bytes, run,
+};
 use cruiser::io::dump::{pocket_flags, DumpOptions, TrajectoryWriter};
 use cruiser::io::import::{is_dump, read_data, read_dump, to_system, ImportError, ImportOptions};
 use cruiser::io::lammps::{export, DumpSchedule};
@@ -89,17 +91,10 @@ fn check(sc: &Scenario, text: &str, any_sizes: bool) {
             let p = &sys.particles;
             let half = 0.5 * sys.sim_box.side;
             assert!(!p.is_empty());
+            assert_sane_particles(p, "imported", text);
             for i in 0..p.len() {
-                for v in [p.x[i], p.y[i], p.vx[i], p.vy[i], p.d[i], p.m[i]] {
-                    assert!(v.is_finite(), "a non-finite value imported:\n{text}");
-                }
-                assert!(p.d[i] > 0.0 && p.m[i] > 0.0, "{text}");
                 assert!(p.x[i].abs() <= half && p.y[i].abs() <= half, "{text}");
             }
-            let mut ids = p.id.clone();
-            ids.sort_unstable();
-            ids.dedup();
-            assert_eq!(ids.len(), p.len(), "duplicate ids imported:\n{text}");
             if let Some(c) = &sys.cruiser {
                 assert!(c.pos.iter().chain(&c.vel).all(|v| v.is_finite()));
             }
@@ -107,15 +102,9 @@ fn check(sc: &Scenario, text: &str, any_sizes: bool) {
         }
         Err(e) => {
             let m = e.to_string();
-            assert!(
-                m.starts_with("fuzz.lmp: "),
-                "error does not name the file: {m}"
-            );
+            assert_error_starts(&m, "fuzz.lmp: ", "error does not name the file");
             if matches!(e, ImportError::Format { .. }) {
-                assert!(
-                    m.starts_with("fuzz.lmp: line "),
-                    "format error without a line: {m}"
-                );
+                assert_error_starts(&m, "fuzz.lmp: line ", "format error without a line");
             }
         }
     }
@@ -142,23 +131,14 @@ fn edited(cases: u32) {
 
 fn bytes(cases: u32) {
     let sc = scene(true);
-    let strat = (
-        prop::collection::vec(any::<u8>(), 0..300),
-        prop_oneof![
-            Just(""),
-            Just("ITEM: TIMESTEP\n"),
-            Just("ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS pp pp pp\n"),
-            Just("LAMMPS data file\n\n2 atoms\n"),
-            Just("LAMMPS data file\n\n1 atoms\n1 atom types\n0 10 xlo xhi\n0 10 ylo yhi\n\nAtoms # sphere\n\n"),
-        ],
-    );
-    run(cases, strat, |(b, prefix)| {
-        check(
-            &sc,
-            &format!("{prefix}{}", String::from_utf8_lossy(&b)),
-            false,
-        );
-    });
+    let prefixes = prop_oneof![
+        Just(""),
+        Just("ITEM: TIMESTEP\n"),
+        Just("ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS pp pp pp\n"),
+        Just("LAMMPS data file\n\n2 atoms\n"),
+        Just("LAMMPS data file\n\n1 atoms\n1 atom types\n0 10 xlo xhi\n0 10 ylo yhi\n\nAtoms # sphere\n\n"),
+    ];
+    random_bytes(cases, 300, prefixes, |text| check(&sc, text, false));
 }
 
 #[test]
@@ -181,24 +161,5 @@ fn valid_files_import() {
     }
 }
 
-#[test]
-fn edited_files_never_panic_2k() {
-    edited(2_000);
-}
-
-#[test]
-fn random_bytes_never_panic_2k() {
-    bytes(2_000);
-}
-
-#[test]
-#[ignore = "100,000 cases: run with --ignored"]
-fn edited_files_never_panic_100k() {
-    edited(100_000);
-}
-
-#[test]
-#[ignore = "100,000 cases: run with --ignored"]
-fn random_bytes_never_panic_100k() {
-    bytes(100_000);
-}
+fuzz_sizes!(edited: edited_files_never_panic_2k, edited_files_never_panic_100k);
+fuzz_sizes!(bytes: random_bytes_never_panic_2k, random_bytes_never_panic_100k);

@@ -8,6 +8,9 @@
 //! `*_100k` tests run 100,000 (`cargo test --release --test tools_fuzz_scenario
 //! -- --ignored`).
 
+mod common_fuzz;
+
+use common_fuzz::{assert_error_starts, fuzz_sizes, random_bytes, run};
 use cruiser::io::scenario::Scenario;
 use proptest::prelude::*;
 use std::path::Path;
@@ -301,73 +304,26 @@ fn check(text: &str) {
             assert_eq!(again, out, "round trip changed the scenario");
         }
         Err(e) => {
-            let m = e.to_string();
-            assert!(
-                m.starts_with("fuzz.toml"),
-                "error does not name the file: {m}"
-            );
+            assert_error_starts(&e.to_string(), "fuzz.toml", "error does not name the file");
         }
     }
 }
 
 fn structured(cases: u32) {
-    let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig {
-        cases,
-        failure_persistence: None,
-        ..ProptestConfig::default()
-    });
-    runner
-        .run(&scenario_text(), |t| {
-            check(&t);
-            Ok(())
-        })
-        .unwrap();
+    run(cases, scenario_text(), |t| check(&t));
 }
 
 fn bytes(cases: u32) {
-    let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig {
-        cases,
-        failure_persistence: None,
-        ..ProptestConfig::default()
-    });
-    let strat = (
-        prop::collection::vec(any::<u8>(), 0..400),
-        prop_oneof![
-            Just(""),
-            Just("version = 1\n"),
-            Just("version = 1\n[model]\n")
-        ],
-    );
-    runner
-        .run(&strat, |(b, prefix)| {
-            let t = format!("{prefix}{}", String::from_utf8_lossy(&b));
-            check(&t);
-            Ok(())
-        })
-        .unwrap();
+    let prefixes = prop_oneof![
+        Just(""),
+        Just("version = 1\n"),
+        Just("version = 1\n[model]\n")
+    ];
+    random_bytes(cases, 400, prefixes, check);
 }
 
-#[test]
-fn structured_inputs_never_panic_2k() {
-    structured(2_000);
-}
-
-#[test]
-fn random_bytes_never_panic_2k() {
-    bytes(2_000);
-}
-
-#[test]
-#[ignore = "100,000 cases each: run once with --ignored"]
-fn structured_inputs_never_panic_100k() {
-    structured(100_000);
-}
-
-#[test]
-#[ignore = "100,000 cases each: run once with --ignored"]
-fn random_bytes_never_panic_100k() {
-    bytes(100_000);
-}
+fuzz_sizes!(structured: structured_inputs_never_panic_2k, structured_inputs_never_panic_100k);
+fuzz_sizes!(bytes: random_bytes_never_panic_2k, random_bytes_never_panic_100k);
 
 #[test]
 fn generator_hits_valid_scenarios_too() {

@@ -12,7 +12,9 @@
 
 mod common_fuzz;
 
-use common_fuzz::{apply, edit, run};
+use common_fuzz::{
+    apply, assert_error_starts, assert_sane_particles, edit, fuzz_sizes, random_bytes, run,
+};
 use cruiser::io::state_file;
 use cruiser::model::cruiser::{Cruiser, Notch};
 use cruiser::model::particles::Particles;
@@ -70,16 +72,7 @@ fn check(text: &str) {
             let p = &sys.particles;
             assert!(sys.sim_box.side > 0.0 && sys.sim_box.side.is_finite());
             assert!(sys.time.is_finite());
-            for i in 0..p.len() {
-                for v in [p.x[i], p.y[i], p.vx[i], p.vy[i], p.d[i], p.m[i]] {
-                    assert!(v.is_finite(), "a non-finite value loaded:\n{text}");
-                }
-                assert!(p.d[i] > 0.0 && p.m[i] > 0.0);
-            }
-            let mut ids = p.id.clone();
-            ids.sort_unstable();
-            ids.dedup();
-            assert_eq!(ids.len(), p.len(), "duplicate ids loaded:\n{text}");
+            assert_sane_particles(p, "loaded", text);
             if let Some(c) = &sys.cruiser {
                 assert!(c
                     .pos
@@ -95,10 +88,10 @@ fn check(text: &str) {
             assert_eq!(state_file::to_csv(&back), out);
         }
         Err(e) => {
-            let m = e.to_string();
-            assert!(
-                m.starts_with("fuzz.csv: line "),
-                "error without file and line: {m}"
+            assert_error_starts(
+                &e.to_string(),
+                "fuzz.csv: line ",
+                "error without file and line",
             );
         }
     }
@@ -112,17 +105,12 @@ fn edited(cases: u32) {
 }
 
 fn bytes(cases: u32) {
-    let strat = (
-        prop::collection::vec(any::<u8>(), 0..300),
-        prop_oneof![
-            Just(""),
-            Just("# cruiser-state 1\n# box_side = 10\n"),
-            Just("# box_side = 10\nkind,id,diameter,mass,x,y,vx,vy,heading_x,heading_y,notch_width,notch_depth,fixed\n"),
-        ],
-    );
-    run(cases, strat, |(b, prefix)| {
-        check(&format!("{prefix}{}", String::from_utf8_lossy(&b)));
-    });
+    let prefixes = prop_oneof![
+        Just(""),
+        Just("# cruiser-state 1\n# box_side = 10\n"),
+        Just("# box_side = 10\nkind,id,diameter,mass,x,y,vx,vy,heading_x,heading_y,notch_width,notch_depth,fixed\n"),
+    ];
+    random_bytes(cases, 300, prefixes, check);
 }
 
 #[test]
@@ -134,27 +122,8 @@ fn valid_files_round_trip() {
     });
 }
 
-#[test]
-fn edited_files_never_panic_2k() {
-    edited(2_000);
-}
-
-#[test]
-fn random_bytes_never_panic_2k() {
-    bytes(2_000);
-}
-
-#[test]
-#[ignore = "100,000 cases: run with --ignored"]
-fn edited_files_never_panic_100k() {
-    edited(100_000);
-}
-
-#[test]
-#[ignore = "100,000 cases: run with --ignored"]
-fn random_bytes_never_panic_100k() {
-    bytes(100_000);
-}
+fuzz_sizes!(edited: edited_files_never_panic_2k, edited_files_never_panic_100k);
+fuzz_sizes!(bytes: random_bytes_never_panic_2k, random_bytes_never_panic_100k);
 
 /// A checkpoint of a short settling of the tiny scene (text), once.
 fn checkpoint_text() -> &'static str {
@@ -203,23 +172,14 @@ fn checkpoints(cases: u32) {
                 assert!(ck.system.sim_box.side > 0.0);
             }
             Err(e) => {
-                let m = e.to_string();
-                assert!(
-                    m.starts_with("fuzz.ckpt: line "),
-                    "error without file and line: {m}"
+                assert_error_starts(
+                    &e.to_string(),
+                    "fuzz.ckpt: line ",
+                    "error without file and line",
                 );
             }
         }
     });
 }
 
-#[test]
-fn edited_checkpoints_never_panic_2k() {
-    checkpoints(2_000);
-}
-
-#[test]
-#[ignore = "100,000 cases: run with --ignored"]
-fn edited_checkpoints_never_panic_100k() {
-    checkpoints(100_000);
-}
+fuzz_sizes!(checkpoints: edited_checkpoints_never_panic_2k, edited_checkpoints_never_panic_100k);

@@ -1,9 +1,11 @@
 //! Mutations of valid files for the file-reader fuzz tests: a valid text is
 //! edited line by line (lines and fields deleted, duplicated, swapped, replaced
 //! by junk, the file cut at a random byte), so most inputs get deep into a
-//! parser instead of failing on the first byte.
+//! parser instead of failing on the first byte. Also the runs of random bytes,
+//! the checks every reader's outcome gets, and the two sizes of every property.
 #![allow(dead_code)]
 
+use cruiser::model::particles::Particles;
 use proptest::prelude::*;
 
 /// A junk token: numbers at and past the edges, non-numbers, format keywords.
@@ -138,3 +140,59 @@ pub fn run<S: Strategy>(cases: u32, strategy: S, check: impl Fn(S::Value)) {
         })
         .unwrap();
 }
+
+/// Run `check` over `cases` texts of random bytes (up to `max_len` of them, read
+/// as lossy UTF-8) each after a prefix from `prefixes`, so some get past a
+/// format's first line.
+pub fn random_bytes<P: Strategy<Value = &'static str>>(
+    cases: u32,
+    max_len: usize,
+    prefixes: P,
+    check: impl Fn(&str),
+) {
+    let strat = (prop::collection::vec(any::<u8>(), 0..max_len), prefixes);
+    run(cases, strat, |(b, prefix)| {
+        check(&format!("{prefix}{}", String::from_utf8_lossy(&b)));
+    });
+}
+
+/// Every particle read from `text` has finite coordinates, velocities, size and
+/// mass, a positive size and mass, and an id of its own; `verb` ("loaded",
+/// "imported") says how it was read.
+pub fn assert_sane_particles(p: &Particles, verb: &str, text: &str) {
+    for i in 0..p.len() {
+        for v in [p.x[i], p.y[i], p.vx[i], p.vy[i], p.d[i], p.m[i]] {
+            assert!(v.is_finite(), "a non-finite value {verb}:\n{text}");
+        }
+        assert!(p.d[i] > 0.0 && p.m[i] > 0.0, "{text}");
+    }
+    let mut ids = p.id.clone();
+    ids.sort_unstable();
+    ids.dedup();
+    assert_eq!(ids.len(), p.len(), "duplicate ids {verb}:\n{text}");
+}
+
+/// The error message `m` starts with `prefix` (the file, and the line where
+/// the reader knows it); otherwise the test fails saying `lacks`.
+pub fn assert_error_starts(m: &str, prefix: &str, lacks: &str) {
+    assert!(m.starts_with(prefix), "{lacks}: {m}");
+}
+
+/// The two tests of a fuzz property `$property(cases)`: `$small` runs 2,000
+/// cases in the default suite, `$large` 100,000 and is ignored (run with
+/// `--ignored`).
+macro_rules! fuzz_sizes {
+    ($property:ident: $small:ident, $large:ident) => {
+        #[test]
+        fn $small() {
+            $property(2_000);
+        }
+
+        #[test]
+        #[ignore = "100,000 cases: run with --ignored"]
+        fn $large() {
+            $property(100_000);
+        }
+    };
+}
+pub(crate) use fuzz_sizes;
