@@ -11,10 +11,9 @@
 use cruiser::engine::candidates::Candidates;
 use cruiser::engine::detection::brute_force::BruteForce;
 use cruiser::engine::detection::detector::Detector;
-use cruiser::engine::forces::law_loop::{cruiser_energy, cruiser_particle, cruiser_region};
-use cruiser::engine::forces::{accumulate, Breakdown, ForceSink, LawContext};
+use cruiser::engine::forces::law_loop::{cruiser_energy, cruiser_force, cruiser_region};
+use cruiser::engine::forces::{accumulate, Breakdown, LawContext};
 use cruiser::engine::simulation::{Simulation, Tally};
-use cruiser::model::contact_laws::LawOut;
 use cruiser::model::cruiser::{Cruiser, Notch};
 use cruiser::model::indentation::{Indentation, Polygon, Shape};
 use cruiser::model::params::{BodyStiffness, ModelParams, NotchRule};
@@ -233,27 +232,8 @@ fn the_general_code_on_the_square_is_the_rectangle_code() {
 
 /// The cruiser's force on one disc at rest at world point `p`.
 fn force_on(c: &Cruiser, rule: NotchRule, p: [f64; 2], d: f64) -> [f64; 2] {
-    struct F([f64; 2]);
-    impl ForceSink for F {
-        const ENERGY: bool = false;
-        fn pair(&mut self, _: usize, _: usize, _: &LawOut) {}
-        fn wall(&mut self, _: usize, _: &LawOut) {}
-        fn body(&mut self, _: usize, o: &LawOut) {
-            self.0[0] += o.f[0];
-            self.0[1] += o.f[1];
-        }
-        fn notch(&mut self, i: usize, o: &LawOut) {
-            self.body(i, o)
-        }
-        fn gravity(&mut self, _: usize, _: &LawOut) {}
-        fn cruiser_gravity(&mut self, _: &LawOut) {}
-    }
     let ctx = LawContext::new(&model(rule, BodyStiffness::PairMean));
-    let mut f = F([0.0; 2]);
-    let region = cruiser_region(c, p, rule);
-    let segs = c.notch_segments();
-    cruiser_particle(c, &segs, 0, p, c.vel, d, &ctx, region, &mut f);
-    f.0
+    cruiser_force(c, p, c.vel, d, &ctx, cruiser_region(c, p, rule))
 }
 
 /// Distance from `p` to the segment `a b` (written out independently).

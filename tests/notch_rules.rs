@@ -8,7 +8,9 @@ use cruiser::engine::candidates::Candidates;
 use cruiser::engine::detection::brute_force::BruteForce;
 use cruiser::engine::detection::detector::Detector;
 use cruiser::engine::detection::native::VerletList;
-use cruiser::engine::forces::law_loop::{cruiser_energy, cruiser_particle, cruiser_region};
+use cruiser::engine::forces::law_loop::{
+    cruiser_energy, cruiser_force, cruiser_particle, cruiser_region,
+};
 use cruiser::engine::forces::{accumulate, Breakdown, ForceSink, LawContext};
 use cruiser::engine::simulation::Simulation;
 use cruiser::model::contact_laws::LawOut;
@@ -37,37 +39,10 @@ fn cruiser() -> Cruiser {
 /// The force of the cruiser on one resting disc of diameter `d` at `(u, w)` (the
 /// cruiser heads +x from the origin, so `(u, w) = (x, y)`).
 fn force(rule: NotchRule, d: f64, u: f64, w: f64) -> [f64; 2] {
-    struct F([f64; 2]);
-    impl ForceSink for F {
-        const ENERGY: bool = false;
-        fn pair(&mut self, _: usize, _: usize, _: &LawOut) {}
-        fn wall(&mut self, _: usize, _: &LawOut) {}
-        fn body(&mut self, _: usize, o: &LawOut) {
-            self.0[0] += o.f[0];
-            self.0[1] += o.f[1];
-        }
-        fn notch(&mut self, i: usize, o: &LawOut) {
-            self.body(i, o)
-        }
-        fn gravity(&mut self, _: usize, _: &LawOut) {}
-        fn cruiser_gravity(&mut self, _: &LawOut) {}
-    }
     let c = cruiser();
     let ctx = LawContext::new(&model(rule, BodyStiffness::PairMean));
-    let mut f = F([0.0; 2]);
     let region = cruiser_region(&c, [u, w], rule);
-    cruiser_particle(
-        &c,
-        &c.notch_segments(),
-        0,
-        [u, w],
-        [0.0; 2],
-        d,
-        &ctx,
-        region,
-        &mut f,
-    );
-    f.0
+    cruiser_force(&c, [u, w], [0.0; 2], d, &ctx, region)
 }
 
 fn norm(f: [f64; 2]) -> f64 {

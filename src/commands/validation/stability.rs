@@ -611,25 +611,9 @@ fn channel_edge() -> (f64, f64, f64, String) {
 /// change of one undamped crossing. Returns `[(jump V, force ratio, crossing)]`
 /// for the channel and the continuous rule.
 fn channel_edge_rules() -> ([(f64, f64, f64); 2], String) {
-    use crate::engine::forces::law_loop::{cruiser_energy, cruiser_particle, cruiser_region};
-    use crate::engine::forces::{ForceSink, LawContext};
-    use crate::model::contact_laws::LawOut;
+    use crate::engine::forces::law_loop::{cruiser_energy, cruiser_force, cruiser_region};
+    use crate::engine::forces::LawContext;
     use crate::model::params::NotchRule;
-    struct F([f64; 2]);
-    impl ForceSink for F {
-        const ENERGY: bool = false;
-        fn pair(&mut self, _: usize, _: usize, _: &LawOut) {}
-        fn wall(&mut self, _: usize, _: &LawOut) {}
-        fn body(&mut self, _: usize, o: &LawOut) {
-            self.0[0] += o.f[0];
-            self.0[1] += o.f[1];
-        }
-        fn notch(&mut self, i: usize, o: &LawOut) {
-            self.body(i, o)
-        }
-        fn gravity(&mut self, _: usize, _: &LawOut) {}
-        fn cruiser_gravity(&mut self, _: &LawOut) {}
-    }
     let r = 7.56;
     let mut c = Cruiser::new([0.0, 0.0], r, [1.0, 0.0], Notch::default());
     c.fixed = true;
@@ -645,20 +629,8 @@ fn channel_edge_rules() -> ([(f64, f64, f64); 2], String) {
         };
         let ctx = LawContext::new(&model);
         let force = |p: [f64; 2], d: f64| {
-            let mut f = F([0.0; 2]);
-            let region = cruiser_region(&c, p, rule);
-            cruiser_particle(
-                &c,
-                &c.notch_segments(),
-                0,
-                p,
-                [0.0; 2],
-                d,
-                &ctx,
-                region,
-                &mut f,
-            );
-            f.0[0].hypot(f.0[1])
+            let f = cruiser_force(&c, p, [0.0; 2], d, &ctx, cruiser_region(&c, p, rule));
+            f[0].hypot(f[1])
         };
         let energy =
             |p: [f64; 2], d: f64| cruiser_energy(&c, p, d, &ctx, cruiser_region(&c, p, rule));

@@ -420,3 +420,35 @@ pub fn cruiser_energy(c: &Cruiser, pos: [f64; 2], d: f64, ctx: &LawContext, regi
     cruiser_particle(c, &segs, 0, pos, c.vel, d, ctx, region, &mut e);
     e.0
 }
+
+/// The cruiser's force (body and notch springs and dashpots) on one particle of
+/// diameter `d` at `pos` moving at `vel`, in a given region of the notch rule:
+/// the force that goes with [`cruiser_energy`].
+pub fn cruiser_force(
+    c: &Cruiser,
+    pos: [f64; 2],
+    vel: [f64; 2],
+    d: f64,
+    ctx: &LawContext,
+    region: bool,
+) -> [f64; 2] {
+    struct Force([f64; 2]);
+    impl ForceSink for Force {
+        const ENERGY: bool = false;
+        fn pair(&mut self, _: usize, _: usize, _: &LawOut) {}
+        fn wall(&mut self, _: usize, _: &LawOut) {}
+        fn body(&mut self, _: usize, o: &LawOut) {
+            self.0[0] += o.f[0];
+            self.0[1] += o.f[1];
+        }
+        fn notch(&mut self, i: usize, o: &LawOut) {
+            self.body(i, o)
+        }
+        fn gravity(&mut self, _: usize, _: &LawOut) {}
+        fn cruiser_gravity(&mut self, _: &LawOut) {}
+    }
+    let mut f = Force([0.0; 2]);
+    let segs = c.notch_segments();
+    cruiser_particle(c, &segs, 0, pos, vel, d, ctx, region, &mut f);
+    f.0
+}

@@ -435,3 +435,56 @@ fn dissipation_tally_of_every_path_matches_the_dashpot_law() {
         assert!((pw - want[0]).abs() < 1e-12 * want[0]);
     }
 }
+
+/// `cruiser_force` on one disc is what the law loop gives that disc (body and
+/// notch terms, dashpots included for a moving disc) under both notch rules.
+#[test]
+fn cruiser_force_on_one_disc_is_the_law_loops() {
+    use super::law_loop::{cruiser_force, cruiser_region};
+    use crate::model::params::NotchRule;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let c = Cruiser::new([0.0, 0.0], 7.56, [1.0, 0.0], Notch::default());
+    for rule in [NotchRule::Channel, NotchRule::Continuous] {
+        let model = ModelParams {
+            notch_rule: rule,
+            gravity: 0.0,
+            ..ModelParams::default()
+        };
+        let ctx = LawContext::new(&model);
+        let mut touching = 0;
+        for k in 0..2000 {
+            let d = if k % 2 == 0 { 1.0 } else { 1.4 };
+            // Around the cruiser and inside its notch, far from the box walls.
+            let pos = [rng.random_range(-9.0..9.0), rng.random_range(-9.0..9.0)];
+            let vel = [rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1)];
+            let mut p = Particles::default();
+            p.push(0, d, d * d, pos, vel);
+            let sys = System {
+                sim_box: SimBox::new(40.0),
+                particles: p,
+                cruiser: Some(c.clone()),
+                time: 0.0,
+            };
+            let mut cand = Candidates::default();
+            VerletList::new(0.3).update(&sys, &mut cand);
+            let (mut fx, mut fy) = (vec![0.0], vec![0.0]);
+            accumulate(
+                &sys,
+                &cand,
+                &ctx,
+                &mut SumSink::<false>::new(&mut fx, &mut fy),
+            );
+            let f = cruiser_force(&c, pos, vel, d, &ctx, cruiser_region(&c, pos, rule));
+            let scale = 1e-12 * (1.0 + fx[0].hypot(fy[0]));
+            assert!(
+                (f[0] - fx[0]).abs() <= scale && (f[1] - fy[0]).abs() <= scale,
+                "{rule:?} d {d} at {pos:?} moving {vel:?}: {f:?} vs [{}, {}]",
+                fx[0],
+                fy[0]
+            );
+            touching += usize::from(f != [0.0; 2]);
+        }
+        // Enough of the discs touch the cruiser for the comparison to mean something.
+        assert!(touching > 300, "{rule:?}: {touching} touching discs");
+    }
+}
