@@ -12,8 +12,10 @@
 //! - [`stress_maps`], [`stress_csv`], [`load_plot`]: stress maps (heatmaps with
 //!   colour bars, force chains), stress tables, the cruiser's surface load;
 //!   [`heatmap`] and [`bitmap_text`] are their colour maps, PNG encoding and glyphs
+//! - [`drawing`]: the SVG spelling and plotters primitives pictures and maps share
 
 pub mod bitmap_text;
+pub mod drawing;
 pub mod dump;
 pub mod heatmap;
 pub mod import;

@@ -8,6 +8,10 @@
 //! radii and positions keep full precision) or as PNG (plotters' bitmap backend,
 //! which rounds to whole pixels: render PNGs large enough, the default is 1200 px).
 
+use crate::io::drawing::{
+    draw_line, draw_polygon, pixel, plot_color, stroke_px, svg_color, svg_number, svg_points,
+    svg_stroke, xml_escape,
+};
 use crate::model::system::System;
 use plotters::prelude::*;
 use std::fmt::Write as _;
@@ -244,20 +248,11 @@ pub fn picture(sys: &System, opt: &RenderOptions) -> Picture {
     }
 }
 
-fn rgb(c: Rgb) -> String {
-    format!("#{:02x}{:02x}{:02x}", c.0, c.1, c.2)
-}
+/// SVG coordinates to a thousandth of a pixel.
+const PER_PX: f64 = 1000.0;
 
 fn f(v: f64) -> String {
-    // Three decimals of a pixel are plenty and keep files small.
-    let r = (v * 1000.0).round() / 1000.0;
-    format!("{r}")
-}
-
-fn xml_escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
+    svg_number(v, PER_PX)
 }
 
 /// The picture as SVG text.
@@ -272,18 +267,10 @@ pub fn to_svg(pic: &Picture) -> String {
     let _ = writeln!(
         s,
         r#"<rect width="100%" height="100%" fill="{}"/>"#,
-        rgb(PAPER)
+        svg_color(PAPER)
     );
-    let stroke = |st: &Option<(Rgb, f64)>| match st {
-        Some((c, w)) => format!(r#" stroke="{}" stroke-width="{}""#, rgb(*c), f(*w)),
-        None => String::new(),
-    };
-    let pts = |p: &[[f64; 2]]| {
-        p.iter()
-            .map(|q| format!("{},{}", f(q[0]), f(q[1])))
-            .collect::<Vec<_>>()
-            .join(" ")
-    };
+    let stroke = |st: &Option<(Rgb, f64)>| svg_stroke(*st, PER_PX);
+    let pts = |p: &[[f64; 2]]| svg_points(p, PER_PX);
     for pr in &pic.prims {
         match pr {
             Prim::Circle {
@@ -298,7 +285,7 @@ pub fn to_svg(pic: &Picture) -> String {
                     f(c[0]),
                     f(c[1]),
                     f(*r),
-                    rgb(*fill),
+                    svg_color(*fill),
                     stroke(st)
                 );
             }
@@ -307,7 +294,7 @@ pub fn to_svg(pic: &Picture) -> String {
                 fill,
                 stroke: st,
             } => {
-                let fill = fill.map_or("none".to_string(), rgb);
+                let fill = fill.map_or("none".to_string(), svg_color);
                 let _ = writeln!(
                     s,
                     r#"<polygon points="{}" fill="{fill}"{} stroke-linejoin="miter"/>"#,
@@ -324,7 +311,7 @@ pub fn to_svg(pic: &Picture) -> String {
                     s,
                     r#"<polyline points="{}" fill="none" stroke="{}" stroke-width="{}"/>"#,
                     pts(p),
-                    rgb(*color),
+                    svg_color(*color),
                     f(*width)
                 );
             }
@@ -344,65 +331,36 @@ pub fn to_svg(pic: &Picture) -> String {
     s
 }
 
-fn ipt(p: [f64; 2]) -> (i32, i32) {
-    (p[0].round() as i32, p[1].round() as i32)
-}
-
-fn color(c: Rgb) -> RGBColor {
-    RGBColor(c.0, c.1, c.2)
-}
-
 /// Draw the picture on any plotters backend (text is skipped: no fonts).
 pub fn draw<DB: DrawingBackend>(
     pic: &Picture,
     root: &DrawingArea<DB, plotters::coord::Shift>,
 ) -> Result<(), String> {
     let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
-    root.fill(&color(PAPER)).map_err(e)?;
+    root.fill(&plot_color(PAPER)).map_err(e)?;
     for pr in &pic.prims {
         match pr {
             Prim::Circle { c, r, fill, stroke } => {
                 let rr = r.round().max(1.0) as i32;
-                root.draw(&Circle::new(ipt(*c), rr, color(*fill).filled()))
+                root.draw(&Circle::new(pixel(*c), rr, plot_color(*fill).filled()))
                     .map_err(e)?;
                 if let Some((sc, w)) = stroke {
                     if *w >= 0.5 && rr >= 3 {
                         root.draw(&Circle::new(
-                            ipt(*c),
+                            pixel(*c),
                             rr,
-                            color(*sc).stroke_width(w.round().max(1.0) as u32),
+                            plot_color(*sc).stroke_width(stroke_px(*w)),
                         ))
                         .map_err(e)?;
                     }
                 }
             }
-            Prim::Polygon { pts, fill, stroke } => {
-                let ip: Vec<(i32, i32)> = pts.iter().map(|&q| ipt(q)).collect();
-                if let Some(fc) = fill {
-                    root.draw(&Polygon::new(ip.clone(), color(*fc).filled()))
-                        .map_err(e)?;
-                }
-                if let Some((sc, w)) = stroke {
-                    let mut closed = ip.clone();
-                    closed.push(ip[0]);
-                    root.draw(&PathElement::new(
-                        closed,
-                        color(*sc).stroke_width(w.round().max(1.0) as u32),
-                    ))
-                    .map_err(e)?;
-                }
-            }
+            Prim::Polygon { pts, fill, stroke } => draw_polygon(root, pts, *fill, *stroke)?,
             Prim::Line {
                 pts,
                 color: c,
                 width,
-            } => {
-                root.draw(&PathElement::new(
-                    pts.iter().map(|&q| ipt(q)).collect::<Vec<_>>(),
-                    color(*c).stroke_width(width.round().max(1.0) as u32),
-                ))
-                .map_err(e)?;
-            }
+            } => draw_line(root, pts, *c, *width)?,
             Prim::Text { .. } => {}
         }
     }
@@ -499,10 +457,10 @@ mod tests {
         };
         let svg = to_svg(&picture(&sys, &RenderOptions::default()));
         assert_eq!(svg.matches("<circle").count(), 3);
-        assert_eq!(svg.matches(&rgb(POCKET)).count(), 1);
-        assert_eq!(svg.matches(&rgb(SMALL)).count(), 1);
-        assert_eq!(svg.matches(&rgb(LARGE)).count(), 1);
-        assert!(svg.contains(&rgb(CRUISER)));
+        assert_eq!(svg.matches(&svg_color(POCKET)).count(), 1);
+        assert_eq!(svg.matches(&svg_color(SMALL)).count(), 1);
+        assert_eq!(svg.matches(&svg_color(LARGE)).count(), 1);
+        assert!(svg.contains(&svg_color(CRUISER)));
         assert!(svg.trim_end().ends_with("</svg>"));
     }
 }

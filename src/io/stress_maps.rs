@@ -21,6 +21,9 @@ use crate::analysis::stress::contacts::Contact;
 use crate::analysis::stress::field::Grid;
 use crate::analysis::stress::frame::Frame;
 use crate::io::bitmap_text::{draw_text, text_width};
+use crate::io::drawing::{
+    draw_line, draw_polygon, svg_color, svg_number, svg_points, svg_stroke, xml_escape,
+};
 use crate::io::heatmap::{base64, encode_png, Raster, Rgb, Scale};
 use crate::model::cruiser::Cruiser;
 use crate::model::walls::SimBox;
@@ -447,19 +450,11 @@ fn layout(fig: &MapFigure) -> (u32, u32, Vec<Prim>) {
     (width.ceil() as u32, height.ceil() as u32, prims)
 }
 
-fn hex(c: Rgb) -> String {
-    format!("#{:02x}{:02x}{:02x}", c.0, c.1, c.2)
-}
+/// SVG coordinates to a hundredth of a pixel.
+const PER_PX: f64 = 100.0;
 
 fn num(v: f64) -> String {
-    let r = (v * 100.0).round() / 100.0;
-    format!("{r}")
-}
-
-fn escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
+    svg_number(v, PER_PX)
 }
 
 /// The figure as SVG text.
@@ -473,7 +468,7 @@ pub fn to_svg(fig: &MapFigure) -> Result<String, String> {
     let _ = writeln!(
         s,
         r#"<rect width="100%" height="100%" fill="{}"/>"#,
-        hex(PAPER)
+        svg_color(PAPER)
     );
     let mut clip_id = 0;
     // Consecutive lines of one colour and width go into one path.
@@ -483,7 +478,7 @@ pub fn to_svg(fig: &MapFigure) -> Result<String, String> {
             let _ = writeln!(
                 s,
                 r#"<path d="{d}" stroke="{}" stroke-width="{}" stroke-linecap="round" fill="none"/>"#,
-                hex(c),
+                svg_color(c),
                 num(w)
             );
         }
@@ -553,18 +548,12 @@ pub fn to_svg(fig: &MapFigure) -> Result<String, String> {
                 );
             }
             Prim::Poly { pts, fill, stroke } => {
-                let p: Vec<String> = pts
-                    .iter()
-                    .map(|q| format!("{},{}", num(q[0]), num(q[1])))
-                    .collect();
-                let st = stroke.map_or(String::new(), |(c, w)| {
-                    format!(r#" stroke="{}" stroke-width="{}""#, hex(c), num(w))
-                });
                 let _ = writeln!(
                     s,
-                    r#"<polygon points="{}" fill="{}"{st}/>"#,
-                    p.join(" "),
-                    fill.map_or("none".to_string(), hex)
+                    r#"<polygon points="{}" fill="{}"{}/>"#,
+                    svg_points(pts, PER_PX),
+                    fill.map_or("none".to_string(), svg_color),
+                    svg_stroke(*stroke, PER_PX)
                 );
             }
             Prim::Line { .. } => {}
@@ -584,7 +573,7 @@ pub fn to_svg(fig: &MapFigure) -> Result<String, String> {
                     num(x),
                     num(at[1] + 0.85 * size.max(10.0)),
                     num(size.max(10.0)),
-                    escape(text)
+                    xml_escape(text)
                 );
             }
         }
@@ -647,33 +636,10 @@ pub fn to_png(fig: &MapFigure) -> Result<Vec<u8>, String> {
     {
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
         let e = |x: DrawingAreaErrorKind<_>| x.to_string();
-        let ip = |q: [f64; 2]| (q[0].round() as i32, q[1].round() as i32);
-        let col = |c: Rgb| RGBColor(c.0, c.1, c.2);
         for pr in &prims {
             match pr {
-                Prim::Poly { pts, fill, stroke } => {
-                    let v: Vec<(i32, i32)> = pts.iter().map(|&q| ip(q)).collect();
-                    if let Some(f) = fill {
-                        root.draw(&Polygon::new(v.clone(), col(*f).filled()))
-                            .map_err(e)?;
-                    }
-                    if let Some((c, sw)) = stroke {
-                        let mut closed = v.clone();
-                        closed.push(v[0]);
-                        root.draw(&PathElement::new(
-                            closed,
-                            col(*c).stroke_width(sw.round().max(1.0) as u32),
-                        ))
-                        .map_err(e)?;
-                    }
-                }
-                Prim::Line { a, b, color, width } => {
-                    root.draw(&PathElement::new(
-                        vec![ip(*a), ip(*b)],
-                        col(*color).stroke_width(width.round().max(1.0) as u32),
-                    ))
-                    .map_err(e)?;
-                }
+                Prim::Poly { pts, fill, stroke } => draw_polygon(&root, pts, *fill, *stroke)?,
+                Prim::Line { a, b, color, width } => draw_line(&root, &[*a, *b], *color, *width)?,
                 _ => {}
             }
         }
