@@ -52,8 +52,15 @@ fn gif_frames(p: &Path) -> (u16, u16, usize) {
     (w, h, n)
 }
 
-fn movie(args: &[&str]) -> (bool, String) {
-    let o = Command::new(BIN).arg("movie").args(args).output().unwrap();
+/// `cruiser movie INPUT OUT FLAGS...`: whether it succeeded, and its stderr.
+fn movie(input: &Path, out: &Path, flags: &[&str]) -> (bool, String) {
+    let o = Command::new(BIN)
+        .arg("movie")
+        .arg(input)
+        .arg(out)
+        .args(flags)
+        .output()
+        .unwrap();
     (
         o.status.success(),
         String::from_utf8_lossy(&o.stderr).into_owned(),
@@ -92,15 +99,11 @@ fn a_movie_from_a_run_directory_and_its_refusals() {
     let tmp = tempfile::tempdir().unwrap();
     let gif = tmp.path().join("m.gif");
     let run = out.join("runs/c000_d3.5");
-    let (ok, err) = movie(&[
-        run.to_str().unwrap(),
-        gif.to_str().unwrap(),
-        "--frames",
-        "40",
-        "--width",
-        "400",
-        "--forces",
-    ]);
+    let (ok, err) = movie(
+        &run,
+        &gif,
+        &["--frames", "40", "--width", "400", "--forces"],
+    );
     assert!(ok, "{err}");
     assert!(
         err.contains("re-simulated") && err.contains("phases I to"),
@@ -110,24 +113,14 @@ fn a_movie_from_a_run_directory_and_its_refusals() {
     // At most the frames asked for, from t = 0 at a whole-step stride.
     assert!((36..=40).contains(&n), "{n} frames for --frames 40");
     assert!(w == 400 && h > 300, "{w} x {h}");
-    let (ok, err) = movie(&[
-        run.to_str().unwrap(),
-        gif.to_str().unwrap(),
-        "--ejection",
-        "2",
-    ]);
+    let (ok, err) = movie(&run, &gif, &["--ejection", "2"]);
     assert!(
         !ok && err.contains("trajectory_stride > 0") && err.contains("--ejection 1"),
         "{err}"
     );
     if !cruiser::io::movie::ffmpeg_available() {
         let mp4 = tmp.path().join("m.mp4");
-        let (ok, err) = movie(&[
-            run.to_str().unwrap(),
-            mp4.to_str().unwrap(),
-            "--frames",
-            "5",
-        ]);
+        let (ok, err) = movie(&run, &mp4, &["--frames", "5"]);
         assert!(
             !ok && err.contains("ffmpeg") && err.contains(".gif"),
             "{err}"
@@ -163,21 +156,11 @@ fn a_movie_from_a_trajectory_dump() {
         .matches("ITEM: TIMESTEP")
         .count();
     let gif = tmp.path().join("d.gif");
-    let (ok, err) = movie(&[
-        dump.to_str().unwrap(),
-        gif.to_str().unwrap(),
-        "--frames",
-        "1000",
-    ]);
+    let (ok, err) = movie(&dump, &gif, &["--frames", "1000"]);
     assert!(ok, "{err}");
     assert_eq!(gif_frames(&gif).2, frames_in_dump);
     // Through the run directory, the dump is preferred (and cut at --until).
-    let (ok, err) = movie(&[
-        out.join("runs/c000_d2").to_str().unwrap(),
-        gif.to_str().unwrap(),
-        "--until",
-        "10",
-    ]);
+    let (ok, err) = movie(&out.join("runs/c000_d2"), &gif, &["--until", "10"]);
     assert!(
         ok && err.contains("from ") && err.contains("trajectory_001.dump"),
         "{err}"
@@ -258,17 +241,22 @@ fn check_page(dir: &Path) -> String {
     html
 }
 
+/// `cp -r from to`.
+fn copy_dir(from: &Path, to: &Path) {
+    let o = Command::new("cp")
+        .arg("-r")
+        .arg(from)
+        .arg(to)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+}
+
 #[test]
 fn the_report_of_the_small_scene() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("small");
-    let o = Command::new("cp")
-        .arg("-r")
-        .arg(small())
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(o.status.success());
+    copy_dir(small(), &dir);
     let html = check_page(&dir);
     assert!(
         html.contains("runs/c000_d3.5/series_001.csv"),
@@ -281,13 +269,7 @@ fn the_report_of_the_small_scene() {
 fn the_report_of_a_committed_paper_campaign_says_what_is_missing() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("upward");
-    let o = Command::new("cp")
-        .arg("-r")
-        .arg("validation/paper/full/upward")
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(o.status.success());
+    copy_dir(Path::new("validation/paper/full/upward"), &dir);
     let html = check_page(&dir);
     assert!(
         html.contains("runs/: no run directories"),
