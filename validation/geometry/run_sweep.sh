@@ -2,7 +2,7 @@
 # The optimal-indentation sweep (issue 16, part 3): one paper-size campaign per
 # geometry of geometries.csv, collected and analysed.
 #
-#   bash validation/geometry/run_sweep.sh [--scene horizontal|upward|downward] [NAME ...]
+#   bash validation/geometry/run_sweep.sh [--scene horizontal|upward|downward] [--body grain] [NAME ...]
 #   bash validation/geometry/run_sweep.sh --smoke [NAME ...]
 #
 # Each geometry NAME (default: all of geometries.csv, in its order, the paper's
@@ -22,6 +22,12 @@
 # uninterrupted run). A geometry that ends with failures is collected anyway and
 # the sweep goes on; rerunning retries nothing that was recorded as failed.
 #
+# --body grain: the sweep with the body spring on the grain's length scale
+# (model.body_stiffness = "grain", the reading that reproduces the paper's
+# ordering: validation/paper/SENSITIVITY.md, candidate 6); scenes written from
+# validation/paper/sensitivity/<scene>_grain.toml (grain.toml for horizontal)
+# into output/geometry/scenes-<scene>-grain, runs and data under <scene>-grain.
+#
 # --smoke: the whole chain at reduced size on the small scene
 # (scenarios/small-horizontal.toml with each geometry, --configurations 2
 # --ejections 3), into $OUT (default /tmp/cruiser-geometry-smoke), default
@@ -36,16 +42,19 @@ cd "$(dirname "$0")/../.."
 here=validation/geometry
 scene=horizontal
 smoke=0
+body=pair_mean
 names=()
 while [ $# -gt 0 ]; do
   case $1 in
     --scene) scene=$2; shift 2 ;;
     --smoke) smoke=1; shift ;;
+    --body) body=$2; shift 2 ;;
     -h|--help) sed -n '2,33p' "$0"; exit 0 ;;
     *) names+=("$1"); shift ;;
   esac
 done
 case $scene in horizontal|upward|downward) ;; *) echo "unknown scene $scene"; exit 2 ;; esac
+case $body in pair_mean|grain) ;; *) echo "unknown --body $body (pair_mean or grain)"; exit 2 ;; esac
 if [ ${#names[@]} -eq 0 ]; then
   if [ $smoke = 1 ]; then names=(rect_w2_d2 round_w3_d2)
   else mapfile -t names < <(tail -n +2 $here/geometries.csv | cut -d, -f1); fi
@@ -61,12 +70,18 @@ if [ $smoke = 1 ]; then
   python3 $here/make_scenes.py --base scenarios/small-horizontal.toml --out "$scenes" "${names[@]}"
   size=(--configurations 2 --ejections 3)
 else
-  root=output/geometry/$scene
-  runs=$root; data=$here/data/$scene
-  if [ $scene = horizontal ]; then scenes=$here/scenes
+  label=$scene; [ $body = grain ] && label=$scene-grain
+  root=output/geometry/$label
+  runs=$root; data=$here/data/$label
+  if [ $scene = horizontal ] && [ $body = pair_mean ]; then scenes=$here/scenes
   else
-    scenes=output/geometry/scenes-$scene
-    python3 $here/make_scenes.py --base scenarios/$scene.toml --out "$scenes" "${names[@]}"
+    base=scenarios/$scene.toml
+    if [ $body = grain ]; then
+      base=validation/paper/sensitivity/${scene}_grain.toml
+      [ $scene = horizontal ] && base=validation/paper/sensitivity/grain.toml
+    fi
+    scenes=output/geometry/scenes-$label
+    python3 $here/make_scenes.py --base "$base" --out "$scenes" "${names[@]}"
   fi
   size=()
 fi
