@@ -1,9 +1,12 @@
 #!/usr/bin/env python3
 """The delta-ordering study (issue 15): every variant's figures side by side.
 
-Usage: analyze.py [VARIANT_DIR ...]   (default: every directory next to this file
-that holds a summary.csv, except downward_* and stop_dt*, plus MODEL.md's committed campaign
-validation/paper/full/horizontal as `model (committed)`)
+Usage: analyze.py [--scene upward|downward] [VARIANT_DIR ...]
+(default: every directory next to this file that holds a summary.csv, except the
+vertical scenes' upward_* / downward_* and the stopping-rule study's stop_dt*, plus
+MODEL.md's committed campaign validation/paper/full/horizontal as `model (committed)`;
+with --scene S: the variants S_* against validation/paper/full/S, and the figure
+paired_difference_S.svg)
 
 For each variant: D(N) at the last N per delta (mean and standard error over
 configurations), the paired difference D(0.5) - D(3.5) over the configurations run
@@ -68,7 +71,8 @@ def analyse(name, d):
             "peak": mse([v[3] for v in sel]),
         }
     lo, hi = min(deltas), max(deltas)
-    configs = sorted({k[0] for k in full if (k[0], lo) in full and (k[0], hi) in full})
+    # A variant run at one delta has no paired difference (nan, 0 pairs).
+    configs = [] if lo == hi else sorted({k[0] for k in full if (k[0], lo) in full and (k[0], hi) in full})
     diffs = [full[(c, lo)][0] - full[(c, hi)][0] for c in configs]
     m, se = mse(diffs)
     res["paired"] = (m, se, len(diffs), sum(1 for x in diffs if x > 0))
@@ -95,17 +99,27 @@ def f(x, nd=2):
 
 
 def main():
-    dirs = sys.argv[1:]
+    args = sys.argv[1:]
+    scene = "horizontal"
+    if args[:1] == ["--scene"]:
+        if len(args) < 2 or args[1] not in ("upward", "downward"):
+            sys.exit("--scene takes upward or downward")
+        scene, args = args[1], args[2:]
+    dirs = args
     named = []
     if not dirs:
-        c = os.path.join(ROOT, "validation/paper/full/horizontal")
+        c = os.path.join(ROOT, f"validation/paper/full/{scene}")
         if os.path.exists(f"{c}/summary.csv"):
             named.append(("model (committed)", c))
         for p in sorted(glob.glob(os.path.join(HERE, "*", "summary.csv"))):
             name = os.path.basename(os.path.dirname(p))
-            # Other scenes (downward_*) and the stopping-rule study (stop_dt*,
-            # stopping.py) are not rows of the horizontal delta-ordering table.
-            if name.startswith(("downward", "stop_dt")):
+            vertical = name.startswith(("upward", "downward"))
+            if scene == "horizontal":
+                # The vertical scenes and the stopping-rule study (stop_dt*,
+                # stopping.py) are not rows of the horizontal table.
+                if vertical or name.startswith("stop_dt"):
+                    continue
+            elif not name.startswith(scene + "_"):
                 continue
             named.append((name, os.path.dirname(p)))
     else:
@@ -152,7 +166,8 @@ def main():
     ax.set_xlabel("paired D(0.5) - D(3.5) at N = 20 (d_s), 95 % interval; paper: > 0")
     ax.invert_yaxis()
     fig.tight_layout()
-    fig.savefig(os.path.join(HERE, "paired_difference.svg"))
+    svg = "paired_difference.svg" if scene == "horizontal" else f"paired_difference_{scene}.svg"
+    fig.savefig(os.path.join(HERE, svg))
 
 
 main()
