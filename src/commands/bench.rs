@@ -955,11 +955,14 @@ pub fn run(o: &BenchOptions) -> anyhow::Result<()> {
     for (name, s, warm) in &workloads {
         // Rapier's default skin where the protocol runs that workload: the
         // preparation's while settling, the relaxations' otherwise.
+        let spec = crate::engine::detection::DetectionSpec::default();
         let rapier_skin = if *name == "settling" {
-            RapierDetector::SETTLING_SKIN
+            spec.for_preparation(crate::engine::detection::Backend::Rapier)
+                .skin
         } else {
-            RapierDetector::TUNED_SKIN
-        };
+            spec.skin
+        }
+        .unwrap_or(RapierDetector::TUNED_SKIN);
         let mut lines = run_backends(s, &model, &bo, *warm, rapier_skin)?;
         for l in &mut lines {
             l.workload = name.to_string();

@@ -10,7 +10,7 @@
 use crate::io::scenario::ShiftLanding;
 use crate::model::particles::Particles;
 use crate::model::system::System;
-use crate::model::walls::SimBox;
+use crate::model::walls::{SimBox, Wall};
 
 /// Storage indices of the particles whose centres are in the pocket.
 pub fn pocketed(sys: &System) -> Vec<usize> {
@@ -118,13 +118,12 @@ pub fn landing_limit(
     let b = u[0] * dir[0] + u[1] * dir[1];
     let disc = b * b - (u[0] * u[0] + u[1] * u[1] - radius * radius);
     let mut t_max = if disc >= 0.0 { -b + disc.sqrt() } else { -1.0 };
-    // Walls: the centre stays within [-L/2 + a, L/2 - a] on each axis.
-    let lim = sim_box.half() - a;
-    for k in 0..2 {
-        if dir[k] > 0.0 {
-            t_max = t_max.min((lim - from[k]) / dir[k]);
-        } else if dir[k] < 0.0 {
-            t_max = t_max.min((-lim - from[k]) / dir[k]);
+    // Walls: the distance to each, h(t) = h(0) + t (n . dir), stays at least `a`.
+    for w in Wall::ALL {
+        let n = w.inward_normal();
+        let approach = -(n[0] * dir[0] + n[1] * dir[1]);
+        if approach > 0.0 {
+            t_max = t_max.min((sim_box.distance(w, from[0], from[1]) - a) / approach);
         }
     }
     t_max
