@@ -13,7 +13,9 @@ configurations), the paired difference D(0.5) - D(3.5) over the configurations r
 at both (with its standard error and in standard errors), mean n per ejection,
 mean peak speed along e, and, where the runs wrote energy budgets, per delta the
 shift energy, the energy the notch rule created, the dissipation and the thrust's
-work per ejection. Prints Markdown; writes paired_difference.svg next to this file.
+work per ejection, and the paired difference split by whether FIRE converged in the
+configuration's preparation (candidate 7: do the FIRE jams matter?). Prints Markdown;
+writes paired_difference.svg next to this file.
 Nothing is fitted or tuned.
 """
 import csv, glob, math, os, statistics as st, sys
@@ -41,6 +43,16 @@ def budgets(d):
         return []
     with open(p) as f:
         return [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
+
+
+def fire_converged(d):
+    """{configuration: whether FIRE converged in its preparation} from prepared/*.report.csv"""
+    out = {}
+    for p in sorted(glob.glob(f"{d}/prepared/*.report.csv")):
+        with open(p) as f:
+            for r in csv.DictReader(f):
+                out[float(r["configuration"])] = r["fire_converged"] == "true"
+    return out
 
 
 def per_run(R):
@@ -76,6 +88,13 @@ def analyse(name, d):
     diffs = [full[(c, lo)][0] - full[(c, hi)][0] for c in configs]
     m, se = mse(diffs)
     res["paired"] = (m, se, len(diffs), sum(1 for x in diffs if x > 0))
+    # Candidate 7, the FIRE jams: the paired difference over the configurations
+    # whose FIRE converged and over those it left jammed (settled anyway).
+    fire = fire_converged(d)
+    res["fire"] = {}
+    for label, want in (("converged", True), ("jammed", False)):
+        v = [full[(c, lo)][0] - full[(c, hi)][0] for c in configs if fire.get(c) == want]
+        res["fire"][label] = (*mse(v), len(v))
     B = budgets(d)
     res["budget"] = {}
     for dl in deltas:
@@ -150,6 +169,16 @@ def main():
             out.append(
                 f"| {r['name']} | {dl} | {g('shift_total')} | {f(q['shift_body'][0], 3)} / {f(q['shift_pair'][0], 3)} | {q['landed_fraction'][0]:.0%} | {g('partition')} | {f(q['dissipated_pair'][0], 3)} ({f(q['dissipated_pair_i'][0], 3)}) | {g('dissipated_notch')} | {g('cruiser_work_positive', 4)} | {f(q['cruiser_peak_kinetic'][0], 4)} | {q['residual'][0]:.1e} |"
             )
+    out.append("")
+    out.append("Candidate 7, the FIRE jams: paired D(0.5) - D(3.5) over the configurations whose FIRE converged and over those it left jammed (+- SE, configurations):\n")
+    out.append("| variant | FIRE converged | FIRE jammed | jammed - converged | in SE |")
+    out.append("|---|---|---|---|---|")
+    for r in res:
+        (mc, sc, nc), (mj, sj, nj) = r["fire"]["converged"], r["fire"]["jammed"]
+        if nc + nj == 0:
+            continue
+        dd, ds = mj - mc, math.hypot(sj, sc)
+        out.append(f"| {r['name']} | {f(mc, 3)} +- {f(sc, 3)} ({nc}) | {f(mj, 3)} +- {f(sj, 3)} ({nj}) | {f(dd, 3)} +- {f(ds, 3)} | {f(dd / ds if ds == ds and ds > 0 else float('nan'), 1)} |")
     print("\n".join(out))
     try:
         import matplotlib
