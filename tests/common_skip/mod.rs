@@ -71,3 +71,21 @@ pub fn parallel_available() -> bool {
     );
     false
 }
+
+/// Whether `python3` is on PATH (same rules as [`lammps_available`]): the report
+/// scripts' self-tests need it.
+pub fn python_available() -> bool {
+    let found = std::env::var_os("PATH")
+        .is_some_and(|p| std::env::split_paths(&p).any(|d| d.join("python3").is_file()));
+    if found {
+        return true;
+    }
+    if in_ci() {
+        panic!("python3 is missing: install the Debian package `python3` (.ci/run does)");
+    }
+    say_once(
+        "python3",
+        "SKIPPED: the report scripts' self-tests (report_scripts) need `python3`, not found on PATH. Install it to run them; with CI=true a missing `python3` fails them.",
+    );
+    false
+}

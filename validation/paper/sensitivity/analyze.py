@@ -2,6 +2,7 @@
 """The delta-ordering study (issue 15): every variant's figures side by side.
 
 Usage: analyze.py [--scene upward|downward] [VARIANT_DIR ...]
+       analyze.py --self-test   (a synthetic variant whose every figure is known)
 (default: every directory next to this file that holds a summary.csv, except the
 vertical scenes' upward_* / downward_* and the stopping-rule study's stop_dt*, plus
 MODEL.md's committed campaign validation/paper/full/horizontal as `model (committed)`;
@@ -102,7 +103,7 @@ def analyse(name, d):
         if not sel:
             continue
         q = {}
-        for key in ["shift_total", "shift_body", "shift_pair", "landed_on_grains", "partition", "dissipated_pair", "dissipated_notch", "dissipated_pair_i", "cruiser_work_positive", "cruiser_peak_kinetic", "residual"]:
+        for key in BUDGET_KEYS:
             per_c = {}
             for b in sel:
                 per_c.setdefault(b["configuration"], []).append(b[key])
@@ -117,8 +118,65 @@ def f(x, nd=2):
     return "nan" if x != x else f"{x:.{nd}f}"
 
 
+BUDGET_KEYS = ["shift_total", "shift_body", "shift_pair", "landed_on_grains", "partition", "dissipated_pair", "dissipated_notch", "dissipated_pair_i", "cruiser_work_positive", "cruiser_peak_kinetic", "residual"]
+
+
+def self_test():
+    """analyse a synthetic variant whose every figure is known by hand; exit 1 on a miss"""
+    import tempfile
+    with tempfile.TemporaryDirectory() as t:
+        os.makedirs(f"{t}/prepared")
+        # Configurations 0, 1, 2 at delta 0.5 and 3.5, two ejections each. D after the
+        # second: 3, 5, 4 at 0.5 and 1, 2, 4 at 3.5 (paired differences 2, 3, 0).
+        # n = 2 then 0 at 0.5 (one empty pocket), 1 and 1 at 3.5; peak speed 0.1
+        # and 0.3 at 0.5, 0.2 at 3.5. FIRE converged in configuration 1 only.
+        D = {0.5: [3, 5, 4], 3.5: [1, 2, 4]}
+        n = {0.5: (2, 0), 3.5: (1, 1)}
+        peak = {0.5: (0.1, 0.3), 3.5: (0.2, 0.2)}
+        with open(f"{t}/summary.csv", "w") as f, open(f"{t}/energy.csv", "w") as g:
+            f.write("configuration,delta,ejection,ejected,displacement,peak_velocity,converged\n")
+            g.write("configuration,delta,ejection,ejected," + ",".join(BUDGET_KEYS) + "\n")
+            for dl, Ds in D.items():
+                for c, d in enumerate(Ds):
+                    for j in (1, 2):
+                        f.write(f"{c},{dl},{j},{n[dl][j - 1]},{d * j / 2},{peak[dl][j - 1]},true\n")
+                        # Shift energy (1 + c) j, one landing per ejection at 3.5.
+                        vals = {k: 0.0 for k in BUDGET_KEYS}
+                        vals["shift_total"] = (1.0 + c) * j
+                        vals["landed_on_grains"] = 1.0 if dl == 3.5 else 0.0
+                        g.write(f"{c},{dl},{j},{n[dl][j - 1]}," + ",".join(str(vals[k]) for k in BUDGET_KEYS) + "\n")
+        for c in range(3):
+            with open(f"{t}/prepared/config_{c:03}.report.csv", "w") as f:
+                f.write(f"configuration,fire_converged\n{c},{'true' if c == 1 else 'false'}\n")
+        r = analyse("synthetic", t)
+    close = lambda x, y: abs(x - y) < 1e-12
+    pd = r["per_delta"]
+    checks = [
+        ("last N", r["nmax"] == 2 and r["deltas"] == [0.5, 3.5]),
+        ("D mean", close(pd[0.5]["D"][0], 4.0) and close(pd[3.5]["D"][0], 7 / 3)),
+        ("D standard error", close(pd[0.5]["D"][1], 1 / math.sqrt(3))),
+        # Differences 2, 3, 0: mean 5/3, sd sqrt(7/3), two of three positive.
+        ("paired difference", close(r["paired"][0], 5 / 3) and close(r["paired"][1], math.sqrt(7 / 3) / math.sqrt(3)) and r["paired"][2:] == (3, 2)),
+        ("n per ejection", close(pd[0.5]["n"][0], 1.0) and close(pd[3.5]["n"][0], 1.0)),
+        ("peak speed", close(pd[0.5]["peak"][0], 0.2)),
+        # FIRE: converged {1} -> difference 3; jammed {0, 2} -> 2, 0: mean 1, SE 1.
+        ("FIRE split", close(r["fire"]["converged"][0], 3.0) and r["fire"]["converged"][2] == 1 and close(r["fire"]["jammed"][0], 1.0) and close(r["fire"]["jammed"][1], 1.0)),
+        # Budget over ejections with n > 0: at 0.5 only the first of each run
+        # (shift 1, 2, 3: mean 2, not 3); at 3.5 all six (mean 3), each with one
+        # grain landed.
+        ("budget mean", close(r["budget"][0.5]["shift_total"][0], 2.0) and close(r["budget"][3.5]["shift_total"][0], 3.0)),
+        ("budget standard error", close(r["budget"][0.5]["shift_total"][1], 1 / math.sqrt(3))),
+        ("landed fraction", close(r["budget"][3.5]["landed_fraction"][0], 1.0) and close(r["budget"][0.5]["landed_fraction"][0], 0.0)),
+    ]
+    bad = [c for c, ok in checks if not ok]
+    print("analyze.py self-test: " + ("all %d checks pass" % len(checks) if not bad else "FAILED: " + ", ".join(bad)))
+    sys.exit(1 if bad else 0)
+
+
 def main():
     args = sys.argv[1:]
+    if args == ["--self-test"]:
+        self_test()
     scene = "horizontal"
     if args[:1] == ["--scene"]:
         if len(args) < 2 or args[1] not in ("upward", "downward"):
