@@ -1,5 +1,6 @@
 //! The committed report scripts compute the numbers the reports quote
-//! (SENSITIVITY.md's table, the indentation sweep's ranking): each has a
+//! (SENSITIVITY.md's table, the stopping-rule study of PERFORMANCE.md, the
+//! indentation sweep's ranking): each has a
 //! self-test on a synthetic data set whose every figure is known by hand, run
 //! here so a broken script fails the suite, not a reader.
 
@@ -34,4 +35,9 @@ fn sensitivity_analysis_self_test() {
 #[test]
 fn geometry_analysis_self_test() {
     self_test("validation/geometry/analyze.py");
+}
+
+#[test]
+fn stopping_study_self_test() {
+    self_test("validation/paper/sensitivity/stopping.py");
 }

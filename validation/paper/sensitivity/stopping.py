@@ -2,6 +2,7 @@
 """Error against run time of cheaper stopping rules, at the ensemble level (issue 17).
 
 Usage: stopping.py [--reference DIR] [VARIANT_DIR ...]
+       stopping.py --self-test   (a synthetic reference and variant, every figure known)
   default reference: validation/paper/full/horizontal (MODEL.md's committed campaign)
   default variants:  every stop_dt*/ and dt10/ directory next to this file
 
@@ -123,8 +124,51 @@ def worst(e):
     return e[q][0], q
 
 
+def self_test():
+    """compare a synthetic variant with a synthetic reference whose every figure is
+    known by hand; exit 1 on a miss"""
+    import tempfile
+    head = "configuration,delta,ejection,ejected,displacement,relax_steps,converged,gained_i,gained_ii,gained_iii\n"
+    # Configurations 0, 1, 2; two ejections; D at N = 2: reference 2, 4, 6 at delta
+    # 0.5 (SE 2/sqrt(3)) and 1, 1, 1 at 3.5; the variant adds 0, 1, 2 at 0.5 (mean
+    # +1: error 1 / (2/sqrt(3)) = sqrt(3)/2 reference SE; paired bias mean 1, SE
+    # 1/sqrt(3): +sqrt(3)) and nothing at 3.5. Relaxations: 100 steps in the
+    # reference, 25 in the variant (cost 0.25), the variant's last one at the limit.
+    Dref = {0.5: [2, 4, 6], 3.5: [1, 1, 1]}
+    add = {0.5: [0, 1, 2], 3.5: [0, 0, 0]}
+    with tempfile.TemporaryDirectory() as t:
+        for name, extra, steps in [("ref", False, 100), ("var", True, 25)]:
+            os.makedirs(f"{t}/{name}")
+            with open(f"{t}/{name}/summary.csv", "w") as f:
+                f.write(head)
+                for dl, Ds in Dref.items():
+                    for c, d in enumerate(Ds):
+                        d2 = d + (add[dl][c] if extra else 0)
+                        for j in (1, 2):
+                            conv = "false" if extra and (c, dl, j) == (2, 3.5, 2) else "true"
+                            f.write(f"{c},{dl},{j},1,{d2 * j / 2},{steps},{conv},0.1,0.2,0.3\n")
+        e, cost, nruns, atlimit = errors(load(f"{t}/ref"), load(f"{t}/var"))
+    close = lambda x, y: abs(x - y) < 1e-12
+    checks = [
+        ("error in reference SE", close(e["D(2) delta 0.5"][0], math.sqrt(3) / 2)),
+        ("means", close(e["D(2) delta 0.5"][1], 4.0) and close(e["D(2) delta 0.5"][2], 5.0)),
+        ("paired bias", close(e["D(2) delta 0.5"][5], math.sqrt(3))),
+        # Paired D(0.5) - D(3.5): reference 1, 3, 5, variant 1, 4, 7.
+        ("paired difference", close(e["paired D(0.5) - D(3.5)"][0], math.sqrt(3) / 2) and close(e["paired D(0.5) - D(3.5)"][2], 4.0)),
+        ("unchanged delta", close(e["D(2) delta 3.5"][2], 1.0)),
+        ("cost", close(cost, 0.25)),
+        ("runs, at the limit", nruns == 6 and atlimit == 1),
+        ("worst criterion quantity", close(worst(e)[0], math.sqrt(3) / 2)),
+    ]
+    bad = [c for c, ok in checks if not ok]
+    print("stopping.py self-test: " + ("all %d checks pass" % len(checks) if not bad else "FAILED: " + ", ".join(bad)))
+    sys.exit(1 if bad else 0)
+
+
 def main():
     args = sys.argv[1:]
+    if args == ["--self-test"]:
+        self_test()
     ref = os.path.join(ROOT, "validation/paper/full/horizontal")
     if args[:1] == ["--reference"]:
         ref, args = args[1], args[2:]
