@@ -57,35 +57,34 @@ pub fn lammps_available() -> bool {
 
 /// Whether GNU `parallel` is on PATH (same rules as [`lammps_available`]).
 pub fn parallel_available() -> bool {
-    let found = std::env::var_os("PATH")
-        .is_some_and(|p| std::env::split_paths(&p).any(|d| d.join("parallel").is_file()));
-    if found {
-        return true;
-    }
-    if in_ci() {
-        panic!("GNU parallel is missing: install the Debian package `parallel` (.ci/run does)");
-    }
-    say_once(
+    on_path_or_skip(
         "parallel",
+        "GNU parallel is missing: install the Debian package `parallel` (.ci/run does)",
         "SKIPPED: the GNU parallel campaign test (tools_cluster) needs `parallel`, not found on PATH. Install the Debian package `parallel` to run it; with CI=true a missing `parallel` fails it.",
-    );
-    false
+    )
 }
 
 /// Whether `python3` is on PATH (same rules as [`lammps_available`]): the report
 /// scripts' self-tests need it.
 pub fn python_available() -> bool {
+    on_path_or_skip(
+        "python3",
+        "python3 is missing: install the Debian package `python3` (.ci/run does)",
+        "SKIPPED: the report scripts' self-tests (report_scripts) need `python3`, not found on PATH. Install it to run them; with CI=true a missing `python3` fails them.",
+    )
+}
+
+/// Whether `program` is on PATH; if not, a panic with `missing` in CI, else
+/// `skip` said once and `false`.
+fn on_path_or_skip(program: &str, missing: &str, skip: &str) -> bool {
     let found = std::env::var_os("PATH")
-        .is_some_and(|p| std::env::split_paths(&p).any(|d| d.join("python3").is_file()));
+        .is_some_and(|p| std::env::split_paths(&p).any(|d| d.join(program).is_file()));
     if found {
         return true;
     }
     if in_ci() {
-        panic!("python3 is missing: install the Debian package `python3` (.ci/run does)");
+        panic!("{missing}");
     }
-    say_once(
-        "python3",
-        "SKIPPED: the report scripts' self-tests (report_scripts) need `python3`, not found on PATH. Install it to run them; with CI=true a missing `python3` fails them.",
-    );
+    say_once(program, skip);
     false
 }
