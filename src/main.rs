@@ -3,10 +3,8 @@
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 use cruiser::commands;
-use cruiser::engine::detection::Backend;
 use cruiser::io::scenario::Scenario;
 use cruiser::io::state_file;
-use cruiser::protocol::campaign::Shard;
 use std::path::PathBuf;
 
 /// Simulator of a self-propelled cruiser in 2D granular media under gravity
@@ -22,43 +20,7 @@ struct Cli {
 enum Command {
     /// Run a scene end to end: prepare packings, eject, relax, write CSVs, plots and
     /// a summary. Rerunning the same command resumes an interrupted run.
-    Scenario {
-        /// Scenario file; a bare name such as `upward.toml` resolves to `scenarios/upward.toml`.
-        file: String,
-        /// Override protocol.configurations.
-        #[arg(long)]
-        configurations: Option<u32>,
-        /// Override protocol.deltas (comma separated, e.g. 0.5,2,3.5).
-        #[arg(long, value_delimiter = ',')]
-        deltas: Option<Vec<f64>>,
-        /// Override protocol.ejections.
-        #[arg(long)]
-        ejections: Option<u32>,
-        /// Override the backend (rapier or native).
-        #[arg(long, value_parser = parse_backend)]
-        backend: Option<Backend>,
-        /// The paper-sized campaign: 10 configurations, deltas 0.5, 2, 3.5, 20 ejections.
-        #[arg(long)]
-        paper: bool,
-        /// A cheaper stopping rule for the relaxations after an ejection (a tenth of
-        /// check_interval: Delta_t = 100 instead of 1000; the settling is MODEL.md's),
-        /// 0.26 of the relaxation steps, no significant bias against the paper campaign
-        /// (validation/PERFORMANCE.md). Not the default.
-        #[arg(long)]
-        fast: bool,
-        /// Worker threads (default: all cores).
-        #[arg(long, default_value_t = 0)]
-        threads: usize,
-        /// Output directory (default: output.dir of the scene, else output/<name>).
-        #[arg(long)]
-        output: Option<PathBuf>,
-        /// Run only slice i of n of the runs (for job arrays); combine with `summarize`.
-        #[arg(long)]
-        shard: Option<Shard>,
-        /// No progress bars.
-        #[arg(long)]
-        quiet: bool,
-    },
+    Scenario(commands::scenario::ScenarioArgs),
     /// Aggregate whatever runs (or shards) are in an output directory; say which are missing.
     Summarize {
         /// Output directory of a `scenario` run (holds scenario.toml).
@@ -267,14 +229,6 @@ enum Command {
     },
 }
 
-fn parse_backend(s: &str) -> Result<Backend, String> {
-    match s {
-        "rapier" => Ok(Backend::Rapier),
-        "native" => Ok(Backend::Native),
-        _ => Err(format!("unknown backend `{s}`: expected rapier or native")),
-    }
-}
-
 fn load_scenario(arg: Option<&str>) -> Result<Scenario> {
     match arg {
         None => Ok(Scenario::default()),
@@ -291,31 +245,7 @@ fn main() {
 
 fn real_main() -> Result<()> {
     match Cli::parse().command {
-        Command::Scenario {
-            file,
-            configurations,
-            deltas,
-            ejections,
-            backend,
-            paper,
-            fast,
-            threads,
-            output,
-            shard,
-            quiet,
-        } => commands::scenario::run(commands::scenario::ScenarioArgs {
-            file,
-            configurations,
-            deltas,
-            ejections,
-            backend,
-            paper,
-            fast,
-            threads,
-            output,
-            shard,
-            quiet,
-        })?,
+        Command::Scenario(args) => commands::scenario::run(args)?,
         Command::Summarize { dir } => {
             let sc = Scenario::load(&dir.join("scenario.toml")).with_context(|| {
                 format!(

@@ -10,30 +10,52 @@ use std::path::{Path, PathBuf};
 use super::summarize::summarize;
 
 /// The command line of `scenario`: the file and its overrides.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, clap::Args)]
 pub struct ScenarioArgs {
-    /// Scenario file (a bare name resolves to `scenarios/<name>`).
+    /// Scenario file; a bare name such as `upward.toml` resolves to `scenarios/upward.toml`.
     pub file: String,
-    /// Override `protocol.configurations`.
+    /// Override protocol.configurations.
+    #[arg(long)]
     pub configurations: Option<u32>,
-    /// Override `protocol.deltas`.
+    /// Override protocol.deltas (comma separated, e.g. 0.5,2,3.5).
+    #[arg(long, value_delimiter = ',')]
     pub deltas: Option<Vec<f64>>,
-    /// Override `protocol.ejections`.
+    /// Override protocol.ejections.
+    #[arg(long)]
     pub ejections: Option<u32>,
-    /// Override the backend.
+    /// Override the backend (rapier or native).
+    #[arg(long, value_parser = parse_backend)]
     pub backend: Option<Backend>,
     /// The paper-sized campaign: 10 configurations, deltas 0.5, 2, 3.5, 20 ejections.
+    #[arg(long)]
     pub paper: bool,
-    /// The `--fast` preset: [`FAST_RELAX_CHECK_INTERVAL`] for the relaxations.
+    /// A cheaper stopping rule for the relaxations after an ejection (a tenth of
+    /// check_interval: Delta_t = 100 instead of 1000; the settling is MODEL.md's),
+    /// 0.26 of the relaxation steps, no significant bias against the paper campaign
+    /// (validation/PERFORMANCE.md). Not the default.
+    #[arg(long)]
     pub fast: bool,
-    /// Worker threads (0: all cores).
+    /// Worker threads (default: all cores).
+    #[arg(long, default_value_t = 0)]
     pub threads: usize,
-    /// Output directory (default: `output.dir`, else `output/<name>`).
+    /// Output directory (default: output.dir of the scene, else output/<name>).
+    #[arg(long)]
     pub output: Option<PathBuf>,
-    /// Run only one slice of the runs.
+    /// Run only slice i of n of the runs (for job arrays); combine with `summarize`.
+    #[arg(long)]
     pub shard: Option<Shard>,
     /// No progress bars.
+    #[arg(long)]
     pub quiet: bool,
+}
+
+/// `--backend`'s values.
+fn parse_backend(s: &str) -> Result<Backend, String> {
+    match s {
+        "rapier" => Ok(Backend::Rapier),
+        "native" => Ok(Backend::Native),
+        _ => Err(format!("unknown backend `{s}`: expected rapier or native")),
+    }
 }
 
 /// The `--fast` preset's relaxation check interval as a fraction of the scene's
