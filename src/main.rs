@@ -65,33 +65,7 @@ enum Command {
     },
     /// One ejection as a movie (GIF, or MP4 with ffmpeg): from a trajectory dump, or
     /// ejection 1 of a run directory re-simulated from its prepared packing.
-    Movie {
-        /// A run directory (runs/cKKK_dDELTA) or a trajectory dump.
-        source: PathBuf,
-        /// The movie, `.gif` (or `.mp4` if ffmpeg is on the PATH).
-        out: PathBuf,
-        /// Number of frames (at most).
-        #[arg(long, default_value_t = 300)]
-        frames: usize,
-        /// Frame width in pixels.
-        #[arg(long, default_value_t = 600)]
-        width: u32,
-        /// Frames per second.
-        #[arg(long, default_value_t = 25)]
-        fps: u32,
-        /// Which ejection of a run directory (only 1 without a trajectory dump).
-        #[arg(long, default_value_t = 1)]
-        ejection: u32,
-        /// End at this time since the shift (default: 3x the end of phase II, at least 20).
-        #[arg(long)]
-        until: Option<f64>,
-        /// Draw the force chains (re-simulated movies).
-        #[arg(long)]
-        forces: bool,
-        /// Scenario file (default: the campaign's scenario.toml).
-        #[arg(long)]
-        scenario: Option<PathBuf>,
-    },
+    Movie(commands::movie::MovieArgs),
     /// One self-contained HTML page of a campaign (DIR/report.html): scenario, table,
     /// figures, failures, links to the CSVs, and what is missing.
     Report {
@@ -298,28 +272,8 @@ fn real_main() -> Result<()> {
                 out.display()
             );
         }
-        Command::Movie {
-            source,
-            out,
-            frames,
-            width,
-            fps,
-            ejection,
-            until,
-            forces,
-            scenario,
-        } => {
-            let said = commands::movie::run(&commands::movie::MovieArgs {
-                source,
-                out,
-                frames,
-                width,
-                fps,
-                ejection,
-                until,
-                forces,
-                scenario,
-            })?;
+        Command::Movie(args) => {
+            let said = commands::movie::run(&args)?;
             eprintln!("{said}");
         }
         Command::Report { dir } => {

@@ -27,26 +27,32 @@ use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
 
 /// The command line of `movie`.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, clap::Args)]
 pub struct MovieArgs {
-    /// A run directory or a trajectory dump.
+    /// A run directory (runs/cKKK_dDELTA) or a trajectory dump.
     pub source: PathBuf,
-    /// The movie (`.gif`, or `.mp4` with ffmpeg).
+    /// The movie, `.gif` (or `.mp4` if ffmpeg is on the PATH).
     pub out: PathBuf,
-    /// Number of frames (at most; a dump has the frames it has).
+    /// Number of frames (at most).
+    #[arg(long, default_value_t = 300)]
     pub frames: usize,
     /// Frame width in pixels.
+    #[arg(long, default_value_t = 600)]
     pub width: u32,
     /// Frames per second.
+    #[arg(long, default_value_t = 25)]
     pub fps: u32,
-    /// Which ejection (a run directory's).
+    /// Which ejection of a run directory (only 1 without a trajectory dump).
+    #[arg(long, default_value_t = 1)]
     pub ejection: u32,
-    /// Time since the shift the movie ends at (default: three times the end of
-    /// phase II, at least 20, at most the relaxation).
+    /// End at this time since the shift (default: 3x the end of phase II, at least 20).
+    #[arg(long)]
     pub until: Option<f64>,
-    /// Draw the force chains (re-simulated movies only).
+    /// Draw the force chains (re-simulated movies).
+    #[arg(long)]
     pub forces: bool,
-    /// The scenario, if not the campaign's `scenario.toml`.
+    /// Scenario file (default: the campaign's scenario.toml).
+    #[arg(long)]
     pub scenario: Option<PathBuf>,
 }
 
