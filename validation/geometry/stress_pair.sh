@@ -37,8 +37,8 @@ for g in "${names[@]}"; do
   out=$runs/$g/stress-d$delta
   "$bin" stress "$runs/$g" --deltas "$delta" --out "$out" --quiet
   mkdir -p "$dst/$g"
-  maps=$out/delta_$delta
-  [ -d "$maps" ] || maps=$(ls -d "$out"/delta_* | head -1)
+  # The one delta's maps (the command names the directory after its delta).
+  maps=$(ls -d "$out"/delta_*)
   cp "$out"/SUMMARY.txt "$maps"/*.png "$maps"/surface_load.* "$dst/$g/"
 done
 # Stack BEST over WORST (matplotlib reads and writes the PNGs; widths padded white).

@@ -23,6 +23,8 @@ import csv, glob, math, os, statistics as st, sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.abspath(os.path.join(HERE, "..", "..", ".."))
+# The energy budget's columns averaged per delta (energy.csv).
+BUDGET_KEYS = ["shift_total", "shift_body", "shift_pair", "landed_on_grains", "partition", "dissipated_pair", "dissipated_notch", "dissipated_pair_i", "cruiser_work_positive", "cruiser_peak_kinetic", "residual"]
 
 
 def mse(v):
@@ -94,7 +96,7 @@ def analyse(name, d):
     fire = fire_converged(d)
     res["fire"] = {}
     for label, want in (("converged", True), ("jammed", False)):
-        v = [full[(c, lo)][0] - full[(c, hi)][0] for c in configs if fire.get(c) == want]
+        v = [x for c, x in zip(configs, diffs) if fire.get(c) == want]
         res["fire"][label] = (*mse(v), len(v))
     B = budgets(d)
     res["budget"] = {}
@@ -116,9 +118,6 @@ def analyse(name, d):
 
 def f(x, nd=2):
     return "nan" if x != x else f"{x:.{nd}f}"
-
-
-BUDGET_KEYS = ["shift_total", "shift_body", "shift_pair", "landed_on_grains", "partition", "dissipated_pair", "dissipated_notch", "dissipated_pair_i", "cruiser_work_positive", "cruiser_peak_kinetic", "residual"]
 
 
 def self_test():

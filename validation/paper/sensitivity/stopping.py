@@ -25,8 +25,9 @@ unbiased at this ensemble size if no |bias| is significant (for 18 quantities th
 largest of 18 unbiased |z| is above 2.4 half the time).
 The cost is the relaxation steps summed over the campaign (machine-independent; the
 CPU time is proportional to it at fixed particle number), as a fraction of the
-reference's. Prints Markdown and writes stopping_error.svg next to this file (the
-worst error of each rule against its cost, and the Pareto front).
+reference's. Prints Markdown; run with no arguments it also writes stopping.csv and
+stopping_error.svg next to this file (the worst error of each rule against its cost,
+and the Pareto front), with arguments it only prints.
 
 Only runs that reached the last N in both the variant and the reference enter a
 comparison; variants whose preparation differs from the reference (dt10 reads
@@ -120,7 +121,8 @@ def criterion(q):
 
 
 def worst(e):
-    q = max((q for q in e if criterion(q)), key=lambda q: e[q][0])
+    # A quantity with no spread (error nan) cannot be the worst.
+    q = max((q for q in e if criterion(q) and e[q][0] == e[q][0]), key=lambda q: e[q][0])
     return e[q][0], q
 
 
@@ -170,6 +172,9 @@ def main():
     if args == ["--self-test"]:
         self_test()
     ref = os.path.join(ROOT, "validation/paper/full/horizontal")
+    # stopping.csv (quoted by `cruiser validate`) and the figure are the default
+    # comparison's; any other prints its table only.
+    default = not args
     if args[:1] == ["--reference"]:
         ref, args = args[1], args[2:]
     dirs = args or sorted(os.path.dirname(p) for p in glob.glob(os.path.join(HERE, "*", "summary.csv")) if os.path.basename(os.path.dirname(p)).startswith(("stop_dt", "dt10")))
@@ -190,6 +195,8 @@ def main():
     print("| worst error, also every N of D(N), n(N) | | " + " | ".join(f"{max(v[0] for v in r[1].values()):.2f} SE" for r in res) + " |")
     print("| relaxation steps / reference | 1 | " + " | ".join(f"{r[2]:.3f}" for r in res) + " |")
     print("| runs compared; relaxations at the time limit | | " + " | ".join(f"{r[3]}; {r[4]}" for r in res) + " |")
+    if not default:
+        return
     # The summary `cruiser validate` quotes in REPORT.md (section 2, ensemble level).
     with open(os.path.join(HERE, "stopping.csv"), "w") as f:
         f.write("rule,relax_steps_fraction,worst_error_se,worst_error_quantity,worst_bias_se,runs,paired_packings\n")
