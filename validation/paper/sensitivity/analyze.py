@@ -91,6 +91,22 @@ def analyse(name, d):
     diffs = [full[(c, lo)][0] - full[(c, hi)][0] for c in configs]
     m, se = mse(diffs)
     res["paired"] = (m, se, len(diffs), sum(1 for x in diffs if x > 0))
+    # Per delta: how often the pocket was empty, the travel per ejection with n > 0
+    # (over ejections) and D per ejected grain (over configurations); and the
+    # paired differences between neighbouring deltas.
+    for dl in deltas:
+        rs = [r for r in R if r["delta"] == dl and (r["configuration"], dl) in full]
+        nz = [r["step_displacement"] for r in rs if r["ejected"] > 0]
+        per_c = {}
+        for r in rs:
+            per_c[r["configuration"]] = per_c.get(r["configuration"], 0) + r["ejected"]
+        res["per_delta"][dl]["empty"] = sum(1 for r in rs if r["ejected"] == 0) / len(rs)
+        res["per_delta"][dl]["travel_nz"] = mse(nz)
+        res["per_delta"][dl]["D_per_n"] = mse([full[(c, dl)][0] / n for c, n in per_c.items() if n > 0])
+    res["neighbours"] = []
+    for a, b in zip(deltas, deltas[1:]):
+        cs = [c for c in sorted({k[0] for k in full}) if (c, a) in full and (c, b) in full]
+        res["neighbours"].append((a, b, *mse([full[(c, a)][0] - full[(c, b)][0] for c in cs])))
     # Candidate 7, the FIRE jams: the paired difference over the configurations
     # whose FIRE converged and over those it left jammed (settled anyway).
     fire = fire_converged(d)
@@ -133,12 +149,12 @@ def self_test():
         n = {0.5: (2, 0), 3.5: (1, 1)}
         peak = {0.5: (0.1, 0.3), 3.5: (0.2, 0.2)}
         with open(f"{t}/summary.csv", "w") as f, open(f"{t}/energy.csv", "w") as g:
-            f.write("configuration,delta,ejection,ejected,displacement,peak_velocity,converged\n")
+            f.write("configuration,delta,ejection,ejected,displacement,step_displacement,peak_velocity,converged\n")
             g.write("configuration,delta,ejection,ejected," + ",".join(BUDGET_KEYS) + "\n")
             for dl, Ds in D.items():
                 for c, d in enumerate(Ds):
                     for j in (1, 2):
-                        f.write(f"{c},{dl},{j},{n[dl][j - 1]},{d * j / 2},{peak[dl][j - 1]},true\n")
+                        f.write(f"{c},{dl},{j},{n[dl][j - 1]},{d * j / 2},{d / 2},{peak[dl][j - 1]},true\n")
                         # Shift energy (1 + c) j, one landing per ejection at 3.5.
                         vals = {k: 0.0 for k in BUDGET_KEYS}
                         vals["shift_total"] = (1.0 + c) * j
@@ -165,6 +181,13 @@ def self_test():
         # grain landed.
         ("budget mean", close(r["budget"][0.5]["shift_total"][0], 2.0) and close(r["budget"][3.5]["shift_total"][0], 3.0)),
         ("budget standard error", close(r["budget"][0.5]["shift_total"][1], 1 / math.sqrt(3))),
+        # Empty pockets: half the ejections at 0.5. Travel with n > 0 at 0.5: the
+        # first steps, 1.5, 2.5, 2 (mean 2). D per grain at 3.5: D / 2 = 0.5, 1, 2.
+        ("pocket empty", close(pd[0.5]["empty"], 0.5) and close(pd[3.5]["empty"], 0.0)),
+        ("travel with n > 0", close(pd[0.5]["travel_nz"][0], 2.0)),
+        ("D per ejected grain", close(pd[3.5]["D_per_n"][0], 3.5 / 3) and close(pd[0.5]["D_per_n"][0], 2.0)),
+        # Only two deltas: one neighbour pair, the paired difference itself.
+        ("neighbours", len(r["neighbours"]) == 1 and close(r["neighbours"][0][2], 5 / 3)),
         ("landed fraction", close(r["budget"][3.5]["landed_fraction"][0], 1.0) and close(r["budget"][0.5]["landed_fraction"][0], 0.0)),
     ]
     bad = [c for c, ok in checks if not ok]
@@ -226,6 +249,18 @@ def main():
             out.append(
                 f"| {r['name']} | {dl} | {g('shift_total')} | {f(q['shift_body'][0], 3)} / {f(q['shift_pair'][0], 3)} | {q['landed_fraction'][0]:.0%} | {g('partition')} | {f(q['dissipated_pair'][0], 3)} ({f(q['dissipated_pair_i'][0], 3)}) | {g('dissipated_notch')} | {g('cruiser_work_positive', 4)} | {f(q['cruiser_peak_kinetic'][0], 4)} | {q['residual'][0]:.1e} |"
             )
+    out.append("")
+    out.append("Per delta: pocket empty, travel per ejection with n > 0 (+- SE over ejections), D per ejected grain (+- SE over configurations); paired differences of neighbouring deltas at the last N:\n")
+    out.append("| variant | pocket empty | travel per ejection with n > 0 | D per ejected grain | paired neighbours |")
+    out.append("|---|---|---|---|---|")
+    for r in res:
+        pd, ds = r["per_delta"], r["deltas"]
+        out.append(
+            f"| {r['name']} | " + " / ".join(f"{pd[d]['empty']:.0%}" for d in ds)
+            + " | " + " / ".join(f"{f(pd[d]['travel_nz'][0], 3)} +- {f(pd[d]['travel_nz'][1], 3)}" for d in ds)
+            + " | " + " / ".join(f"{f(pd[d]['D_per_n'][0], 3)} +- {f(pd[d]['D_per_n'][1], 3)}" for d in ds)
+            + " | " + "; ".join(f"D({a}) - D({b}) = {f(m, 2)} +- {f(se, 2)}" for a, b, m, se in r["neighbours"]) + " |"
+        )
     out.append("")
     out.append("Candidate 7, the FIRE jams: paired D(0.5) - D(3.5) over the configurations whose FIRE converged and over those it left jammed (+- SE, configurations):\n")
     out.append("| variant | FIRE converged | FIRE jammed | jammed - converged | in SE |")
