@@ -165,6 +165,7 @@ fn string_lit() -> impl Strategy<Value = String> {
         Just("\"continuous\"".to_string()),
         Just("\"grain\"".to_string()),
         Just("\"first_free\"".to_string()),
+        Just("\"arc\"".to_string()),
         any::<String>().prop_map(|s| format!("{s:?}")),
         Just("'''multi\nline'''".to_string()),
     ]

@@ -302,6 +302,17 @@ pub enum ShiftLanding {
     /// either bound the grain keeps the fixed landing. (The first version walked
     /// past both and landed grains in the walls: validation/paper/SENSITIVITY.md.)
     FirstFree,
+    /// **(option, not in MODEL.md)** A grain that would land overlapping another
+    /// grain turns about the cruiser's centre, at the distance of its fixed landing
+    /// point, to the nearest angle where it overlaps none, its centre in the body's
+    /// rear half and clear of every wall; with no such angle it keeps the fixed
+    /// landing. The body spring depends only on that distance, so the body stores
+    /// exactly what the fixed shift stores and only the landing on grains is
+    /// removed. Built because `first_free` finds no free spot along `-e` at
+    /// `delta = 3.5`, where the landing term lives (the soft body's rear is
+    /// crowded with sunk-in grains up to its rim,
+    /// [`crate::protocol::ejection::arc_free`]).
+    Arc,
 }
 
 /// `[protocol]`: preparation, ejections and relaxation.

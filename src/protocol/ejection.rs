@@ -5,7 +5,9 @@
 //! `delta` that would land part of it outside the rear half
 //! ([`crate::model::cruiser::Cruiser::validate_shift`]). The option [`ShiftLanding::FirstFree`] moves a
 //! grain that would land on another further along `-e`, to the first free spot
-//! inside the body and clear of the walls ([`landing_limit`]).
+//! inside the body and clear of the walls ([`landing_limit`]); [`ShiftLanding::Arc`]
+//! turns it about the cruiser's centre, at the fixed landing's distance (so the body
+//! stores the same energy), to the nearest free angle in the rear half ([`arc_free`]).
 
 use crate::io::scenario::ShiftLanding;
 use crate::model::particles::Particles;
@@ -65,6 +67,23 @@ pub fn shift_pocketed_with(sys: &mut System, delta: f64, landing: ShiftLanding) 
                 p.y[i] -= t * ey;
             }
         }
+        ShiftLanding::Arc => {
+            // One grain after the other, as for `FirstFree`. A grain that lands on
+            // none keeps the fixed landing's bits.
+            let (centre, sim_box) = (c.pos, sys.sim_box);
+            for &i in &idx {
+                let p = &mut sys.particles;
+                p.x[i] -= s * ex;
+                p.y[i] -= s * ey;
+                let at = [p.x[i], p.y[i]];
+                if let Some(to) = arc_free(p, i, centre, [ex, ey], &sim_box) {
+                    if to != at {
+                        p.x[i] = to[0];
+                        p.y[i] = to[1];
+                    }
+                }
+            }
+        }
     }
     let p = &sys.particles;
     idx.iter().map(|&i| p.id[i]).collect()
@@ -99,6 +118,87 @@ pub fn first_free(p: &Particles, i: usize, from: [f64; 2], dir: [f64; 2], t0: f6
         }
     }
     t
+}
+
+/// The arc rule's landing for particle `i`, now at its fixed landing point `x`: the
+/// point at the same distance `r = |x - C|` from the cruiser's centre `C`, at the
+/// smallest rotation about `C` (either sense; counter-clockwise on a tie) where it
+/// overlaps no other particle (touching counts as free; the angle is nudged 1e-12
+/// past it), with its centre in the rear half (`(x - C) . e <= 0`) and at least its
+/// radius from every wall. `x` itself when it overlaps nothing; `None` when no
+/// such angle exists. Each other particle `j` at distance `rho` from `C` blocks the
+/// open arc of angles within `acos((r^2 + rho^2 - d_ij^2) / (2 r rho))` of its
+/// own; the nearest admissible angle is then `0` or an end of a blocked arc.
+pub fn arc_free(
+    p: &Particles,
+    i: usize,
+    centre: [f64; 2],
+    e: [f64; 2],
+    sim_box: &SimBox,
+) -> Option<[f64; 2]> {
+    use std::f64::consts::PI;
+    let x = [p.x[i], p.y[i]];
+    let a = 0.5 * p.d[i];
+    let (ux, uy) = (x[0] - centre[0], x[1] - centre[1]);
+    let r = ux.hypot(uy);
+    let th0 = uy.atan2(ux);
+    // An angle difference in (-pi, pi].
+    let wrap = |t: f64| {
+        let t = t.rem_euclid(2.0 * PI);
+        if t > PI {
+            t - 2.0 * PI
+        } else {
+            t
+        }
+    };
+    // Blocked arcs (centre relative to th0, half-width).
+    let mut blocked: Vec<(f64, f64)> = Vec::new();
+    for j in 0..p.len() {
+        if j == i {
+            continue;
+        }
+        let dij = 0.5 * (p.d[i] + p.d[j]);
+        let (vx, vy) = (p.x[j] - centre[0], p.y[j] - centre[1]);
+        let rho = vx.hypot(vy);
+        if (r - rho).abs() >= dij {
+            continue; // never within reach at radius r
+        }
+        if r + rho < dij || rho == 0.0 || r == 0.0 {
+            return None; // the whole circle overlaps j
+        }
+        let c = (r * r + rho * rho - dij * dij) / (2.0 * r * rho);
+        if c <= -1.0 {
+            return None;
+        }
+        blocked.push((wrap(vy.atan2(vx) - th0), c.min(1.0).acos()));
+    }
+    let free = |phi: f64| blocked.iter().all(|&(mid, h)| wrap(phi - mid).abs() >= h);
+    if free(0.0) {
+        return Some(x);
+    }
+    // Candidate angles: the ends of the blocked arcs, just outside.
+    let mut cands: Vec<f64> = Vec::with_capacity(2 * blocked.len());
+    for &(mid, h) in &blocked {
+        let h = h + 1e-12 * (1.0 + h);
+        cands.push(wrap(mid + h));
+        cands.push(wrap(mid - h));
+    }
+    cands.sort_by(|u, v| u.abs().total_cmp(&v.abs()).then(v.total_cmp(u)));
+    for phi in cands {
+        if !free(phi) {
+            continue;
+        }
+        let th = th0 + phi;
+        let to = [centre[0] + r * th.cos(), centre[1] + r * th.sin()];
+        let rear = (to[0] - centre[0]) * e[0] + (to[1] - centre[1]) * e[1] <= 0.0;
+        let clear = Wall::ALL
+            .iter()
+            .all(|&w| sim_box.distance(w, to[0], to[1]) >= a);
+        if rear && clear {
+            return Some(to);
+        }
+    }
+    None
 }
 
 /// The furthest `t` a grain of radius `a` moved from `from` along the unit vector
@@ -279,6 +379,126 @@ mod tests {
         let small = first(blocked_row(75.6, 0.0, 5.0));
         let fixed: f64 = (5.0 - 0.96) - (5.0 + 0.5);
         assert_eq!(small.particles.x[0].to_bits(), fixed.to_bits());
+    }
+
+    /// A body at `c` heading +x, one grain in its notch at `c + (6.6, 0.3)`, and
+    /// `blockers` (positions relative to the body's centre, d = 1).
+    fn arc_scene(c: [f64; 2], blockers: &[[f64; 2]]) -> System {
+        let cr = Cruiser::new(c, 7.56, [1.0, 0.0], Notch::default());
+        let mut p = Particles::default();
+        p.push(1, 1.0, 1.0, [c[0] + 6.6, c[1] + 0.3], [0.0; 2]);
+        for (k, b) in blockers.iter().enumerate() {
+            p.push(2 + k as u64, 1.0, 1.0, [c[0] + b[0], c[1] + b[1]], [0.0; 2]);
+        }
+        System {
+            sim_box: SimBox::new(75.6),
+            particles: p,
+            cruiser: Some(cr),
+            time: 0.0,
+        }
+    }
+
+    /// The admissible rotation of smallest |phi| found by brute force (1e-5 rad
+    /// steps), for particle 0 at its fixed landing in `sys`: the arc rule's oracle.
+    fn nearest_free_by_scan(sys: &System) -> Option<f64> {
+        let p = &sys.particles;
+        let c = sys.cruiser.as_ref().unwrap();
+        let (ux, uy) = (p.x[0] - c.pos[0], p.y[0] - c.pos[1]);
+        let (r, th0) = (ux.hypot(uy), uy.atan2(ux));
+        let ok = |phi: f64| {
+            let x = c.pos[0] + r * (th0 + phi).cos();
+            let y = c.pos[1] + r * (th0 + phi).sin();
+            let grains = (1..p.len()).all(|j| (x - p.x[j]).hypot(y - p.y[j]) >= 1.0);
+            let rear = (x - c.pos[0]) * c.heading[0] + (y - c.pos[1]) * c.heading[1] <= 0.0;
+            let walls = Wall::ALL
+                .iter()
+                .all(|&w| sys.sim_box.distance(w, x, y) >= 0.5);
+            grains && rear && walls
+        };
+        (0..=314_160)
+            .flat_map(|k| [k as f64 * 1e-5, -(k as f64) * 1e-5])
+            .find(|&phi| ok(phi))
+    }
+
+    /// Shift with both rules; returns (fixed, arc) and checks what every arc
+    /// landing must satisfy against the brute-force oracle.
+    fn arc_vs_fixed(sys: System) -> (System, System) {
+        assert_eq!(pocketed(&sys), vec![0]);
+        let (mut f, mut a) = (sys.clone(), sys);
+        shift_pocketed_with(&mut f, 3.5, ShiftLanding::Fixed);
+        shift_pocketed_with(&mut a, 3.5, ShiftLanding::Arc);
+        let c = f.cruiser.as_ref().unwrap().pos;
+        let polar = |s: &System| {
+            let (ux, uy) = (s.particles.x[0] - c[0], s.particles.y[0] - c[1]);
+            (ux.hypot(uy), uy.atan2(ux))
+        };
+        let ((r0, th0), (r, th)) = (polar(&f), polar(&a));
+        match nearest_free_by_scan(&f) {
+            Some(want) => {
+                assert_eq!(landed_on_grains(&a, &[0]), 0);
+                // The body spring depends on this distance only: same stored energy.
+                assert!((r - r0).abs() < 1e-12, "distance {r} vs {r0}");
+                let phi = (th - th0 + 3.0 * std::f64::consts::PI)
+                    .rem_euclid(2.0 * std::f64::consts::PI)
+                    - std::f64::consts::PI;
+                assert!(
+                    (phi - want).abs() < 2e-5,
+                    "nearest free angle {want}, got {phi}"
+                );
+            }
+            None => {
+                assert_eq!(a.particles.x[0].to_bits(), f.particles.x[0].to_bits());
+                assert_eq!(a.particles.y[0].to_bits(), f.particles.y[0].to_bits());
+            }
+        }
+        (f, a)
+    }
+
+    #[test]
+    fn arc_landing_keeps_the_distance_and_takes_the_nearest_free_angle() {
+        // Fixed landing at (6.6 - 11.06, 0.3) = (-4.46, 0.3): a grain on it, one
+        // more on one side.
+        let (f, a) = arc_vs_fixed(arc_scene([0.0, 0.0], &[[-4.5, 0.2], [-4.2, -1.2]]));
+        assert_eq!(landed_on_grains(&f, &[0]), 1);
+        let q = &a.particles;
+        assert!((q.y[0] - f.particles.y[0]).abs() > 0.2, "it did turn");
+        // It stops touching a blocker.
+        let closest = (1..q.len())
+            .map(|j| (q.x[0] - q.x[j]).hypot(q.y[0] - q.y[j]))
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            closest >= 1.0 && closest - 1.0 < 1e-9,
+            "touching: {closest}"
+        );
+        // With nothing on the landing point the two rules give the same bits.
+        let (f, a) = arc_vs_fixed(arc_scene([0.0, 0.0], &[[-1.0, 5.0]]));
+        assert_eq!(f.particles.x[0].to_bits(), a.particles.x[0].to_bits());
+    }
+
+    #[test]
+    fn arc_landing_respects_the_walls_the_rear_half_and_a_full_ring() {
+        use std::f64::consts::PI;
+        // The same blockers with the floor 1.0 below the body's centre (a grain of
+        // radius 0.5 must stay above -0.5): the landing moves to the other side.
+        let blockers = [[-4.5, 0.2], [-4.4, 1.3]];
+        let (_, open) = arc_vs_fixed(arc_scene([0.0, 0.0], &blockers));
+        let floor = -37.8 + 1.0;
+        let (_, walled) = arc_vs_fixed(arc_scene([0.0, floor], &blockers));
+        let (yo, yw) = (open.particles.y[0], walled.particles.y[0] - floor);
+        assert!(yo < -0.5, "without the floor it turns below -0.5: {yo}");
+        assert!(yw > 0.3, "with it, above the blockers: {yw}");
+        // Blockers 0.88 apart all along the rear half of the landing's circle: the
+        // only free angles are in the front half, so the fixed landing is kept.
+        let r0 = (6.6f64 - 11.06).hypot(0.3);
+        let ring: Vec<[f64; 2]> = (0..17)
+            .map(|k| {
+                let t = 0.5 * PI + PI * k as f64 / 16.0;
+                [r0 * t.cos(), r0 * t.sin()]
+            })
+            .collect();
+        let (f, a) = arc_vs_fixed(arc_scene([0.0, 0.0], &ring));
+        assert_eq!(nearest_free_by_scan(&f), None);
+        assert_eq!(landed_on_grains(&a, &[0]), 1);
     }
 
     #[test]

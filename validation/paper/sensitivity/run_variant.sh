@@ -22,7 +22,7 @@ mkdir -p output/sensitivity
 # relaxations' stopping rule) start from the model variant's prepared packings:
 # the preparation reads none of their keys, so it would compute the same states.
 case $v in
-  first_free|stop_dt*)
+  first_free|arc|stop_dt*)
     src=output/sensitivity/model/prepared
     if [ ! -d "$out/prepared" ] && [ -f "$src/config_009.csv" ]; then
       mkdir -p "$out"; cp -r "$src" "$out/prepared"
