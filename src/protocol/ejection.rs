@@ -128,7 +128,8 @@ pub fn first_free(p: &Particles, i: usize, from: [f64; 2], dir: [f64; 2], t0: f6
 /// radius from every wall. `x` itself when it overlaps nothing; `None` when no
 /// such angle exists. Each other particle `j` at distance `rho` from `C` blocks the
 /// open arc of angles within `acos((r^2 + rho^2 - d_ij^2) / (2 r rho))` of its
-/// own; the nearest admissible angle is then `0` or an end of a blocked arc.
+/// own; the nearest admissible angle is then `0`, an end of a blocked arc or a
+/// point where the circle meets a wall's reach.
 pub fn arc_free(
     p: &Particles,
     i: usize,
@@ -176,12 +177,27 @@ pub fn arc_free(
     if free(0.0) {
         return Some(x);
     }
-    // Candidate angles: the ends of the blocked arcs, just outside.
-    let mut cands: Vec<f64> = Vec::with_capacity(2 * blocked.len());
+    // Candidate angles: the ends of the blocked arcs, just outside, and where the
+    // circle meets each wall's reach (distance `a`), just either side: the nearest
+    // admissible angle is one of them (the rear half's ends never are: it is one arc
+    // about angle 0, so leaving it ends the search on that side).
+    let mut cands: Vec<f64> = Vec::with_capacity(2 * blocked.len() + 16);
     for &(mid, h) in &blocked {
         let h = h + 1e-12 * (1.0 + h);
         cands.push(wrap(mid + h));
         cands.push(wrap(mid - h));
+    }
+    for w in Wall::ALL {
+        // distance(w, C + r u) = distance(w, C) + r (n . u) = a, with n . u = cos(th - th_n).
+        let n = w.inward_normal();
+        let k = (a - sim_box.distance(w, centre[0], centre[1])) / r;
+        if k.abs() <= 1.0 {
+            let (thn, h) = (n[1].atan2(n[0]), k.acos());
+            for t in [thn + h, thn - h] {
+                let t = wrap(t - th0);
+                cands.extend([wrap(t + 1e-12), wrap(t - 1e-12)]);
+            }
+        }
     }
     cands.sort_by(|u, v| u.abs().total_cmp(&v.abs()).then(v.total_cmp(u)));
     for phi in cands {
@@ -499,6 +515,36 @@ mod tests {
         let (f, a) = arc_vs_fixed(arc_scene([0.0, 0.0], &ring));
         assert_eq!(nearest_free_by_scan(&f), None);
         assert_eq!(landed_on_grains(&a, &[0]), 1);
+    }
+
+    #[test]
+    fn arc_landing_reenters_the_box_past_a_wall_that_the_circle_pokes_into() {
+        // The landing circle (r = 4.55 about the body's centre) pokes 0.05 into the
+        // left wall's reach around 180 degrees. A grain on the landing point (at
+        // about 168.6 degrees) blocks up to 181 degrees, inside that reach, and one
+        // more blocks the clockwise side to 132 degrees: the nearest admissible angle
+        // is where the circle leaves the wall's reach again (about 188.5 degrees), not
+        // an end of a blocked arc.
+        let fixed: [f64; 2] = [6.6 - (7.56 + 3.5), 0.9];
+        let r0 = fixed[0].hypot(fixed[1]);
+        let cx = -37.8 + 0.5 - 0.05 + r0;
+        let cr = Cruiser::new([cx, 0.0], 7.56, [1.0, 0.0], Notch::default());
+        let mut p = Particles::default();
+        p.push(1, 1.0, 1.0, [cx + 6.6, 0.9], [0.0; 2]);
+        let t = 145f64.to_radians();
+        for (k, b) in [fixed, [r0 * t.cos(), r0 * t.sin()]].iter().enumerate() {
+            p.push(2 + k as u64, 1.0, 1.0, [cx + b[0], b[1]], [0.0; 2]);
+        }
+        let sys = System {
+            sim_box: SimBox::new(75.6),
+            particles: p,
+            cruiser: Some(cr),
+            time: 0.0,
+        };
+        let (_, a) = arc_vs_fixed(sys);
+        let (x, y) = (a.particles.x[0], a.particles.y[0]);
+        assert!(y < 0.0, "counter-clockwise, past 180 degrees: {y}");
+        assert!((x - (-37.8 + 0.5)).abs() < 1e-9, "on the wall's reach: {x}");
     }
 
     #[test]
