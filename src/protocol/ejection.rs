@@ -69,18 +69,15 @@ pub fn shift_pocketed_with(sys: &mut System, delta: f64, landing: ShiftLanding) 
         }
         ShiftLanding::Arc => {
             // One grain after the other, as for `FirstFree`. A grain that lands on
-            // none keeps the fixed landing's bits.
+            // none keeps the fixed landing's bits (`arc_free` returns them).
             let (centre, sim_box) = (c.pos, sys.sim_box);
             for &i in &idx {
                 let p = &mut sys.particles;
                 p.x[i] -= s * ex;
                 p.y[i] -= s * ey;
-                let at = [p.x[i], p.y[i]];
                 if let Some(to) = arc_free(p, i, centre, [ex, ey], &sim_box) {
-                    if to != at {
-                        p.x[i] = to[0];
-                        p.y[i] = to[1];
-                    }
+                    p.x[i] = to[0];
+                    p.y[i] = to[1];
                 }
             }
         }
@@ -164,11 +161,10 @@ pub fn arc_free(
         if (r - rho).abs() >= dij {
             continue; // never within reach at radius r
         }
-        if r + rho < dij || rho == 0.0 || r == 0.0 {
-            return None; // the whole circle overlaps j
-        }
+        // Within reach, so c < 1; c <= -1 (r + rho <= d_ij, or either at C, where
+        // the angle means nothing): the whole circle overlaps j.
         let c = (r * r + rho * rho - dij * dij) / (2.0 * r * rho);
-        if c <= -1.0 {
+        if rho == 0.0 || r == 0.0 || c <= -1.0 {
             return None;
         }
         blocked.push((wrap(vy.atan2(vx) - th0), c.min(1.0).acos()));
@@ -265,6 +261,7 @@ pub fn landed_on_grains(sys: &System, idx: &[usize]) -> usize {
 mod tests {
     use super::*;
     use crate::io::scenario::ShiftLanding;
+    use crate::model::contact_laws::cruiser_body;
     use crate::model::cruiser::{Cruiser, Notch};
     use crate::model::particles::Particles;
     use crate::model::walls::SimBox;
@@ -397,12 +394,12 @@ mod tests {
         assert_eq!(small.particles.x[0].to_bits(), fixed.to_bits());
     }
 
-    /// A body at `c` heading +x, one grain in its notch at `c + (6.6, 0.3)`, and
+    /// A body at `c` heading +x, one grain in its notch at `c + (6.6, w)`, and
     /// `blockers` (positions relative to the body's centre, d = 1).
-    fn arc_scene(c: [f64; 2], blockers: &[[f64; 2]]) -> System {
+    fn arc_scene(c: [f64; 2], w: f64, blockers: &[[f64; 2]]) -> System {
         let cr = Cruiser::new(c, 7.56, [1.0, 0.0], Notch::default());
         let mut p = Particles::default();
-        p.push(1, 1.0, 1.0, [c[0] + 6.6, c[1] + 0.3], [0.0; 2]);
+        p.push(1, 1.0, 1.0, [c[0] + 6.6, c[1] + w], [0.0; 2]);
         for (k, b) in blockers.iter().enumerate() {
             p.push(2 + k as u64, 1.0, 1.0, [c[0] + b[0], c[1] + b[1]], [0.0; 2]);
         }
@@ -454,6 +451,17 @@ mod tests {
                 assert_eq!(landed_on_grains(&a, &[0]), 0);
                 // The body spring depends on this distance only: same stored energy.
                 assert!((r - r0).abs() < 1e-12, "distance {r} vs {r0}");
+                let cr = f.cruiser.as_ref().unwrap();
+                let body = |s: &System| {
+                    let q = [s.particles.x[0] - c[0], s.particles.y[0] - c[1]];
+                    assert!(!cr.in_channel([s.particles.x[0], s.particles.y[0]]));
+                    cruiser_body(q, 1.0, cr.radius, cr.heading, 1.0).v
+                };
+                let (vf, va) = (body(&f), body(&a));
+                assert!(
+                    vf > 0.0 && (va - vf).abs() < 1e-12 * vf,
+                    "body energy {va} vs {vf}"
+                );
                 let phi = (th - th0 + 3.0 * std::f64::consts::PI)
                     .rem_euclid(2.0 * std::f64::consts::PI)
                     - std::f64::consts::PI;
@@ -474,7 +482,7 @@ mod tests {
     fn arc_landing_keeps_the_distance_and_takes_the_nearest_free_angle() {
         // Fixed landing at (6.6 - 11.06, 0.3) = (-4.46, 0.3): a grain on it, one
         // more on one side.
-        let (f, a) = arc_vs_fixed(arc_scene([0.0, 0.0], &[[-4.5, 0.2], [-4.2, -1.2]]));
+        let (f, a) = arc_vs_fixed(arc_scene([0.0, 0.0], 0.3, &[[-4.5, 0.2], [-4.2, -1.2]]));
         assert_eq!(landed_on_grains(&f, &[0]), 1);
         let q = &a.particles;
         assert!((q.y[0] - f.particles.y[0]).abs() > 0.2, "it did turn");
@@ -487,7 +495,7 @@ mod tests {
             "touching: {closest}"
         );
         // With nothing on the landing point the two rules give the same bits.
-        let (f, a) = arc_vs_fixed(arc_scene([0.0, 0.0], &[[-1.0, 5.0]]));
+        let (f, a) = arc_vs_fixed(arc_scene([0.0, 0.0], 0.3, &[[-1.0, 5.0]]));
         assert_eq!(f.particles.x[0].to_bits(), a.particles.x[0].to_bits());
     }
 
@@ -497,9 +505,9 @@ mod tests {
         // The same blockers with the floor 1.0 below the body's centre (a grain of
         // radius 0.5 must stay above -0.5): the landing moves to the other side.
         let blockers = [[-4.5, 0.2], [-4.4, 1.3]];
-        let (_, open) = arc_vs_fixed(arc_scene([0.0, 0.0], &blockers));
+        let (_, open) = arc_vs_fixed(arc_scene([0.0, 0.0], 0.3, &blockers));
         let floor = -37.8 + 1.0;
-        let (_, walled) = arc_vs_fixed(arc_scene([0.0, floor], &blockers));
+        let (_, walled) = arc_vs_fixed(arc_scene([0.0, floor], 0.3, &blockers));
         let (yo, yw) = (open.particles.y[0], walled.particles.y[0] - floor);
         assert!(yo < -0.5, "without the floor it turns below -0.5: {yo}");
         assert!(yw > 0.3, "with it, above the blockers: {yw}");
@@ -512,7 +520,7 @@ mod tests {
                 [r0 * t.cos(), r0 * t.sin()]
             })
             .collect();
-        let (f, a) = arc_vs_fixed(arc_scene([0.0, 0.0], &ring));
+        let (f, a) = arc_vs_fixed(arc_scene([0.0, 0.0], 0.3, &ring));
         assert_eq!(nearest_free_by_scan(&f), None);
         assert_eq!(landed_on_grains(&a, &[0]), 1);
     }
@@ -528,20 +536,9 @@ mod tests {
         let fixed: [f64; 2] = [6.6 - (7.56 + 3.5), 0.9];
         let r0 = fixed[0].hypot(fixed[1]);
         let cx = -37.8 + 0.5 - 0.05 + r0;
-        let cr = Cruiser::new([cx, 0.0], 7.56, [1.0, 0.0], Notch::default());
-        let mut p = Particles::default();
-        p.push(1, 1.0, 1.0, [cx + 6.6, 0.9], [0.0; 2]);
         let t = 145f64.to_radians();
-        for (k, b) in [fixed, [r0 * t.cos(), r0 * t.sin()]].iter().enumerate() {
-            p.push(2 + k as u64, 1.0, 1.0, [cx + b[0], b[1]], [0.0; 2]);
-        }
-        let sys = System {
-            sim_box: SimBox::new(75.6),
-            particles: p,
-            cruiser: Some(cr),
-            time: 0.0,
-        };
-        let (_, a) = arc_vs_fixed(sys);
+        let blockers = [fixed, [r0 * t.cos(), r0 * t.sin()]];
+        let (_, a) = arc_vs_fixed(arc_scene([cx, 0.0], 0.9, &blockers));
         let (x, y) = (a.particles.x[0], a.particles.y[0]);
         assert!(y < 0.0, "counter-clockwise, past 180 degrees: {y}");
         assert!((x - (-37.8 + 0.5)).abs() < 1e-9, "on the wall's reach: {x}");
