@@ -1,5 +1,5 @@
 //! The committed report scripts compute the numbers the reports quote
-//! (SENSITIVITY.md's table, the stopping-rule study of PERFORMANCE.md, the
+//! (SENSITIVITY.md's table and the landing-rule checks, the stopping-rule study of PERFORMANCE.md, the
 //! indentation sweep's ranking): each has a
 //! self-test on a synthetic data set whose every figure is known by hand, run
 //! here so a broken script fails the suite, not a reader.
@@ -40,4 +40,9 @@ fn geometry_analysis_self_test() {
 #[test]
 fn stopping_study_self_test() {
     self_test("validation/paper/sensitivity/stopping.py");
+}
+
+#[test]
+fn landing_check_self_test() {
+    self_test("validation/paper/sensitivity/landing.py");
 }
