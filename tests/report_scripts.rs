@@ -46,3 +46,8 @@ fn stopping_study_self_test() {
 fn landing_check_self_test() {
     self_test("validation/paper/sensitivity/landing.py");
 }
+
+#[test]
+fn sunk_grains_self_test() {
+    self_test("validation/paper/sensitivity/sunk.py");
+}
