@@ -1,6 +1,6 @@
 //! The committed report scripts compute the numbers the reports quote
-//! (SENSITIVITY.md's table and the landing-rule checks, the stopping-rule study of PERFORMANCE.md, the
-//! indentation sweep's ranking): each has a
+//! (SENSITIVITY.md's table, its landing-rule checks and sunk-in grains, the
+//! stopping-rule study of PERFORMANCE.md, the indentation sweep's ranking): each has a
 //! self-test on a synthetic data set whose every figure is known by hand, run
 //! here so a broken script fails the suite, not a reader.
 

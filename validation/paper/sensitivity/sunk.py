@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """How deep the settled packing presses grains into the cruiser's body (issue 15):
-for each prepared state, the cruiser's depth below its start and the grains whose disc
+for each prepared state, the cruiser's height y (its start is y = 0 in the scenes of
+this study, so -y is how far it sank) and the grains whose disc
 overlaps the body's circle (centre distance < R + d_i/2), counted outside the notch's
 channel (the strip |w| < notch_width / 2 ahead of the centre, u > 0, where the notch
 law, not the body law, acts), with their mean and largest overlap.
