@@ -14,9 +14,10 @@
 //!   `field_<boundary>.csv` with the mean tensor, node counts and the pressure's
 //!   standard error;
 //! - `delta_D/surface_load.{csv,svg}`: the cruiser's mean surface load;
-//! - `delta_D/chains.{svg,png}` and `delta_D/example/`: the first ejection's force
-//!   chains, its lab-frame pressure over the whole box, and its per-particle and
-//!   per-contact tables;
+//! - `delta_D/chains.{svg,png}` and `delta_D/example/`: the force chains of the
+//!   first ejection that ejected a grain (the first ejection if none did), its
+//!   lab-frame pressure over the whole box, and its per-particle and per-contact
+//!   tables;
 //! - `snapshots/NAME/`: the kept states (state files, bit-exact) and
 //!   `index.csv`; a rerun reuses them, so an interrupted command resumes after the
 //!   last finished ejection, and only the cheap analysis is redone.
@@ -506,8 +507,20 @@ fn analyse_job(
     Ok(r)
 }
 
+/// The job whose chains and tables illustrate a delta: the first that ejected a
+/// grain, the first job if every pocket was empty.
+fn example_index(ejected: impl IntoIterator<Item = usize>) -> usize {
+    ejected.into_iter().position(|n| n > 0).unwrap_or(0)
+}
+
 /// Write the per-delta outputs; returns the summary lines.
-fn write_delta(out: &Path, delta: f64, results: &[JobResult], spec: &StressSpec) -> Result<String> {
+fn write_delta(
+    out: &Path,
+    delta: f64,
+    results: &[JobResult],
+    example: usize,
+    spec: &StressSpec,
+) -> Result<String> {
     let dd = out.join(format!("delta_{delta}"));
     let ex_dir = dd.join("example");
     std::fs::create_dir_all(&ex_dir).with_context(|| ex_dir.display().to_string())?;
@@ -521,10 +534,11 @@ fn write_delta(out: &Path, delta: f64, results: &[JobResult], spec: &StressSpec)
             loads[k].add(&r.loads[k]).map_err(anyhow::Error::msg)?;
         }
     }
-    let ex = first
+    let shown = &results[example];
+    let ex = shown
         .example
         .as_ref()
-        .expect("the first job is the example");
+        .expect("the example job keeps its snapshots");
     let cruiser = ex[0].0.cruiser.clone().expect("an ejection has a cruiser");
     let n = results.len();
     let mean_fields: Vec<MeanField> = means.iter().map(FieldMean::mean).collect();
@@ -597,7 +611,7 @@ fn write_delta(out: &Path, delta: f64, results: &[JobResult], spec: &StressSpec)
     let fig = MapFigure {
         title: format!(
             "force chains, delta = {delta}, ejection {} of {} ({} ejected)",
-            first.job.ejection, first.job.name, first.ejected
+            shown.job.ejection, shown.job.name, shown.ejected
         ),
         note: "cruiser frame, heading up; every contact along its branch vector, width by force over the panel's mean force".into(),
         panels: chain_panels,
@@ -625,7 +639,7 @@ fn write_delta(out: &Path, delta: f64, results: &[JobResult], spec: &StressSpec)
     let fig = MapFigure {
         title: format!(
             "pressure, delta = {delta}, ejection {} of {}",
-            first.job.ejection, first.job.name
+            shown.job.ejection, shown.job.name
         ),
         note: note(spec, "lab frame", "grey: outside the box"),
         panels: lab_panels,
@@ -914,7 +928,7 @@ pub fn run(args: &StressArgs) -> Result<String> {
             .collect::<Result<Vec<()>>>()
     })?;
     let sim_time = t.elapsed().as_secs_f64();
-    // 2. Analyse per delta, the first job of each delta as the example.
+    // 2. Analyse per delta.
     let mut text = format!(
         "stress of {} (scenario from {origin}): {} ejection(s), {} re-simulated in {:.1} s, {} reused\n",
         args.input.display(),
@@ -927,14 +941,19 @@ pub fn run(args: &StressArgs) -> Result<String> {
     deltas.dedup();
     for d in deltas {
         let of_delta: Vec<&Job> = jobs.iter().filter(|j| j.delta == d).collect();
-        let results: Vec<JobResult> = pool.install(|| {
+        let mut results: Vec<JobResult> = pool.install(|| {
             of_delta
                 .par_iter()
-                .enumerate()
-                .map(|(k, j)| analyse_job(j, &snap_dir(j), &sc, &args.spec, k == 0))
+                .map(|j| analyse_job(j, &snap_dir(j), &sc, &args.spec, false))
                 .collect::<Result<Vec<_>>>()
         })?;
-        text.push_str(&write_delta(&out, d, &results, &args.spec)?);
+        // An empty pocket's chains show nothing of an ejection, so the example is
+        // the first ejection that ejected a grain (the first if none did); only its
+        // analysis is redone, with the lab field and the tables kept.
+        let ex = example_index(results.iter().map(|r| r.ejected));
+        let j = of_delta[ex];
+        results[ex] = analyse_job(j, &snap_dir(j), &sc, &args.spec, true)?;
+        text.push_str(&write_delta(&out, d, &results, ex, &args.spec)?);
     }
     let _ = writeln!(
         text,
@@ -948,4 +967,17 @@ pub fn run(args: &StressArgs) -> Result<String> {
     );
     atomic_write(&out.join("SUMMARY.txt"), text.as_bytes())?;
     Ok(text)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::example_index;
+
+    #[test]
+    fn the_example_is_the_first_ejection_that_ejected_a_grain() {
+        assert_eq!(example_index([0, 0, 3, 1]), 2);
+        assert_eq!(example_index([2, 0]), 0);
+        // Every pocket empty: the first ejection, so a delta always has its example.
+        assert_eq!(example_index([0, 0, 0]), 0);
+    }
 }
