@@ -19,6 +19,11 @@ configurations:
                ejection, the cruiser does not move on its own)
   n/N          mean ejected particles per ejection
   limit        relaxations that hit protocol.max_time (not converged)
+  thrust_share the positive work the contacts do on the cruiser (energy.csv
+               `cruiser_work_positive`) over the stored shift energy, both summed
+               over the ejections: how much of the shift reaches the cruiser
+  D/W          D over that thrust work, d_s / eps: how far a unit of it carries
+               the cruiser (D/E = thrust_share x D/W, the mechanism's two factors)
 
 and, against the paper's square (rect_w2_d2), the difference of each measure with
 its standard error and the number of standard errors it stands for: paired over
@@ -45,6 +50,8 @@ MEASURES = [
     ("D_per_energy", "D per stored shift energy (d_s / eps)"),
     ("empty", "fraction of empty pockets"),
     ("n_per_ejection", "ejected particles per ejection"),
+    ("thrust_share", "thrust work / stored energy"),
+    ("D_per_thrust", "D per thrust work (d_s / eps)"),
 ]
 
 
@@ -97,7 +104,9 @@ def pocket_area(family, w, dp, extra, r):
 def per_configuration(d):
     """{delta: {configuration: measures}} for the runs that reached N_max, and N_max"""
     rows = read_csv(os.path.join(d, "summary.csv"))
-    energy = {(r["configuration"], r["delta"], r["ejection"]): float(r["shift_total"]) for r in read_csv(os.path.join(d, "energy.csv"))}
+    erows = read_csv(os.path.join(d, "energy.csv"))
+    energy = {(r["configuration"], r["delta"], r["ejection"]): float(r["shift_total"]) for r in erows}
+    thrust = {(r["configuration"], r["delta"], r["ejection"]): float(r.get("cruiser_work_positive", "nan")) for r in erows}
     runs = {}
     for r in rows:
         runs.setdefault((int(r["configuration"]), float(r["delta"])), []).append(r)
@@ -111,6 +120,7 @@ def per_configuration(d):
         n = sum(int(r["ejected"]) for r in rs)
         e = [energy.get((r["configuration"], r["delta"], r["ejection"]), float("nan")) for r in rs]
         E = sum(e)
+        W = sum(thrust.get((r["configuration"], r["delta"], r["ejection"]), float("nan")) for r in rs)
         out.setdefault(delta, {})[k] = {
             "D": D,
             "D_per_ejection": D / n_max,
@@ -119,6 +129,8 @@ def per_configuration(d):
             "empty": sum(int(r["ejected"]) == 0 for r in rs) / len(rs),
             "n_per_ejection": n / len(rs),
             "limit": sum(r["converged"] != "true" for r in rs),
+            "thrust_share": W / E if E > 0 else float("nan"),
+            "D_per_thrust": D / W if W > 0 else float("nan"),
         }
     return out, n_max
 
@@ -171,14 +183,31 @@ def fmt(m, se, digits=3):
     return f"{m:.{digits}f} ± {se:.{digits}f}" if math.isfinite(se) else f"{m:.{digits}f}"
 
 
-def markdown(results, against, n_max):
+def runner_up(geoms, delta):
+    """the best and second-best geometry by mean D at delta, and their paired D difference"""
+    ranked = []
+    for name, g in geoms.items():
+        per = g["per"].get(delta, {})
+        m, _, n = mse([p["D"] for p in per.values()])
+        if n > 0 and math.isfinite(m):
+            ranked.append((m, name))
+    if len(ranked) < 2:
+        return None
+    ranked.sort(reverse=True)
+    a, b = geoms[ranked[0][1]]["per"][delta], geoms[ranked[1][1]]["per"][delta]
+    common = sorted(set(a) & set(b))
+    pm, pse, pn = mse([a[k]["D"] - b[k]["D"] for k in common])
+    return {"best": ranked[0][1], "second": ranked[1][1], "difference": pm, "paired_se": pse, "paired_z": pm / pse if pse > 0 else float("nan"), "pairs": pn}
+
+
+def markdown(geoms, results, against, n_max):
     print(f"## Efficiency per geometry (N_max = {n_max}; mean ± standard error over configurations)\n")
     for delta in sorted({r["delta"] for r in results}):
         print(f"### delta = {delta}\n")
-        print("| geometry | area | configs | D | D/N | D/n | D/E | empty | n/N | limit |")
-        print("|---|---|---|---|---|---|---|---|---|---|")
+        print("| geometry | area | configs | D | D/N | D/n | D/E | empty | n/N | W/E | D/W | limit |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|")
         for r in sorted((r for r in results if r["delta"] == delta), key=lambda r: -r["D"] if math.isfinite(r["D"]) else 0):
-            print(f"| {r['geometry']} | {r['area']:.2f} | {r['configurations']} | {fmt(r['D'], r['D_se'])} | {fmt(r['D_per_ejection'], r['D_per_ejection_se'], 4)} | {fmt(r['D_per_particle'], r['D_per_particle_se'], 4)} | {fmt(r['D_per_energy'], r['D_per_energy_se'])} | {fmt(r['empty'], r['empty_se'], 2)} | {fmt(r['n_per_ejection'], r['n_per_ejection_se'], 2)} | {r['limit']} |")
+            print(f"| {r['geometry']} | {r['area']:.2f} | {r['configurations']} | {fmt(r['D'], r['D_se'])} | {fmt(r['D_per_ejection'], r['D_per_ejection_se'], 4)} | {fmt(r['D_per_particle'], r['D_per_particle_se'], 4)} | {fmt(r['D_per_energy'], r['D_per_energy_se'], 4)} | {fmt(r['empty'], r['empty_se'], 2)} | {fmt(r['n_per_ejection'], r['n_per_ejection_se'], 2)} | {fmt(r['thrust_share'], r['thrust_share_se'], 4)} | {fmt(r['D_per_thrust'], r['D_per_thrust_se'], 3)} | {r['limit']} |")
         print()
         rows = [a for a in against if a["delta"] == delta and a["measure"] == "D"]
         if rows:
@@ -187,6 +216,11 @@ def markdown(results, against, n_max):
             for label, a in [("best", best), ("worst", worst)]:
                 rough = " (rough: fewer than 5 configurations)" if a["pairs"] < 5 else ""
                 print(f"- {label} against the square at delta = {delta}: {a['geometry']}, D differs by {fmt(a['difference'], a['paired_se'])} d_s, {a['paired_z']:.1f} paired standard errors over {a['pairs']} configurations ({a['unpaired_z']:.1f} unpaired){rough}")
+            if worst["difference"] > 0:
+                print(f"- every geometry measured at delta = {delta} travels further than the square: the square is the worst")
+            ru = runner_up(geoms, delta)
+            if ru:
+                print(f"- best against the runner-up at delta = {delta}: {ru['best']} - {ru['second']}, D differs by {fmt(ru['difference'], ru['paired_se'])} d_s, {ru['paired_z']:.1f} paired standard errors over {ru['pairs']} configurations")
             print()
 
 
@@ -288,13 +322,14 @@ def self_test():
                 f.write(f'version = 1\n[cruiser]\nnotch_shape = "{shape}"\nnotch_width = 2.0\nnotch_depth = 2.0\n')
             with open(os.path.join(d, "summary.csv"), "w") as f, open(os.path.join(d, "energy.csv"), "w") as g:
                 f.write(head)
-                g.write("configuration,delta,ejection,shift_total\n")
+                g.write("configuration,delta,ejection,shift_total,cruiser_work_positive\n")
                 for k, dk in enumerate(D):
                     for j in (1, 2):
                         f.write(f"{k},0.5,{j},{n[j - 1]},{dk * j / 2},true\n")
-                        g.write(f"{k},0.5,{j},{e}\n")
-        _, results, against, n_max = analyse(t)
+                        g.write(f"{k},0.5,{j},{e},{e / 4}\n")
+        geoms, results, against, n_max = analyse(t)
     r = {x["geometry"]: x for x in results}
+    ru = runner_up(geoms, 0.5)
     a = {x["measure"]: x for x in against}
     close = lambda x, y: abs(x - y) < 1e-12
     R_PAPER = 0.1 * math.sqrt(math.pi / 4 * 2048 * (1.0 + 1.96) / 0.833)
@@ -305,9 +340,15 @@ def self_test():
         ("D per ejection", close(r[SQUARE]["D_per_ejection"], 1.0)),
         ("D per particle", close(r[SQUARE]["D_per_particle"], 1.0) and close(r["v_w2_d2"]["D_per_particle"], 1.5)),
         ("D per energy", close(r[SQUARE]["D_per_energy"], 2.0) and close(r["v_w2_d2"]["D_per_energy"], 1.5)),
+        # Thrust work a quarter of the stored energy in every ejection; D over it:
+        # square D / (2 x 0.125) = 4 D, mean 8; V D / (2 x 0.25) = 2 D, mean 6.
+        ("thrust share", close(r[SQUARE]["thrust_share"], 0.25) and close(r["v_w2_d2"]["thrust_share"], 0.25)),
+        ("D per thrust work", close(r[SQUARE]["D_per_thrust"], 8.0) and close(r["v_w2_d2"]["D_per_thrust"], 6.0)),
         ("empty pockets", close(r[SQUARE]["empty"], 0.0) and close(r["v_w2_d2"]["empty"], 0.5)),
         # Paired differences 1, 2, 0: mean 1, standard error 1/sqrt(3).
         ("paired difference", close(a["D"]["difference"], 1.0) and close(a["D"]["paired_se"], 1 / math.sqrt(3)) and a["D"]["pairs"] == 3),
+        # The V (mean 3) is best, the square runner-up: the same pairs as against the square.
+        ("runner-up", ru["best"] == "v_w2_d2" and ru["second"] == SQUARE and close(ru["difference"], 1.0) and ru["pairs"] == 3),
         ("unpaired standard error", close(a["D"]["unpaired_se"], math.hypot(1 / math.sqrt(3), 1 / math.sqrt(3)))),
         # The paper's cruiser R = 0.1 L: the 2 x 2 square's area up to its mouth chord.
         ("square area", close(r[SQUARE]["area"], 2.0 * (math.sqrt(R_PAPER**2 - 1) - (R_PAPER - 2.0)))),
@@ -334,7 +375,7 @@ def main(argv):
     geoms, results, against, n_max = analyse(data)
     write(os.path.join(out, "results.csv"), results)
     write(os.path.join(out, "against_square.csv"), against)
-    markdown(results, against, n_max)
+    markdown(geoms, results, against, n_max)
     figures(geoms, results, against, out)
     print(f"(tables and figures in {out})")
 
