@@ -33,7 +33,8 @@ is fitted.
 
 Writes DIR (default DATA_DIR/../analysis-<scene>): results.csv (one row per
 geometry and delta), against_square.csv, and the figures
-efficiency_vs_width.svg/png (every measure against the mouth width, one curve per
+thrust_by_count.csv (the thrust share per number
+ejected, pooled), efficiency_vs_width.svg/png (every measure against the mouth width, one curve per
 family and depth, error bars one standard error), heatmap_D.svg/png (D per
 family on the width x depth grid, per delta) and ranking.svg/png (every
 geometry's paired difference in D to the square, in d_s with error bars). Prints
@@ -166,6 +167,29 @@ def analyse(data):
                 use = math.hypot(ase, bse)
                 against.append({"geometry": name, "delta": delta, "measure": m, "difference": pm, "paired_se": pse, "paired_z": pm / pse if pse > 0 else float("nan"), "pairs": pn, "unpaired_difference": a - b, "unpaired_se": use, "unpaired_z": (a - b) / use if use > 0 else float("nan")})
     return geoms, results, against, n_max
+
+
+def thrust_by_count(data):
+    """per geometry, delta and number ejected n >= 1: the pooled thrust share
+    (sum of cruiser_work_positive over sum of shift_total) and the number of
+    ejections, from every ejection of energy.csv. Whether the share follows the
+    count alone, or the geometry at a given count, separates the two ways a
+    pocket can help: pocketing more grains, or placing them better."""
+    out = []
+    for name in sorted(os.listdir(data)):
+        rows = read_csv(os.path.join(data, name, "energy.csv"))
+        acc = {}
+        for r in rows:
+            n = int(r.get("ejected", 0))
+            if n < 1 or "cruiser_work_positive" not in r:
+                continue
+            a = acc.setdefault((float(r["delta"]), n), [0.0, 0.0, 0])
+            a[0] += float(r["cruiser_work_positive"])
+            a[1] += float(r["shift_total"])
+            a[2] += 1
+        for (delta, n), (w, e, c) in sorted(acc.items()):
+            out.append({"geometry": name, "delta": delta, "ejected": n, "ejections": c, "thrust_share": w / e if e > 0 else float("nan")})
+    return out
 
 
 def write(path, rows):
@@ -307,6 +331,35 @@ def figures(geoms, results, against, out):
         plt.close(fig)
 
 
+def thrust_figure(rows, out):
+    """the pooled thrust share against the number ejected, one curve per geometry
+    (points from at least 5 ejections), one panel per delta"""
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return
+    deltas = sorted({r["delta"] for r in rows})
+    if not deltas:
+        return
+    fig, axes = plt.subplots(1, len(deltas), figsize=(5.2 * len(deltas), 3.8), squeeze=False)
+    for j, delta in enumerate(deltas):
+        ax = axes[0][j]
+        for g in sorted({r["geometry"] for r in rows}):
+            rs = [r for r in rows if r["geometry"] == g and r["delta"] == delta and r["ejections"] >= 5]
+            if rs:
+                ax.plot([r["ejected"] for r in rs], [100 * r["thrust_share"] for r in rs], marker="o", ms=3, lw=2 if g == SQUARE else 1, color="k" if g == SQUARE else None, label=g)
+        ax.set_xlabel("grains ejected in the ejection, n")
+        ax.set_ylabel("thrust work / stored energy (%)")
+        ax.set_title(f"delta = {delta:g} (pooled over ejections with that n; >= 5 of them)", fontsize=8)
+    axes[0][-1].legend(fontsize=7)
+    fig.tight_layout()
+    for ext in ("svg", "png"):
+        fig.savefig(os.path.join(out, f"thrust_by_count.{ext}"), dpi=110)
+    plt.close(fig)
+
+
 def self_test():
     """analyse a synthetic sweep whose every figure is known by hand; exit 1 on a miss"""
     import tempfile
@@ -328,6 +381,13 @@ def self_test():
                         f.write(f"{k},0.5,{j},{n[j - 1]},{dk * j / 2},true\n")
                         g.write(f"{k},0.5,{j},{e},{e / 4}\n")
         geoms, results, against, n_max = analyse(t)
+        d = os.path.join(t, "by_count", "g")
+        os.makedirs(d)
+        with open(os.path.join(d, "energy.csv"), "w") as g:
+            # n = 2 twice (shares 0.1 and 0.3 of energies 1 and 3: pooled 1.0 / 4),
+            # n = 0 once (left out), n = 1 once.
+            g.write("configuration,delta,ejection,ejected,shift_total,cruiser_work_positive\n0,2,1,2,1,0.1\n0,2,2,2,3,0.9\n0,2,3,0,0,0\n0,2,4,1,2,0.5\n")
+        tb = {(x["ejected"]): x for x in thrust_by_count(os.path.join(t, "by_count"))}
     r = {x["geometry"]: x for x in results}
     ru = runner_up(geoms, 0.5)
     a = {x["measure"]: x for x in against}
@@ -348,6 +408,7 @@ def self_test():
         # Paired differences 1, 2, 0: mean 1, standard error 1/sqrt(3).
         ("paired difference", close(a["D"]["difference"], 1.0) and close(a["D"]["paired_se"], 1 / math.sqrt(3)) and a["D"]["pairs"] == 3),
         # The V (mean 3) is best, the square runner-up: the same pairs as against the square.
+        ("thrust by count", set(tb) == {1, 2} and close(tb[2]["thrust_share"], 0.25) and tb[2]["ejections"] == 2 and close(tb[1]["thrust_share"], 0.25)),
         ("runner-up", ru["best"] == "v_w2_d2" and ru["second"] == SQUARE and close(ru["difference"], 1.0) and ru["pairs"] == 3),
         ("unpaired standard error", close(a["D"]["unpaired_se"], math.hypot(1 / math.sqrt(3), 1 / math.sqrt(3)))),
         # The paper's cruiser R = 0.1 L: the 2 x 2 square's area up to its mouth chord.
@@ -375,8 +436,10 @@ def main(argv):
     geoms, results, against, n_max = analyse(data)
     write(os.path.join(out, "results.csv"), results)
     write(os.path.join(out, "against_square.csv"), against)
+    write(os.path.join(out, "thrust_by_count.csv"), thrust_by_count(data))
     markdown(geoms, results, against, n_max)
     figures(geoms, results, against, out)
+    thrust_figure(thrust_by_count(data), out)
     print(f"(tables and figures in {out})")
 
 
