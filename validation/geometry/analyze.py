@@ -1,14 +1,17 @@
 #!/usr/bin/env python3
 """The optimal-indentation sweep (issue 16, part 3): efficiency per geometry.
 
-Usage: analyze.py [DATA_DIR] [--out DIR]
+Usage: analyze.py [DATA_DIR] [--out DIR] [--at N]
        analyze.py --self-test   (a synthetic sweep whose every figure is known)
 
 DATA_DIR (default validation/geometry/data/horizontal) holds one directory per
 geometry, as run_sweep.sh collects them (scenario.toml, summary.csv, energy.csv).
 For each geometry and delta, over the configurations whose run reached the last
 ejection N_max (the largest N of the sweep), with standard errors over those
-configurations:
+configurations
+(--at N: every measure after N ejections instead, for a sweep where some runs
+stop early, e.g. a cruiser that travels to the box wall; runs that stopped before
+N are left out and counted as `short`):
 
   D            displacement (X_C - X_C^0).e after N_max ejections, d_s
   D/N          D per ejection
@@ -102,8 +105,11 @@ def pocket_area(family, w, dp, extra, r):
     return float("nan")
 
 
-def per_configuration(d):
-    """{delta: {configuration: measures}} for the runs that reached N_max, and N_max"""
+def per_configuration(d, at=None):
+    """{delta: {configuration: measures}} for the runs that reached N (`at`, or
+    N_max, the largest ejection in the data), over their ejections 1..N; N; and
+    {delta: runs that stopped before N} (a failure such as the cruiser reaching
+    the box wall: leaving them out biases D low, so they are counted)"""
     rows = read_csv(os.path.join(d, "summary.csv"))
     erows = read_csv(os.path.join(d, "energy.csv"))
     energy = {(r["configuration"], r["delta"], r["ejection"]): float(r["shift_total"]) for r in erows}
@@ -111,11 +117,12 @@ def per_configuration(d):
     runs = {}
     for r in rows:
         runs.setdefault((int(r["configuration"]), float(r["delta"])), []).append(r)
-    n_max = max((int(r["ejection"]) for r in rows), default=0)
-    out = {}
+    n_max = at or max((int(r["ejection"]) for r in rows), default=0)
+    out, short = {}, {}
     for (k, delta), rs in runs.items():
-        rs.sort(key=lambda r: int(r["ejection"]))
-        if int(rs[-1]["ejection"]) != n_max:
+        rs = sorted((r for r in rs if int(r["ejection"]) <= n_max), key=lambda r: int(r["ejection"]))
+        if not rs or int(rs[-1]["ejection"]) != n_max:
+            short[delta] = short.get(delta, 0) + 1
             continue
         D = float(rs[-1]["displacement"])
         n = sum(int(r["ejected"]) for r in rs)
@@ -133,25 +140,25 @@ def per_configuration(d):
             "thrust_share": W / E if E > 0 else float("nan"),
             "D_per_thrust": D / W if W > 0 else float("nan"),
         }
-    return out, n_max
+    return out, n_max, short
 
 
-def analyse(data):
+def analyse(data, at=None):
     geoms = {}
     for name in sorted(os.listdir(data)):
         d = os.path.join(data, name)
         if not os.path.exists(os.path.join(d, "summary.csv")):
             continue
         fam, w, dp, extra, r = geometry_of(d)
-        per, n_max = per_configuration(d)
-        geoms[name] = {"family": fam, "width": w, "depth": dp, "extra": extra, "R": r, "area": pocket_area(fam, w, dp, extra, r), "per": per, "n_max": n_max}
+        per, n_max, short = per_configuration(d, at)
+        geoms[name] = {"family": fam, "width": w, "depth": dp, "extra": extra, "R": r, "area": pocket_area(fam, w, dp, extra, r), "per": per, "n_max": n_max, "short": short}
     if not geoms:
         sys.exit(f"{data}: no geometry with a summary.csv")
     n_max = max(g["n_max"] for g in geoms.values())
     results, against = [], []
     for name, g in geoms.items():
         for delta, per in sorted(g["per"].items()):
-            row = {"geometry": name, "family": g["family"], "width": g["width"], "depth": g["depth"], "extra": g["extra"], "area": g["area"], "delta": delta, "n_max": g["n_max"], "configurations": len(per), "limit": sum(p["limit"] for p in per.values())}
+            row = {"geometry": name, "family": g["family"], "width": g["width"], "depth": g["depth"], "extra": g["extra"], "area": g["area"], "delta": delta, "n_max": g["n_max"], "configurations": len(per), "short": g["short"].get(delta, 0), "limit": sum(p["limit"] for p in per.values())}
             for m, _ in MEASURES:
                 row[m], row[m + "_se"], _ = mse([p[m] for p in per.values()])
             results.append(row)
@@ -225,13 +232,14 @@ def runner_up(geoms, delta):
 
 
 def markdown(geoms, results, against, n_max):
-    print(f"## Efficiency per geometry (N_max = {n_max}; mean ± standard error over configurations)\n")
+    print(f"## Efficiency per geometry (N = {n_max}; mean ± standard error over the configurations that reached N; (short): runs that stopped before N, left out)\n")
     for delta in sorted({r["delta"] for r in results}):
         print(f"### delta = {delta}\n")
-        print("| geometry | area | configs | D | D/N | D/n | D/E | empty | n/N | W/E | D/W | limit |")
+        print("| geometry | area | configs (short) | D | D/N | D/n | D/E | empty | n/N | W/E | D/W | limit |")
         print("|---|---|---|---|---|---|---|---|---|---|---|---|")
         for r in sorted((r for r in results if r["delta"] == delta), key=lambda r: -r["D"] if math.isfinite(r["D"]) else 0):
-            print(f"| {r['geometry']} | {r['area']:.2f} | {r['configurations']} | {fmt(r['D'], r['D_se'])} | {fmt(r['D_per_ejection'], r['D_per_ejection_se'], 4)} | {fmt(r['D_per_particle'], r['D_per_particle_se'], 4)} | {fmt(r['D_per_energy'], r['D_per_energy_se'], 4)} | {fmt(r['empty'], r['empty_se'], 2)} | {fmt(r['n_per_ejection'], r['n_per_ejection_se'], 2)} | {fmt(r['thrust_share'], r['thrust_share_se'], 4)} | {fmt(r['D_per_thrust'], r['D_per_thrust_se'], 3)} | {r['limit']} |")
+            sh = f" ({r['short']})" if r["short"] else ""
+            print(f"| {r['geometry']} | {r['area']:.2f} | {r['configurations']}{sh} | {fmt(r['D'], r['D_se'])} | {fmt(r['D_per_ejection'], r['D_per_ejection_se'], 4)} | {fmt(r['D_per_particle'], r['D_per_particle_se'], 4)} | {fmt(r['D_per_energy'], r['D_per_energy_se'], 4)} | {fmt(r['empty'], r['empty_se'], 2)} | {fmt(r['n_per_ejection'], r['n_per_ejection_se'], 2)} | {fmt(r['thrust_share'], r['thrust_share_se'], 4)} | {fmt(r['D_per_thrust'], r['D_per_thrust_se'], 3)} | {r['limit']} |")
         print()
         rows = [a for a in against if a["delta"] == delta and a["measure"] == "D"]
         if rows:
@@ -380,7 +388,12 @@ def self_test():
                     for j in (1, 2):
                         f.write(f"{k},0.5,{j},{n[j - 1]},{dk * j / 2},true\n")
                         g.write(f"{k},0.5,{j},{e},{e / 4}\n")
+                if name == SQUARE:
+                    # A fourth run that stopped after ejection 1 (the wall, say), at D = 2.5.
+                    f.write("3,0.5,1,1,2.5,true\n")
+                    g.write(f"3,0.5,1,{e},{e / 4}\n")
         geoms, results, against, n_max = analyse(t)
+        _, at1, _, _ = analyse(t, at=1)
         d = os.path.join(t, "by_count", "g")
         os.makedirs(d)
         with open(os.path.join(d, "energy.csv"), "w") as g:
@@ -390,6 +403,7 @@ def self_test():
         tb = {(x["ejected"]): x for x in thrust_by_count(os.path.join(t, "by_count"))}
     r = {x["geometry"]: x for x in results}
     ru = runner_up(geoms, 0.5)
+    r1 = {x["geometry"]: x for x in at1}
     a = {x["measure"]: x for x in against}
     close = lambda x, y: abs(x - y) < 1e-12
     R_PAPER = 0.1 * math.sqrt(math.pi / 4 * 2048 * (1.0 + 1.96) / 0.833)
@@ -408,6 +422,9 @@ def self_test():
         # Paired differences 1, 2, 0: mean 1, standard error 1/sqrt(3).
         ("paired difference", close(a["D"]["difference"], 1.0) and close(a["D"]["paired_se"], 1 / math.sqrt(3)) and a["D"]["pairs"] == 3),
         # The V (mean 3) is best, the square runner-up: the same pairs as against the square.
+        # The stopped run: left out and counted at N = 2, inside at N = 1 (D 0.5, 1, 1.5, 2.5).
+        ("short run", r[SQUARE]["short"] == 1 and r[SQUARE]["configurations"] == 3 and r["v_w2_d2"]["short"] == 0),
+        ("--at N", r1[SQUARE]["short"] == 0 and r1[SQUARE]["configurations"] == 4 and close(r1[SQUARE]["D"], 1.375) and close(r1[SQUARE]["D_per_ejection"], 1.375)),
         ("thrust by count", set(tb) == {1, 2} and close(tb[2]["thrust_share"], 0.25) and tb[2]["ejections"] == 2 and close(tb[1]["thrust_share"], 0.25)),
         ("runner-up", ru["best"] == "v_w2_d2" and ru["second"] == SQUARE and close(ru["difference"], 1.0) and ru["pairs"] == 3),
         ("unpaired standard error", close(a["D"]["unpaired_se"], math.hypot(1 / math.sqrt(3), 1 / math.sqrt(3)))),
@@ -423,17 +440,19 @@ def main(argv):
     if argv == ["--self-test"]:
         self_test()
     data = os.path.join(HERE, "data", "horizontal")
-    out = None
+    out, at = None, None
     it = iter(argv)
     for a in it:
         if a == "--out":
             out = next(it)
+        elif a == "--at":
+            at = int(next(it))
         else:
             data = a
     data = os.path.abspath(data)
     out = out or os.path.join(os.path.dirname(data), f"analysis-{os.path.basename(data)}")
     os.makedirs(out, exist_ok=True)
-    geoms, results, against, n_max = analyse(data)
+    geoms, results, against, n_max = analyse(data, at)
     write(os.path.join(out, "results.csv"), results)
     write(os.path.join(out, "against_square.csv"), against)
     write(os.path.join(out, "thrust_by_count.csv"), thrust_by_count(data))
