@@ -48,7 +48,7 @@ import csv, math, os, statistics as st, sys, tomllib
 HERE = os.path.dirname(os.path.abspath(__file__))
 SQUARE = "rect_w2_d2"
 MEASURES = [
-    ("D", "D after N_max ejections (d_s)"),
+    ("D", "D after N ejections (d_s)"),
     ("D_per_ejection", "D per ejection (d_s)"),
     ("D_per_particle", "D per ejected particle (d_s)"),
     ("D_per_energy", "D per stored shift energy (d_s / eps)"),

@@ -2,7 +2,7 @@
 # The optimal-indentation sweep (issue 16, part 3): one paper-size campaign per
 # geometry of geometries.csv, collected and analysed.
 #
-#   bash validation/geometry/run_sweep.sh [--scene horizontal|upward|downward] [--body grain] [NAME ...]
+#   bash validation/geometry/run_sweep.sh [--scene horizontal|upward|downward] [--body grain] [--tag TAG] [NAME ...]
 #   bash validation/geometry/run_sweep.sh --smoke [NAME ...]
 #
 # Each geometry NAME (default: all of geometries.csv, in its order, the paper's
@@ -28,6 +28,12 @@
 # validation/paper/sensitivity/<scene>_grain.toml (grain.toml for horizontal)
 # into output/geometry/scenes-<scene>-grain, runs and data under <scene>-grain.
 #
+# --tag TAG: runs and data under <scene>[-grain]-TAG instead, so the same
+# geometries can run again under another rule beside the sweep (a run directory
+# refuses to resume under a different relaxation rule): e.g. the best geometry
+# under the paper's rule, `--body grain --tag paper-rule rect_w4_d2` without
+# EXTRA=--fast.
+#
 # --smoke: the whole chain at reduced size on the small scene
 # (scenarios/small-horizontal.toml with each geometry, --configurations 2
 # --ejections 3), into $OUT (default /tmp/cruiser-geometry-smoke), default
@@ -43,13 +49,15 @@ here=validation/geometry
 scene=horizontal
 smoke=0
 body=pair_mean
+tag=
 names=()
 while [ $# -gt 0 ]; do
   case $1 in
     --scene) scene=$2; shift 2 ;;
     --smoke) smoke=1; shift ;;
     --body) body=$2; shift 2 ;;
-    -h|--help) sed -n '2,33p' "$0"; exit 0 ;;
+    --tag) tag=$2; shift 2 ;;
+    -h|--help) sed -n '2,39p' "$0"; exit 0 ;;
     *) names+=("$1"); shift ;;
   esac
 done
@@ -71,6 +79,7 @@ if [ $smoke = 1 ]; then
   size=(--configurations 2 --ejections 3)
 else
   label=$scene; [ $body = grain ] && label=$scene-grain
+  [ -n "$tag" ] && label=$label-$tag
   root=output/geometry/$label
   runs=$root; data=$here/data/$label
   if [ $scene = horizontal ] && [ $body = pair_mean ]; then scenes=$here/scenes
