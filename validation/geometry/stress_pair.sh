@@ -5,10 +5,13 @@
 # boundaries averaged over the runs, in the cruiser's frame), then the force chains
 # and the pressure of the two stacked into one picture each.
 #
-#   bash validation/geometry/stress_pair.sh [--label horizontal-grain] [--delta 0.5] BEST WORST
+#   bash validation/geometry/stress_pair.sh [--label horizontal-grain] [--delta 0.5] [--from latest|prepared] BEST WORST
 #
 # Reads output/geometry/<label>/<NAME> (run_sweep.sh's runs; RUNS=dir overrides the
-# parent), writes validation/geometry/data/<label>/stress/<NAME>/ (SUMMARY.txt, the
+# parent). --from prepared starts the ejection from each configuration's prepared
+# packing (ejection 1) instead of each run's latest state: for a geometry whose
+# cruiser has travelled to the box wall, where the latest state cannot eject again
+# (maps and pictures then go to stress-prepared/). Writes validation/geometry/data/<label>/stress/<NAME>/ (SUMMARY.txt, the
 # maps, surface_load) and validation/geometry/data/<label>/stress/{chains,pressure,shear}_BEST_vs_WORST.png
 # (BEST on top; also shear). Resumable (the stress command keeps finished
 # ejections). The stacking needs python3 with numpy and matplotlib; without them the
@@ -18,12 +21,14 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 label=horizontal-grain
 delta=0.5
+from=latest
 names=()
 while [ $# -gt 0 ]; do
   case $1 in
     --label) label=$2; shift 2 ;;
     --delta) delta=$2; shift 2 ;;
-    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
+    --from) from=$2; shift 2 ;;
+    -h|--help) sed -n '2,20p' "$0"; exit 0 ;;
     *) names+=("$1"); shift ;;
   esac
 done
@@ -32,10 +37,12 @@ bin=${CRUISER:-}
 if [ -z "$bin" ]; then cargo build --release -q; bin=./target/release/cruiser; fi
 runs=${RUNS:-output/geometry/$label}
 dst=validation/geometry/data/$label/stress
+suffix=
+[ "$from" = prepared ] && { dst=$dst-prepared; suffix=-prepared; }
 for g in "${names[@]}"; do
   [ -f "$runs/$g/scenario.toml" ] || { echo "no runs of $g in $runs/$g"; exit 2; }
-  out=$runs/$g/stress-d$delta
-  "$bin" stress "$runs/$g" --deltas "$delta" --out "$out" --quiet
+  out=$runs/$g/stress-d$delta$suffix
+  "$bin" stress "$runs/$g" --deltas "$delta" --from "$from" --out "$out" --quiet
   mkdir -p "$dst/$g"
   # The one delta's maps (the command names the directory after its delta).
   maps=$(ls -d "$out"/delta_*)
