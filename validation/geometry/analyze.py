@@ -178,8 +178,10 @@ def analyse(data, at=None):
 
 def thrust_by_count(data):
     """per geometry, delta and number ejected n >= 1: the pooled thrust share
-    (sum of cruiser_work_positive over sum of shift_total) and the number of
-    ejections, from every ejection of energy.csv. Whether the share follows the
+    (sum of cruiser_work_positive over sum of shift_total), the number of
+    ejections and the mean stored energy per ejection, from every ejection of
+    energy.csv, and the mean step (the displacement that ejection made,
+    summary.csv `step_displacement`) with its standard error over those ejections. Whether the share follows the
     count alone, or the geometry at a given count, separates the two ways a
     pocket can help: pocketing more grains, or placing them better."""
     out = []
@@ -194,8 +196,13 @@ def thrust_by_count(data):
             a[0] += float(r["cruiser_work_positive"])
             a[1] += float(r["shift_total"])
             a[2] += 1
+        steps = {}
+        for r in read_csv(os.path.join(data, name, "summary.csv")):
+            if int(r["ejected"]) >= 1:
+                steps.setdefault((float(r["delta"]), int(r["ejected"])), []).append(float(r["step_displacement"]))
         for (delta, n), (w, e, c) in sorted(acc.items()):
-            out.append({"geometry": name, "delta": delta, "ejected": n, "ejections": c, "thrust_share": w / e if e > 0 else float("nan")})
+            sm, sse, _ = mse(steps.get((delta, n), []))
+            out.append({"geometry": name, "delta": delta, "ejected": n, "ejections": c, "thrust_share": w / e if e > 0 else float("nan"), "energy_per_ejection": e / c, "step": sm, "step_se": sse})
     return out
 
 
@@ -400,6 +407,9 @@ def self_test():
             # n = 2 twice (shares 0.1 and 0.3 of energies 1 and 3: pooled 1.0 / 4),
             # n = 0 once (left out), n = 1 once.
             g.write("configuration,delta,ejection,ejected,shift_total,cruiser_work_positive\n0,2,1,2,1,0.1\n0,2,2,2,3,0.9\n0,2,3,0,0,0\n0,2,4,1,2,0.5\n")
+        with open(os.path.join(d, "summary.csv"), "w") as g:
+            # Steps 0.2 and 0.4 for n = 2 (mean 0.3, standard error 0.1), 0.5 for n = 1.
+            g.write("configuration,delta,ejection,ejected,step_displacement\n0,2,1,2,0.2\n0,2,2,2,0.4\n0,2,3,0,0.0\n0,2,4,1,0.5\n")
         tb = {(x["ejected"]): x for x in thrust_by_count(os.path.join(t, "by_count"))}
     r = {x["geometry"]: x for x in results}
     ru = runner_up(geoms, 0.5)
@@ -426,6 +436,7 @@ def self_test():
         ("short run", r[SQUARE]["short"] == 1 and r[SQUARE]["configurations"] == 3 and r["v_w2_d2"]["short"] == 0),
         ("--at N", r1[SQUARE]["short"] == 0 and r1[SQUARE]["configurations"] == 4 and close(r1[SQUARE]["D"], 1.375) and close(r1[SQUARE]["D_per_ejection"], 1.375)),
         ("thrust by count", set(tb) == {1, 2} and close(tb[2]["thrust_share"], 0.25) and tb[2]["ejections"] == 2 and close(tb[1]["thrust_share"], 0.25)),
+        ("step by count", close(tb[2]["step"], 0.3) and close(tb[2]["step_se"], 0.1) and close(tb[2]["energy_per_ejection"], 2.0) and close(tb[1]["step"], 0.5)),
         ("runner-up", ru["best"] == "v_w2_d2" and ru["second"] == SQUARE and close(ru["difference"], 1.0) and ru["pairs"] == 3),
         ("unpaired standard error", close(a["D"]["unpaired_se"], math.hypot(1 / math.sqrt(3), 1 / math.sqrt(3)))),
         # The paper's cruiser R = 0.1 L: the 2 x 2 square's area up to its mouth chord.
