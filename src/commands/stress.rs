@@ -941,18 +941,21 @@ pub fn run(args: &StressArgs) -> Result<String> {
     deltas.dedup();
     for d in deltas {
         let of_delta: Vec<&Job> = jobs.iter().filter(|j| j.delta == d).collect();
-        let mut results: Vec<JobResult> = pool.install(|| {
+        // An empty pocket's chains show nothing of an ejection, so the example is
+        // the first ejection that ejected a grain (the first if none did), chosen
+        // from the snapshot indexes before the analysis.
+        let ejected = of_delta
+            .iter()
+            .map(|j| Ok(read_index(&snap_dir(j), &sc)?.map_or(0, |(_, n)| n)))
+            .collect::<Result<Vec<usize>>>()?;
+        let ex = example_index(ejected);
+        let results: Vec<JobResult> = pool.install(|| {
             of_delta
                 .par_iter()
-                .map(|j| analyse_job(j, &snap_dir(j), &sc, &args.spec, false))
+                .enumerate()
+                .map(|(k, j)| analyse_job(j, &snap_dir(j), &sc, &args.spec, k == ex))
                 .collect::<Result<Vec<_>>>()
         })?;
-        // An empty pocket's chains show nothing of an ejection, so the example is
-        // the first ejection that ejected a grain (the first if none did); only its
-        // analysis is redone, with the lab field and the tables kept.
-        let ex = example_index(results.iter().map(|r| r.ejected));
-        let j = of_delta[ex];
-        results[ex] = analyse_job(j, &snap_dir(j), &sc, &args.spec, true)?;
         text.push_str(&write_delta(&out, d, &results, ex, &args.spec)?);
     }
     let _ = writeln!(

@@ -36,8 +36,9 @@ is fitted.
 
 Writes DIR (default DATA_DIR/../analysis-<scene>): results.csv (one row per
 geometry and delta), against_square.csv, and the figures
-thrust_by_count.csv (the thrust share per number
-ejected, pooled), efficiency_vs_width.svg/png (every measure against the mouth width, one curve per
+thrust_by_count.csv/svg/png (per number ejected, pooled:
+the thrust share, the stored energy and the step), efficiency_vs_width.svg/png
+(every measure against the mouth width, one curve per
 family and depth, error bars one standard error), heatmap_D.svg/png (D per
 family on the width x depth grid, per delta) and ranking.svg/png (every
 geometry's paired difference in D to the square, in d_s with error bars). Prints
@@ -176,21 +177,21 @@ def analyse(data, at=None):
     return geoms, results, against, n_max
 
 
-def thrust_by_count(data):
-    """per geometry, delta and number ejected n >= 1: the pooled thrust share
-    (sum of cruiser_work_positive over sum of shift_total), the number of
-    ejections and the mean stored energy per ejection, from every ejection of
-    energy.csv, and the mean step (the displacement that ejection made,
-    summary.csv `step_displacement`) with its standard error over those ejections. Whether the share follows the
-    count alone, or the geometry at a given count, separates the two ways a
-    pocket can help: pocketing more grains, or placing them better."""
+def thrust_by_count(data, at=None):
+    """per geometry, delta and number ejected n >= 1, over the ejections 1..`at`
+    (all if None): the pooled thrust share (sum of cruiser_work_positive over sum
+    of shift_total), the number of ejections and the mean stored energy per
+    ejection (energy.csv), and the mean step (the displacement that ejection
+    made, summary.csv `step_displacement`) with its standard error over those
+    ejections. If the steps of all geometries agree at a given n, the shape acts
+    only through how many grains it shifts at once."""
     out = []
     for name in sorted(os.listdir(data)):
         rows = read_csv(os.path.join(data, name, "energy.csv"))
         acc = {}
         for r in rows:
             n = int(r.get("ejected", 0))
-            if n < 1 or "cruiser_work_positive" not in r:
+            if n < 1 or "cruiser_work_positive" not in r or (at and int(r["ejection"]) > at):
                 continue
             a = acc.setdefault((float(r["delta"]), n), [0.0, 0.0, 0])
             a[0] += float(r["cruiser_work_positive"])
@@ -198,7 +199,7 @@ def thrust_by_count(data):
             a[2] += 1
         steps = {}
         for r in read_csv(os.path.join(data, name, "summary.csv")):
-            if int(r["ejected"]) >= 1:
+            if int(r["ejected"]) >= 1 and not (at and int(r["ejection"]) > at):
                 steps.setdefault((float(r["delta"]), int(r["ejected"])), []).append(float(r["step_displacement"]))
         for (delta, n), (w, e, c) in sorted(acc.items()):
             sm, sse, _ = mse(steps.get((delta, n), []))
@@ -347,8 +348,9 @@ def figures(geoms, results, against, out):
 
 
 def thrust_figure(rows, out):
-    """the pooled thrust share against the number ejected, one curve per geometry
-    (points from at least 5 ejections), one panel per delta"""
+    """per number ejected, one curve per geometry (points from at least 5
+    ejections), one column per delta: the pooled thrust share (top) and the mean
+    step with one standard error (bottom)"""
     try:
         import matplotlib
         matplotlib.use("Agg")
@@ -358,16 +360,19 @@ def thrust_figure(rows, out):
     deltas = sorted({r["delta"] for r in rows})
     if not deltas:
         return
-    fig, axes = plt.subplots(1, len(deltas), figsize=(5.2 * len(deltas), 3.8), squeeze=False)
+    fig, axes = plt.subplots(2, len(deltas), figsize=(5.2 * len(deltas), 7.2), squeeze=False)
     for j, delta in enumerate(deltas):
-        ax = axes[0][j]
         for g in sorted({r["geometry"] for r in rows}):
             rs = [r for r in rows if r["geometry"] == g and r["delta"] == delta and r["ejections"] >= 5]
-            if rs:
-                ax.plot([r["ejected"] for r in rs], [100 * r["thrust_share"] for r in rs], marker="o", ms=3, lw=2 if g == SQUARE else 1, color="k" if g == SQUARE else None, label=g)
-        ax.set_xlabel("grains ejected in the ejection, n")
-        ax.set_ylabel("thrust work / stored energy (%)")
-        ax.set_title(f"delta = {delta:g} (pooled over ejections with that n; >= 5 of them)", fontsize=8)
+            if not rs:
+                continue
+            style = dict(marker="o", ms=3, lw=2 if g == SQUARE else 1, color="k" if g == SQUARE else None, label=g)
+            axes[0][j].plot([r["ejected"] for r in rs], [100 * r["thrust_share"] for r in rs], **style)
+            axes[1][j].errorbar([r["ejected"] for r in rs], [r["step"] for r in rs], yerr=[r["step_se"] if math.isfinite(r["step_se"]) else 0 for r in rs], capsize=2, **style)
+        axes[0][j].set_ylabel("thrust work / stored energy (%)")
+        axes[0][j].set_title(f"delta = {delta:g} (pooled over ejections with that n; >= 5 of them)", fontsize=8)
+        axes[1][j].set_ylabel("step of the ejection (d_s)")
+        axes[1][j].set_xlabel("grains ejected in the ejection, n")
     axes[0][-1].legend(fontsize=7)
     fig.tight_layout()
     for ext in ("svg", "png"):
@@ -411,6 +416,7 @@ def self_test():
             # Steps 0.2 and 0.4 for n = 2 (mean 0.3, standard error 0.1), 0.5 for n = 1.
             g.write("configuration,delta,ejection,ejected,step_displacement\n0,2,1,2,0.2\n0,2,2,2,0.4\n0,2,3,0,0.0\n0,2,4,1,0.5\n")
         tb = {(x["ejected"]): x for x in thrust_by_count(os.path.join(t, "by_count"))}
+        tb2 = {(x["ejected"]): x for x in thrust_by_count(os.path.join(t, "by_count"), at=2)}
     r = {x["geometry"]: x for x in results}
     ru = runner_up(geoms, 0.5)
     r1 = {x["geometry"]: x for x in at1}
@@ -431,12 +437,14 @@ def self_test():
         ("empty pockets", close(r[SQUARE]["empty"], 0.0) and close(r["v_w2_d2"]["empty"], 0.5)),
         # Paired differences 1, 2, 0: mean 1, standard error 1/sqrt(3).
         ("paired difference", close(a["D"]["difference"], 1.0) and close(a["D"]["paired_se"], 1 / math.sqrt(3)) and a["D"]["pairs"] == 3),
-        # The V (mean 3) is best, the square runner-up: the same pairs as against the square.
         # The stopped run: left out and counted at N = 2, inside at N = 1 (D 0.5, 1, 1.5, 2.5).
         ("short run", r[SQUARE]["short"] == 1 and r[SQUARE]["configurations"] == 3 and r["v_w2_d2"]["short"] == 0),
         ("--at N", r1[SQUARE]["short"] == 0 and r1[SQUARE]["configurations"] == 4 and close(r1[SQUARE]["D"], 1.375) and close(r1[SQUARE]["D_per_ejection"], 1.375)),
         ("thrust by count", set(tb) == {1, 2} and close(tb[2]["thrust_share"], 0.25) and tb[2]["ejections"] == 2 and close(tb[1]["thrust_share"], 0.25)),
+        # Up to ejection 2 only the two n = 2 ejections count.
+        ("by count up to N", set(tb2) == {2} and close(tb2[2]["step"], 0.3) and tb2[2]["ejections"] == 2),
         ("step by count", close(tb[2]["step"], 0.3) and close(tb[2]["step_se"], 0.1) and close(tb[2]["energy_per_ejection"], 2.0) and close(tb[1]["step"], 0.5)),
+        # The V (mean 3) is best, the square runner-up: the same pairs as against the square.
         ("runner-up", ru["best"] == "v_w2_d2" and ru["second"] == SQUARE and close(ru["difference"], 1.0) and ru["pairs"] == 3),
         ("unpaired standard error", close(a["D"]["unpaired_se"], math.hypot(1 / math.sqrt(3), 1 / math.sqrt(3)))),
         # The paper's cruiser R = 0.1 L: the 2 x 2 square's area up to its mouth chord.
@@ -466,10 +474,11 @@ def main(argv):
     geoms, results, against, n_max = analyse(data, at)
     write(os.path.join(out, "results.csv"), results)
     write(os.path.join(out, "against_square.csv"), against)
-    write(os.path.join(out, "thrust_by_count.csv"), thrust_by_count(data))
+    by_count = thrust_by_count(data, at)
+    write(os.path.join(out, "thrust_by_count.csv"), by_count)
     markdown(geoms, results, against, n_max)
     figures(geoms, results, against, out)
-    thrust_figure(thrust_by_count(data), out)
+    thrust_figure(by_count, out)
     print(f"(tables and figures in {out})")
 
 
