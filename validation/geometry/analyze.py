@@ -41,8 +41,10 @@ the thrust share, the stored energy and the step), efficiency_vs_width.svg/png
 (every measure against the mouth width, one curve per
 family and depth, error bars one standard error), heatmap_D.svg/png (D per
 family on the width x depth grid, per delta) and ranking.svg/png (every
-geometry's paired difference in D to the square, in d_s with error bars). Prints
-Markdown tables for REPORT.md.
+geometry's paired difference in D to the square, in d_s with error bars), and
+push_alignment.csv (from the stress maps under DATA_DIR/stress*/, if any: how much
+of the push on the cruiser just after the shift points ahead). Prints Markdown
+tables for REPORT.md.
 """
 import csv, math, os, statistics as st, sys, tomllib
 
@@ -204,6 +206,36 @@ def thrust_by_count(data, at=None):
         for (delta, n), (w, e, c) in sorted(acc.items()):
             sm, sse, _ = mse(steps.get((delta, n), []))
             out.append({"geometry": name, "delta": delta, "ejected": n, "ejections": c, "thrust_share": w / e if e > 0 else float("nan"), "energy_per_ejection": e / c, "step": sm, "step_se": sse})
+    return out
+
+
+def push_alignment(data):
+    """per stress-map set (data/stress*/<geometry>/, written by stress_pair.sh) the
+    push on the cruiser just after the shift (surface_load.csv, boundary
+    after_shift, averaged over the maps' ejections): its component along the
+    heading F_e, the sum over the 10-degree arc bins of the bins' force magnitudes,
+    and their ratio, the alignment (1: every bin pushes straight ahead; the
+    sideways rest cancels left against right and is lost to the thrust). Summing
+    bin vectors before the magnitudes makes this an upper bound of the per-contact
+    ratio. Also the mean count ejected (SUMMARY.txt)."""
+    out = []
+    for sub in sorted(x for x in os.listdir(data) if x.startswith("stress")):
+        root = os.path.join(data, sub)
+        for name in sorted(os.listdir(root)):
+            rows = [r for r in read_csv(os.path.join(root, name, "surface_load.csv")) if r["boundary"] == "after_shift"]
+            if not rows:
+                continue
+            fe = sum(float(r["force_u"]) for r in rows)
+            mag = sum(math.hypot(float(r["force_u"]), float(r["force_w"])) for r in rows)
+            ejected = float("nan")
+            try:
+                for line in open(os.path.join(root, name, "SUMMARY.txt")):
+                    if "mean particles ejected" in line:
+                        ejected = float(line.split("mean particles ejected")[1].split()[0])
+                        break
+            except FileNotFoundError:
+                pass
+            out.append({"maps": sub, "geometry": name, "ejected": ejected, "force_e": fe, "force_sum": mag, "alignment": fe / mag if mag > 0 else float("nan")})
     return out
 
 
@@ -417,6 +449,16 @@ def self_test():
             g.write("configuration,delta,ejection,ejected,step_displacement\n0,2,1,2,0.2\n0,2,2,2,0.4\n0,2,3,0,0.0\n0,2,4,1,0.5\n")
         tb = {(x["ejected"]): x for x in thrust_by_count(os.path.join(t, "by_count"))}
         tb2 = {(x["ejected"]): x for x in thrust_by_count(os.path.join(t, "by_count"), at=2)}
+        d = os.path.join(t, "align", "stress", "g")
+        os.makedirs(d)
+        with open(os.path.join(d, "surface_load.csv"), "w") as g:
+            # After the shift two bins push (3, 4) and (3, -4): F_e = 6 of 10, 0.6;
+            # the before-shift row is left out.
+            g.write("boundary,part,lo,hi,length,contacts,force_u,force_w,load_normal,load_tangential\n"
+                    "before_shift,body,0,10,1,1,100,0,0,0\nafter_shift,body,0,10,1,1,3,4,0,0\nafter_shift,body,10,20,1,1,3,-4,0,0\n")
+        with open(os.path.join(d, "SUMMARY.txt"), "w") as g:
+            g.write("delta 0.5: 10 ejection(s) averaged, mean particles ejected 2.50 (0 with an empty pocket)\n")
+        al = push_alignment(os.path.join(t, "align"))
     r = {x["geometry"]: x for x in results}
     ru = runner_up(geoms, 0.5)
     r1 = {x["geometry"]: x for x in at1}
@@ -448,6 +490,7 @@ def self_test():
         ("runner-up", ru["best"] == "v_w2_d2" and ru["second"] == SQUARE and close(ru["difference"], 1.0) and ru["pairs"] == 3),
         ("unpaired standard error", close(a["D"]["unpaired_se"], math.hypot(1 / math.sqrt(3), 1 / math.sqrt(3)))),
         # The paper's cruiser R = 0.1 L: the 2 x 2 square's area up to its mouth chord.
+        ("push alignment", len(al) == 1 and close(al[0]["force_e"], 6.0) and close(al[0]["force_sum"], 10.0) and close(al[0]["alignment"], 0.6) and close(al[0]["ejected"], 2.5)),
         ("square area", close(r[SQUARE]["area"], 2.0 * (math.sqrt(R_PAPER**2 - 1) - (R_PAPER - 2.0)))),
     ]
     bad = [c for c, ok in checks if not ok]
@@ -479,6 +522,13 @@ def main(argv):
     markdown(geoms, results, against, n_max)
     figures(geoms, results, against, out)
     thrust_figure(by_count, out)
+    align = push_alignment(data)
+    write(os.path.join(out, "push_alignment.csv"), align)
+    if align:
+        print("\n## The push just after the shift (stress maps, delta 0.5)\n")
+        print("| maps | geometry | ejected | F_e | sum of bin forces | alignment |\n|---|---|---|---|---|---|")
+        for a in align:
+            print(f"| {a['maps']} | {a['geometry']} | {a['ejected']:.2f} | {a['force_e']:.2f} | {a['force_sum']:.2f} | {a['alignment']:.3f} |")
     print(f"(tables and figures in {out})")
 
 
