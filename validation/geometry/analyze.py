@@ -43,7 +43,9 @@ family and depth, error bars one standard error), heatmap_D.svg/png (D per
 family on the width x depth grid, per delta) and ranking.svg/png (every
 geometry's paired difference in D to the square, in d_s with error bars), and
 push_alignment.csv (from the stress maps under DATA_DIR/stress*/, if any: how much
-of the push on the cruiser just after the shift points ahead). Prints Markdown
+of the push on the cruiser just after the shift points ahead, beside what the
+pocket's shape alone predicts) and shape_model_alignment.csv (that prediction for
+every geometry at delta 0.5 and 2). Prints Markdown
 tables for REPORT.md.
 """
 import csv, math, os, statistics as st, sys, tomllib
@@ -106,6 +108,51 @@ def pocket_area(family, w, dp, extra, r):
         n = int(extra or 16)  # the inscribed polyline of the half ellipse
         return 0.5 * n * math.sin(math.pi / n) * (w / 2) * h
     return float("nan")
+
+
+def geometric_alignment(family, w, dp, extra, r, delta, grain_radius=0.6, n=300):
+    """the alignment the pocket's shape alone predicts for the push just after the
+    shift: grain centres spread evenly over the pocket (the indentation up to the
+    rim), each moved by -(R + delta) along the heading as the protocol's shift
+    does, each pushing the cruiser along the line from its centre with a force
+    proportional to its overlap with the body (R + a - distance, a the mean grain
+    radius); the ratio of the summed forward push to the summed magnitudes.
+    Leaves out the grains' contacts with each other and the packing's load on
+    the body, so it is a model of the ordering, not of the measured values.
+    Returns (alignment, area of the points used), the area to check the shape."""
+    um = math.sqrt(r * r - w * w / 4)  # the mouth chord
+    h = um - (r - dp)  # depth from the chord to the bottom
+    def half_width(u):
+        if u >= um:
+            return w / 2
+        if family == "rectangle":
+            return w / 2
+        if family == "v":
+            return w / 2 * (u - (r - dp)) / h
+        if family == "trapezoid":
+            b = float(extra)
+            return b / 2 + (w - b) / 2 * (u - (r - dp)) / h
+        if family == "rounded":
+            x = (um - u) / h
+            return w / 2 * math.sqrt(max(0.0, 1 - x * x))
+        return float("nan")
+    du, dw = (r - (r - dp)) / n, w / n
+    push = total = area = 0.0
+    for i in range(n):
+        u = r - dp + (i + 0.5) * du
+        hw = half_width(u)
+        for j in range(n):
+            x = -w / 2 + (j + 0.5) * dw
+            if abs(x) > hw or u * u + x * x > r * r:
+                continue
+            area += du * dw
+            us = u - (r + delta)
+            d = math.hypot(us, x)
+            ov = r + grain_radius - d
+            if ov > 0:
+                push += ov * (-us) / d
+                total += ov
+    return (push / total if total > 0 else float("nan")), area
 
 
 def per_configuration(d, at=None):
@@ -217,7 +264,10 @@ def push_alignment(data):
     and their ratio, the alignment (1: every bin pushes straight ahead; the
     sideways rest cancels left against right and is lost to the thrust). Summing
     bin vectors before the magnitudes makes this an upper bound of the per-contact
-    ratio. Also the mean count ejected (SUMMARY.txt)."""
+    ratio. Also the mean count ejected (SUMMARY.txt), the delta (0.5, or the one
+    a -d<delta> suffix of the maps' directory names) and, where the geometry's
+    runs are in DATA too, the alignment its shape alone predicts
+    (geometric_alignment)."""
     out = []
     for sub in sorted(x for x in os.listdir(data) if x.startswith("stress")):
         root = os.path.join(data, sub)
@@ -235,7 +285,11 @@ def push_alignment(data):
                         break
             except FileNotFoundError:
                 pass
-            out.append({"maps": sub, "geometry": name, "ejected": ejected, "force_e": fe, "force_sum": mag, "alignment": fe / mag if mag > 0 else float("nan")})
+            delta = float(sub.rsplit("-d", 1)[1]) if "-d" in sub else 0.5
+            predicted = float("nan")
+            if os.path.exists(os.path.join(data, name, "scenario.toml")):
+                predicted, _ = geometric_alignment(*geometry_of(os.path.join(data, name)), delta, n=200)
+            out.append({"maps": sub, "geometry": name, "delta": delta, "ejected": ejected, "force_e": fe, "force_sum": mag, "alignment": fe / mag if mag > 0 else float("nan"), "shape_model": predicted})
     return out
 
 
@@ -459,6 +513,14 @@ def self_test():
         with open(os.path.join(d, "SUMMARY.txt"), "w") as g:
             g.write("delta 0.5: 10 ejection(s) averaged, mean particles ejected 2.50 (0 with an empty pocket)\n")
         al = push_alignment(os.path.join(t, "align"))
+    # The shape model: a narrow slot pushes straight ahead; the square's points
+    # cover its area up to the chord plus the cap between the chord and the rim
+    # (the midpoint grid's error is below 1e-3 at n = 300).
+    slot, _ = geometric_alignment("rectangle", 0.02, 2.0, "", 7.56, 0.5)
+    ga_sq, area_sq = geometric_alignment("rectangle", 2.0, 2.0, "", 7.56, 0.5)
+    um = math.sqrt(7.56**2 - 1)
+    cap = 7.56**2 * math.asin(1 / 7.56) - um  # circle segment beyond the 2-wide chord
+    ga_v, area_v = geometric_alignment("v", 2.0, 2.0, "", 7.56, 0.5)
     r = {x["geometry"]: x for x in results}
     ru = runner_up(geoms, 0.5)
     r1 = {x["geometry"]: x for x in at1}
@@ -491,6 +553,8 @@ def self_test():
         ("unpaired standard error", close(a["D"]["unpaired_se"], math.hypot(1 / math.sqrt(3), 1 / math.sqrt(3)))),
         # The paper's cruiser R = 0.1 L: the 2 x 2 square's area up to its mouth chord.
         ("push alignment", len(al) == 1 and close(al[0]["force_e"], 6.0) and close(al[0]["force_sum"], 10.0) and close(al[0]["alignment"], 0.6) and close(al[0]["ejected"], 2.5)),
+        ("shape model", slot > 0.9999 and abs(area_sq - (pocket_area("rectangle", 2.0, 2.0, "", 7.56) + cap)) < 1e-3
+                         and abs(area_v - (pocket_area("v", 2.0, 2.0, "", 7.56) + cap)) < 1e-2 and ga_sq < slot),
         ("square area", close(r[SQUARE]["area"], 2.0 * (math.sqrt(R_PAPER**2 - 1) - (R_PAPER - 2.0)))),
     ]
     bad = [c for c, ok in checks if not ok]
@@ -522,13 +586,24 @@ def main(argv):
     markdown(geoms, results, against, n_max)
     figures(geoms, results, against, out)
     thrust_figure(by_count, out)
+    model = []
+    for name in sorted(os.listdir(data)):
+        if os.path.exists(os.path.join(data, name, "scenario.toml")):
+            g = geometry_of(os.path.join(data, name))
+            model.append({"geometry": name, **{f"delta_{dl}": geometric_alignment(*g, dl, n=200)[0] for dl in (0.5, 2.0)}})
+    write(os.path.join(out, "shape_model_alignment.csv"), model)
     align = push_alignment(data)
     write(os.path.join(out, "push_alignment.csv"), align)
     if align:
-        print("\n## The push just after the shift (stress maps, delta 0.5)\n")
-        print("| maps | geometry | ejected | F_e | sum of bin forces | alignment |\n|---|---|---|---|---|---|")
+        print("\n## The push just after the shift (stress maps: delta 0.5, or the delta a -d<delta> suffix names)\n")
+        print("| maps | geometry | delta | ejected | F_e | sum of bin forces | alignment | shape model |\n|---|---|---|---|---|---|---|---|")
         for a in align:
-            print(f"| {a['maps']} | {a['geometry']} | {a['ejected']:.2f} | {a['force_e']:.2f} | {a['force_sum']:.2f} | {a['alignment']:.3f} |")
+            print(f"| {a['maps']} | {a['geometry']} | {a['delta']} | {a['ejected']:.2f} | {a['force_e']:.2f} | {a['force_sum']:.2f} | {a['alignment']:.3f} | {a['shape_model']:.3f} |")
+    if model:
+        print("\nThe shape model's alignment for every geometry (geometric_alignment; shape_model_alignment.csv):\n")
+        print("| geometry | delta 0.5 | delta 2 |\n|---|---|---|")
+        for m in model:
+            print(f"| {m['geometry']} | {m['delta_0.5']:.3f} | {m['delta_2.0']:.3f} |")
     print(f"(tables and figures in {out})")
 
 

@@ -11,7 +11,8 @@
 # parent). --from prepared starts the ejection from each configuration's prepared
 # packing (ejection 1) instead of each run's latest state: for a geometry whose
 # cruiser has travelled to the box wall, where the latest state cannot eject again
-# (maps and pictures then go to stress-prepared/). Writes validation/geometry/data/<label>/stress/<NAME>/ (SUMMARY.txt, the
+# (maps and pictures then go to stress-prepared/; a delta other than 0.5 adds
+# -d<delta>, e.g. stress-prepared-d2/). Writes validation/geometry/data/<label>/stress/<NAME>/ (SUMMARY.txt, the
 # maps, surface_load) and validation/geometry/data/<label>/stress/{chains,pressure,shear}_BEST_vs_WORST.png
 # (BEST on top; also shear). Resumable (the stress command keeps finished
 # ejections). The stacking needs python3 with numpy and matplotlib; without them the
@@ -39,6 +40,9 @@ runs=${RUNS:-output/geometry/$label}
 dst=validation/geometry/data/$label/stress
 suffix=
 [ "$from" = prepared ] && { dst=$dst-prepared; suffix=-prepared; }
+# Another delta than the default 0.5 gets its own directory, so its maps never
+# overwrite delta 0.5's (e.g. stress-prepared-d2/).
+[ "$delta" != 0.5 ] && dst=$dst-d$delta
 for g in "${names[@]}"; do
   [ -f "$runs/$g/scenario.toml" ] || { echo "no runs of $g in $runs/$g"; exit 2; }
   out=$runs/$g/stress-d$delta$suffix
