@@ -42,6 +42,8 @@ the thrust share, the stored energy and the step), efficiency_vs_width.svg/png
 family and depth, error bars one standard error), heatmap_D.svg/png (D per
 family on the width x depth grid, per delta) and ranking.svg/png (every
 geometry's paired difference in D to the square, in d_s with error bars), and
+delta_ordering.csv (per geometry D at the strongest shift minus D at the
+weakest, paired: the paper's claim that a stronger shift travels further),
 push_alignment.csv (from the stress maps under DATA_DIR/stress*/, if any: how much
 of the push on the cruiser just after the shift points ahead, beside what the
 pocket's shape alone predicts) and shape_model_alignment.csv (that prediction for
@@ -325,6 +327,22 @@ def runner_up(geoms, delta):
     return {"best": ranked[0][1], "second": ranked[1][1], "difference": pm, "paired_se": pse, "paired_z": pm / pse if pse > 0 else float("nan"), "pairs": pn}
 
 
+def delta_ordering(geoms):
+    """per geometry, the paper's ordering: D at the strongest shift (the smallest
+    delta) minus D at the weakest, paired over the configurations that reached N
+    at both (positive: the stronger shift travels further, as the paper claims)"""
+    out = []
+    for name in sorted(geoms):
+        per = geoms[name]["per"]
+        if len(per) < 2:
+            continue
+        lo, hi = min(per), max(per)
+        common = sorted(set(per[lo]) & set(per[hi]))
+        m, se, n = mse([per[lo][k]["D"] - per[hi][k]["D"] for k in common])
+        out.append({"geometry": name, "strong": lo, "weak": hi, "difference": m, "paired_se": se, "paired_z": m / se if se > 0 else float("nan"), "pairs": n})
+    return out
+
+
 def markdown(geoms, results, against, n_max):
     print(f"## Efficiency per geometry (N = {n_max}; mean ± standard error over the configurations that reached N; (short): runs that stopped before N, left out)\n")
     for delta in sorted({r["delta"] for r in results}):
@@ -523,6 +541,9 @@ def self_test():
     ga_v, area_v = geometric_alignment("v", 2.0, 2.0, "", 7.56, 0.5)
     r = {x["geometry"]: x for x in results}
     ru = runner_up(geoms, 0.5)
+    # Differences 3 - 1 = 2 and 5 - 2 = 3: mean 2.5, standard error 0.5; the
+    # one-delta geometry is left out.
+    do = delta_ordering({"g": {"per": {2.0: {0: {"D": 1.0}, 1: {"D": 2.0}}, 0.5: {0: {"D": 3.0}, 1: {"D": 5.0}, 2: {"D": 9.0}}}}, "h": {"per": {0.5: {0: {"D": 1.0}}}}})
     r1 = {x["geometry"]: x for x in at1}
     a = {x["measure"]: x for x in against}
     close = lambda x, y: abs(x - y) < 1e-12
@@ -555,6 +576,7 @@ def self_test():
         ("push alignment", len(al) == 1 and close(al[0]["force_e"], 6.0) and close(al[0]["force_sum"], 10.0) and close(al[0]["alignment"], 0.6) and close(al[0]["ejected"], 2.5)),
         ("shape model", slot > 0.9999 and abs(area_sq - (pocket_area("rectangle", 2.0, 2.0, "", 7.56) + cap)) < 1e-3
                          and abs(area_v - (pocket_area("v", 2.0, 2.0, "", 7.56) + cap)) < 1e-2 and ga_sq < slot),
+        ("delta ordering", len(do) == 1 and do[0]["strong"] == 0.5 and close(do[0]["difference"], 2.5) and close(do[0]["paired_se"], 0.5) and do[0]["pairs"] == 2),
         ("square area", close(r[SQUARE]["area"], 2.0 * (math.sqrt(R_PAPER**2 - 1) - (R_PAPER - 2.0)))),
     ]
     bad = [c for c, ok in checks if not ok]
@@ -584,6 +606,14 @@ def main(argv):
     by_count = thrust_by_count(data, at)
     write(os.path.join(out, "thrust_by_count.csv"), by_count)
     markdown(geoms, results, against, n_max)
+    order = delta_ordering(geoms)
+    write(os.path.join(out, "delta_ordering.csv"), order)
+    if order:
+        print(f"## The paper's ordering per geometry (N = {n_max}): D at the strongest shift minus D at the weakest, paired\n")
+        print("| geometry | D(strong) - D(weak) | paired SE |\n|---|---|---|")
+        for o in sorted(order, key=lambda o: -o["paired_z"] if math.isfinite(o["paired_z"]) else 0):
+            print(f"| {o['geometry']} | {fmt(o['difference'], o['paired_se'], 2)} | {o['paired_z']:.1f} |")
+        print()
     figures(geoms, results, against, out)
     thrust_figure(by_count, out)
     model = []
