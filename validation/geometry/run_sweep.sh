@@ -17,7 +17,8 @@
 # output/geometry/scenes-<scene>.
 #
 # Resumable: rerun the same command; a finished geometry (marker `done` in its
-# output) is skipped, an interrupted one resumes after its last complete ejection
+# output, holding the flags it finished under) is skipped when the flags are the
+# same (rerun with more ejections in EXTRA and it is extended), an interrupted one resumes after its last complete ejection
 # of every run (the campaign's own resume, results bit-identical to an
 # uninterrupted run). A geometry that ends with failures is collected anyway and
 # the sweep goes on; rerunning retries nothing that was recorded as failed.
@@ -57,7 +58,7 @@ while [ $# -gt 0 ]; do
     --smoke) smoke=1; shift ;;
     --body) body=$2; shift 2 ;;
     --tag) tag=$2; shift 2 ;;
-    -h|--help) sed -n '2,39p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,46p' "$0"; exit 0 ;;
     *) names+=("$1"); shift ;;
   esac
 done
@@ -100,14 +101,18 @@ for g in "${names[@]}"; do
   toml=$scenes/$g.toml
   [ -f "$toml" ] || { echo "no scene $toml"; exit 2; }
   out=$runs/$g
-  if [ -f "$out/done" ]; then echo "$g: done, skipped"; continue; fi
+  # The marker holds the flags the geometry finished under: the same command skips
+  # it, other flags (e.g. EXTRA="--fast --ejections 10" then EXTRA=--fast, which
+  # extends every run from 10 ejections to 20) resume it.
+  flags="${size[*]} ${extra[*]}"
+  if [ -f "$out/done" ] && [ "$(cat "$out/done")" = "$flags" ]; then echo "$g: done, skipped"; continue; fi
   mkdir -p "$out"
   echo "$g: running ($(date '+%F %T'))"
   status=0
   /usr/bin/time -v "$bin" scenario "$toml" "${size[@]}" --backend native --threads "$threads" --quiet --output "$out" "${extra[@]}" \
     >> "$out.log" 2>&1 || status=$?
   grep -E "Elapsed|User time|System time" "$out.log" | tail -3 | sed "s/^/$g: /"
-  if [ $status -eq 0 ]; then touch "$out/done"; else failed+=("$g"); echo "$g: finished with failures or an error (see $out.log)"; fi
+  if [ $status -eq 0 ]; then echo "$flags" > "$out/done"; else failed+=("$g"); echo "$g: finished with failures or an error (see $out.log)"; fi
   bash validation/paper/collect_dir.sh "$out" "$data/$g"
 done
 python3 $here/analyze.py --self-test
