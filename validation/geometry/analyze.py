@@ -42,7 +42,8 @@ the thrust share, the stored energy and the step), efficiency_vs_width.svg/png
 family and depth, error bars one standard error), heatmap_D.svg/png (D per
 family on the width x depth grid, per delta) and ranking.svg/png (every
 geometry's paired difference in D to the square, in d_s with error bars), and
-delta_ordering.csv (per geometry D at the strongest shift minus D at the
+coast_by_count.csv (per delta and number ejected, every geometry pooled: the
+peak speed, the step and the step over the squared peak speed), delta_ordering.csv (per geometry D at the strongest shift minus D at the
 weakest, paired: the paper's claim that a stronger shift travels further),
 push_alignment.csv (from the stress maps under DATA_DIR/stress*/, if any: how much
 of the push on the cruiser just after the shift points ahead, beside what the
@@ -295,6 +296,31 @@ def push_alignment(data):
     return out
 
 
+def coast_by_count(data, at=None):
+    """per delta and number ejected n >= 1, every geometry's ejections 1..`at`
+    pooled (summary.csv): the mean peak speed of the cruiser after the shift
+    (`peak_velocity`) and the mean step, with standard errors, and the step over
+    the squared mean peak speed. A peak speed proportional to n says each grain
+    gives the cruiser the same impulse; a step proportional to the squared speed
+    says it coasts against a resistance that does not grow with its speed (a
+    viscous drag would make the step proportional to the speed)."""
+    acc = {}
+    for name in sorted(os.listdir(data)):
+        for r in read_csv(os.path.join(data, name, "summary.csv")):
+            n = int(r["ejected"])
+            if n < 1 or "peak_velocity" not in r or (at and int(r["ejection"]) > at):
+                continue
+            a = acc.setdefault((float(r["delta"]), n), ([], []))
+            a[0].append(float(r["peak_velocity"]))
+            a[1].append(float(r["step_displacement"]))
+    out = []
+    for (delta, n), (v, st_) in sorted(acc.items()):
+        vm, vse, c = mse(v)
+        sm, sse, _ = mse(st_)
+        out.append({"delta": delta, "ejected": n, "ejections": c, "peak_velocity": vm, "peak_velocity_se": vse, "step": sm, "step_se": sse, "step_over_peak2": sm / vm**2 if vm > 0 else float("nan")})
+    return out
+
+
 def write(path, rows):
     if not rows:
         return
@@ -519,6 +545,13 @@ def self_test():
         with open(os.path.join(d, "summary.csv"), "w") as g:
             # Steps 0.2 and 0.4 for n = 2 (mean 0.3, standard error 0.1), 0.5 for n = 1.
             g.write("configuration,delta,ejection,ejected,step_displacement\n0,2,1,2,0.2\n0,2,2,2,0.4\n0,2,3,0,0.0\n0,2,4,1,0.5\n")
+        cb_dir = os.path.join(t, "coast", "g")
+        os.makedirs(cb_dir)
+        with open(os.path.join(cb_dir, "summary.csv"), "w") as g:
+            # n = 2: peak speeds 0.1 and 0.3 (mean 0.2), steps 1 and 3 (mean 2):
+            # step over squared speed 2 / 0.04 = 50; ejection 3 is past --at 2.
+            g.write("configuration,delta,ejection,ejected,step_displacement,peak_velocity\n0,0.5,1,2,1,0.1\n0,0.5,2,2,3,0.3\n0,0.5,3,2,9,0.9\n0,0.5,4,0,0,0\n")
+        cb = coast_by_count(os.path.join(t, "coast"), at=2)
         tb = {(x["ejected"]): x for x in thrust_by_count(os.path.join(t, "by_count"))}
         tb2 = {(x["ejected"]): x for x in thrust_by_count(os.path.join(t, "by_count"), at=2)}
         d = os.path.join(t, "align", "stress", "g")
@@ -576,6 +609,7 @@ def self_test():
         ("push alignment", len(al) == 1 and close(al[0]["force_e"], 6.0) and close(al[0]["force_sum"], 10.0) and close(al[0]["alignment"], 0.6) and close(al[0]["ejected"], 2.5)),
         ("shape model", slot > 0.9999 and abs(area_sq - (pocket_area("rectangle", 2.0, 2.0, "", 7.56) + cap)) < 1e-3
                          and abs(area_v - (pocket_area("v", 2.0, 2.0, "", 7.56) + cap)) < 1e-2 and ga_sq < slot),
+        ("coast by count", len(cb) == 1 and cb[0]["ejected"] == 2 and cb[0]["ejections"] == 2 and close(cb[0]["peak_velocity"], 0.2) and close(cb[0]["step"], 2.0) and close(cb[0]["peak_velocity_se"], 0.1) and close(cb[0]["step_over_peak2"], 50.0)),
         ("delta ordering", len(do) == 1 and do[0]["strong"] == 0.5 and close(do[0]["difference"], 2.5) and close(do[0]["paired_se"], 0.5) and do[0]["pairs"] == 2),
         ("square area", close(r[SQUARE]["area"], 2.0 * (math.sqrt(R_PAPER**2 - 1) - (R_PAPER - 2.0)))),
     ]
@@ -606,6 +640,15 @@ def main(argv):
     by_count = thrust_by_count(data, at)
     write(os.path.join(out, "thrust_by_count.csv"), by_count)
     markdown(geoms, results, against, n_max)
+    coast = coast_by_count(data, at)
+    write(os.path.join(out, "coast_by_count.csv"), coast)
+    if coast:
+        print(f"## Peak speed and step per number ejected, every geometry pooled (ejections 1..{n_max})\n")
+        print("| delta | n | ejections | peak speed | step | step / peak speed^2 |\n|---|---|---|---|---|---|")
+        for c in coast:
+            if c["ejections"] >= 10:
+                print(f"| {c['delta']} | {c['ejected']} | {c['ejections']} | {fmt(c['peak_velocity'], c['peak_velocity_se'], 4)} | {fmt(c['step'], c['step_se'], 3)} | {c['step_over_peak2']:.1f} |")
+        print()
     order = delta_ordering(geoms)
     write(os.path.join(out, "delta_ordering.csv"), order)
     if order:
