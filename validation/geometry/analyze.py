@@ -383,7 +383,9 @@ def markdown(geoms, results, against, n_max):
         if rows:
             best = max(rows, key=lambda a: a["difference"] if math.isfinite(a["difference"]) else -1e300)
             worst = min(rows, key=lambda a: a["difference"] if math.isfinite(a["difference"]) else 1e300)
-            for label, a in [("best", best), ("worst", worst)]:
+            # When every geometry beats the square, the square is the worst (said
+            # below), not the least good of the others.
+            for label, a in [("best", best)] + ([("worst", worst)] if worst["difference"] <= 0 else []):
                 rough = " (rough: fewer than 5 configurations)" if a["pairs"] < 5 else ""
                 print(f"- {label} against the square at delta = {delta}: {a['geometry']}, D differs by {fmt(a['difference'], a['paired_se'])} d_s, {a['paired_z']:.1f} paired standard errors over {a['pairs']} configurations ({a['unpaired_z']:.1f} unpaired){rough}")
             if worst["difference"] > 0:
@@ -398,6 +400,7 @@ def figures(geoms, results, against, out):
     try:
         import matplotlib
         matplotlib.use("Agg")
+        matplotlib.rcParams["svg.hashsalt"] = "cruiser"  # stable ids: a rerun on the same data rewrites the same SVG
         import matplotlib.pyplot as plt
     except ImportError:
         print("(matplotlib missing: no figures)")
@@ -431,7 +434,7 @@ def figures(geoms, results, against, out):
     fig.legend(uniq.values(), uniq.keys(), loc="lower center", ncol=4, fontsize=7)
     fig.tight_layout(rect=(0, 0.06, 1, 1))
     for ext in ("svg", "png"):
-        fig.savefig(os.path.join(out, f"efficiency_vs_width.{ext}"), dpi=110)
+        fig.savefig(os.path.join(out, f"efficiency_vs_width.{ext}"), dpi=110, metadata={"Date": None} if ext == "svg" else None)
     plt.close(fig)
 
     fams = [f for f in ("rectangle", "v", "rounded") if any(r["family"] == f for r in results)]
@@ -457,7 +460,7 @@ def figures(geoms, results, against, out):
                 fig.colorbar(im, ax=ax)
         fig.tight_layout()
         for ext in ("svg", "png"):
-            fig.savefig(os.path.join(out, f"heatmap_D.{ext}"), dpi=110)
+            fig.savefig(os.path.join(out, f"heatmap_D.{ext}"), dpi=110, metadata={"Date": None} if ext == "svg" else None)
         plt.close(fig)
 
     rows = [a for a in against if a["measure"] == "D"]
@@ -473,7 +476,7 @@ def figures(geoms, results, against, out):
             ax.set_title(f"delta = {delta:g}")
         fig.tight_layout()
         for ext in ("svg", "png"):
-            fig.savefig(os.path.join(out, f"ranking.{ext}"), dpi=110)
+            fig.savefig(os.path.join(out, f"ranking.{ext}"), dpi=110, metadata={"Date": None} if ext == "svg" else None)
         plt.close(fig)
 
 
@@ -484,6 +487,7 @@ def thrust_figure(rows, out):
     try:
         import matplotlib
         matplotlib.use("Agg")
+        matplotlib.rcParams["svg.hashsalt"] = "cruiser"  # stable ids: a rerun on the same data rewrites the same SVG
         import matplotlib.pyplot as plt
     except ImportError:
         return
@@ -506,7 +510,7 @@ def thrust_figure(rows, out):
     axes[0][-1].legend(fontsize=7)
     fig.tight_layout()
     for ext in ("svg", "png"):
-        fig.savefig(os.path.join(out, f"thrust_by_count.{ext}"), dpi=110)
+        fig.savefig(os.path.join(out, f"thrust_by_count.{ext}"), dpi=110, metadata={"Date": None} if ext == "svg" else None)
     plt.close(fig)
 
 
