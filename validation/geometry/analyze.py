@@ -51,7 +51,7 @@ pocket's shape alone predicts) and shape_model_alignment.csv (that prediction fo
 every geometry at delta 0.5 and 2). Prints Markdown
 tables for REPORT.md.
 """
-import csv, math, os, statistics as st, sys, tomllib
+import csv, functools, math, os, statistics as st, sys, tomllib
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 SQUARE = "rect_w2_d2"
@@ -113,6 +113,7 @@ def pocket_area(family, w, dp, extra, r):
     return float("nan")
 
 
+@functools.lru_cache(maxsize=None)  # pure; push_alignment and the per-geometry table ask for the same points
 def geometric_alignment(family, w, dp, extra, r, delta, grain_radius=0.6, n=300):
     """the alignment the pocket's shape alone predicts for the push just after the
     shift: grain centres spread evenly over the pocket (the indentation up to the
@@ -575,7 +576,7 @@ def self_test():
     ga_sq, area_sq = geometric_alignment("rectangle", 2.0, 2.0, "", 7.56, 0.5)
     um = math.sqrt(7.56**2 - 1)
     cap = 7.56**2 * math.asin(1 / 7.56) - um  # circle segment beyond the 2-wide chord
-    ga_v, area_v = geometric_alignment("v", 2.0, 2.0, "", 7.56, 0.5)
+    _, area_v = geometric_alignment("v", 2.0, 2.0, "", 7.56, 0.5)
     r = {x["geometry"]: x for x in results}
     ru = runner_up(geoms, 0.5)
     # Differences 3 - 1 = 2 and 5 - 2 = 3: mean 2.5, standard error 0.5; the
