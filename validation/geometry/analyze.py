@@ -51,7 +51,7 @@ pocket's shape alone predicts) and shape_model_alignment.csv (that prediction fo
 every geometry at delta 0.5 and 2). Prints Markdown
 tables for REPORT.md.
 """
-import csv, functools, math, os, statistics as st, sys, tomllib
+import bisect, csv, functools, math, os, statistics as st, sys, tomllib
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 SQUARE = "rect_w2_d2"
@@ -98,19 +98,40 @@ def geometry_of(d):
     return cr.get("notch_shape", "rectangle"), cr.get("notch_width", 2.0), cr.get("notch_depth", 2.0), extra, r
 
 
-def pocket_area(family, w, dp, extra, r):
-    """area of the indentation closed by its mouth chord, d_s^2"""
-    h = math.sqrt(r * r - w * w / 4) - (r - dp)
+def pocket_vertices(family, w, dp, extra, r):
+    """the indentation's walls as the engine builds them (src/model/indentation.rs):
+    vertices (u, x) from the -x mouth corner to the +x one, u along the heading
+    from the cruiser's centre, in d_s; the rounded pocket is the polyline of
+    `extra` (default 16) walls on the half ellipse, as the cruiser has it. The one
+    definition of each shape here: its area and the shape model use it."""
+    hw, u1, u0 = w / 2, math.sqrt(r * r - w * w / 4), r - dp
     if family == "rectangle":
-        return w * h
+        return [(u1, -hw), (u0, -hw), (u0, hw), (u1, hw)]
     if family == "v":
-        return 0.5 * w * h
+        return [(u1, -hw), (u0, 0.0), (u1, hw)]
     if family == "trapezoid":
-        return 0.5 * (w + float(extra)) * h
+        hb = float(extra) / 2
+        return [(u1, -hw), (u0, -hb), (u0, hb), (u1, hw)]
     if family == "rounded":
-        n = int(extra or 16)  # the inscribed polyline of the half ellipse
-        return 0.5 * n * math.sin(math.pi / n) * (w / 2) * h
-    return float("nan")
+        n, a = int(extra or 16), u1 - u0
+        return [(u1 - a * math.sin(math.pi * k / n), -hw * math.cos(math.pi * k / n)) for k in range(n + 1)]
+    raise ValueError("unknown indentation family %r" % family)
+
+
+def pocket_area(family, w, dp, extra, r):
+    """area of the indentation closed by its mouth chord, d_s^2 (shoelace)"""
+    v = pocket_vertices(family, w, dp, extra, r)
+    return abs(sum(a[0] * b[1] - b[0] * a[1] for a, b in zip(v, v[1:] + v[:1]))) / 2
+
+
+def crossings(v, u):
+    """the sorted x where the line at u crosses the polygon v closed by its mouth
+    chord: a point (u, x) is inside when an odd number of them lie below x"""
+    out = []
+    for (ua, xa), (ub, xb) in zip(v, v[1:] + v[:1]):
+        if (ua > u) != (ub > u):
+            out.append(xa + (u - ua) * (xb - xa) / (ub - ua))
+    return sorted(out)
 
 
 @functools.lru_cache(maxsize=None)  # pure; push_alignment and the per-geometry table ask for the same points
@@ -125,29 +146,15 @@ def geometric_alignment(family, w, dp, extra, r, delta, grain_radius=0.6, n=300)
     the body, so it is a model of the ordering, not of the measured values.
     Returns (alignment, area of the points used), the area to check the shape."""
     um = math.sqrt(r * r - w * w / 4)  # the mouth chord
-    h = um - (r - dp)  # depth from the chord to the bottom
-    def half_width(u):
-        if u >= um:
-            return w / 2
-        if family == "rectangle":
-            return w / 2
-        if family == "v":
-            return w / 2 * (u - (r - dp)) / h
-        if family == "trapezoid":
-            b = float(extra)
-            return b / 2 + (w - b) / 2 * (u - (r - dp)) / h
-        if family == "rounded":
-            x = (um - u) / h
-            return w / 2 * math.sqrt(max(0.0, 1 - x * x))
-        return float("nan")
+    walls = pocket_vertices(family, w, dp, extra, r)
     du, dw = (r - (r - dp)) / n, w / n
     push = total = area = 0.0
     for i in range(n):
         u = r - dp + (i + 0.5) * du
-        hw = half_width(u)
+        cut = crossings(walls, u)
         for j in range(n):
             x = -w / 2 + (j + 0.5) * dw
-            if abs(x) > hw or u * u + x * x > r * r:
+            if u * u + x * x > r * r or (u < um and bisect.bisect(cut, x) % 2 == 0):
                 continue
             area += du * dw
             us = u - (r + delta)
@@ -577,6 +584,14 @@ def self_test():
     um = math.sqrt(7.56**2 - 1)
     cap = 7.56**2 * math.asin(1 / 7.56) - um  # circle segment beyond the 2-wide chord
     _, area_v = geometric_alignment("v", 2.0, 2.0, "", 7.56, 0.5)
+    # Every family's walls against its closed-form area (mouth 3, depth 2, h the
+    # depth below the chord; the rounded polyline of n walls on the half ellipse
+    # is n triangles of area (w/2) h sin(pi/n) / 2), and the shape model's points
+    # against the same area plus the cap beyond the 3-wide chord.
+    h3 = math.sqrt(7.56**2 - 2.25) - (7.56 - 2.0)
+    closed = {"rectangle": ("", 3.0 * h3), "v": ("", 1.5 * h3), "trapezoid": ("1.5", 2.25 * h3), "rounded": ("8", 4 * math.sin(math.pi / 8) * 1.5 * h3)}
+    cap3 = 7.56**2 * math.asin(1.5 / 7.56) - 1.5 * math.sqrt(7.56**2 - 2.25)
+    areas_ok = all(abs(pocket_area(f, 3.0, 2.0, e, 7.56) - a) < 1e-12 and abs(geometric_alignment(f, 3.0, 2.0, e, 7.56, 0.5)[1] - a - cap3) < 2e-3 for f, (e, a) in closed.items())
     r = {x["geometry"]: x for x in results}
     ru = runner_up(geoms, 0.5)
     # Differences 3 - 1 = 2 and 5 - 2 = 3: mean 2.5, standard error 0.5; the
@@ -614,6 +629,7 @@ def self_test():
         ("push alignment", len(al) == 1 and close(al[0]["force_e"], 6.0) and close(al[0]["force_sum"], 10.0) and close(al[0]["alignment"], 0.6) and close(al[0]["ejected"], 2.5)),
         ("shape model", slot > 0.9999 and abs(area_sq - (pocket_area("rectangle", 2.0, 2.0, "", 7.56) + cap)) < 1e-3
                          and abs(area_v - (pocket_area("v", 2.0, 2.0, "", 7.56) + cap)) < 1e-2 and ga_sq < slot),
+        ("one definition of each shape", areas_ok),
         ("coast by count", len(cb) == 1 and cb[0]["ejected"] == 2 and cb[0]["ejections"] == 2 and close(cb[0]["peak_velocity"], 0.2) and close(cb[0]["step"], 2.0) and close(cb[0]["peak_velocity_se"], 0.1) and close(cb[0]["step_over_peak2"], 50.0)),
         ("delta ordering", len(do) == 1 and do[0]["strong"] == 0.5 and close(do[0]["difference"], 2.5) and close(do[0]["paired_se"], 0.5) and do[0]["pairs"] == 2),
         ("square area", close(r[SQUARE]["area"], 2.0 * (math.sqrt(R_PAPER**2 - 1) - (R_PAPER - 2.0)))),
