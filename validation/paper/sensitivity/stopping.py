@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Error against run time of cheaper stopping rules, at the ensemble level (issue 17).
 
-Usage: stopping.py [--reference DIR] [VARIANT_DIR ...]
+Usage: stopping.py [--reference DIR] [--at N] [VARIANT_DIR ...]
        stopping.py --self-test   (a synthetic reference and variant, every figure known)
   default reference: validation/paper/full/horizontal (MODEL.md's committed campaign)
   default variants:  every stop_dt*/ and dt10/ directory next to this file
@@ -29,6 +29,9 @@ reference's. Prints Markdown; run with no arguments it also writes stopping.csv 
 stopping_error.svg next to this file (the worst error of each rule against its cost,
 and the Pareto front), with arguments it only prints.
 
+--at N compares over the ejections 1..N only (the last N is then N), so runs that
+stopped later (e.g. a cruiser reaching the box wall) count up to N.
+
 Only runs that reached the last N in both the variant and the reference enter a
 comparison; variants whose preparation differs from the reference (dt10 reads
 Delta_t = 10 for the settling too) are marked "unpaired packings": their errors then
@@ -47,6 +50,12 @@ def load(d):
     for r in R:
         runs.setdefault((int(r["configuration"]), r["delta"]), {})[int(r["ejection"])] = r
     return runs
+
+
+def truncate(runs, at):
+    """the runs over their ejections 1..at (every run that reached at, and the
+    shorter ones as they are, which `complete` then leaves out)"""
+    return {k: {n: r for n, r in v.items() if n <= at} for k, v in runs.items()}
 
 
 def mse(v):
@@ -150,6 +159,9 @@ def self_test():
                             conv = "false" if extra and (c, dl, j) == (2, 3.5, 2) else "true"
                             f.write(f"{c},{dl},{j},1,{d2 * j / 2},{steps},{conv},0.1,0.2,0.3\n")
         e, cost, nruns, atlimit = errors(load(f"{t}/ref"), load(f"{t}/var"))
+        # Up to N = 1: D(1) at 0.5 is 1, 2, 3 (SE 1/sqrt(3)) against 1, 2.5, 4 (error
+        # 0.5 sqrt(3)); the relaxation at the limit (ejection 2) is left out.
+        e1, cost1, nruns1, atlimit1 = errors(truncate(load(f"{t}/ref"), 1), truncate(load(f"{t}/var"), 1))
     close = lambda x, y: abs(x - y) < 1e-12
     checks = [
         ("error in reference SE", close(e["D(2) delta 0.5"][0], math.sqrt(3) / 2)),
@@ -161,6 +173,7 @@ def self_test():
         ("cost", close(cost, 0.25)),
         ("runs, at the limit", nruns == 6 and atlimit == 1),
         ("worst criterion quantity", close(worst(e)[0], math.sqrt(3) / 2)),
+        ("--at N", close(e1["D(1) delta 0.5"][0], 0.5 * math.sqrt(3)) and "D(2) delta 0.5" not in e1 and close(cost1, 0.25) and nruns1 == 6 and atlimit1 == 0),
     ]
     bad = [c for c, ok in checks if not ok]
     print("stopping.py self-test: " + ("all %d checks pass" % len(checks) if not bad else "FAILED: " + ", ".join(bad)))
@@ -177,12 +190,16 @@ def main():
     default = not args
     if args[:1] == ["--reference"]:
         ref, args = args[1], args[2:]
+    at = None
+    if args[:1] == ["--at"]:
+        at, args = int(args[1]), args[2:]
+    cut = (lambda runs: truncate(runs, at)) if at else (lambda runs: runs)
     dirs = args or sorted(os.path.dirname(p) for p in glob.glob(os.path.join(HERE, "*", "summary.csv")) if os.path.basename(os.path.dirname(p)).startswith(("stop_dt", "dt10")))
-    R = load(ref)
+    R = cut(load(ref))
     res = []
     for d in dirs:
         name = os.path.basename(os.path.normpath(d))
-        e, cost, nruns, atlimit = errors(R, load(d))
+        e, cost, nruns, atlimit = errors(R, cut(load(d)))
         res.append((name, e, cost, nruns, atlimit))
     names = list(res[0][1]) if res else []
     print("| quantity | reference mean (SE) | " + " | ".join(f"{n}{' (unpaired packings)' if n == 'dt10' else ''}" for n, *_ in res) + " |")
