@@ -77,8 +77,17 @@ def mse(v):
 
 
 def read_csv(p):
+    """the rows of a CSV file ([] if there is none), each file parsed once
+    (summary.csv and energy.csv serve several tables); rows are shared, not to
+    be modified"""
     if not os.path.exists(p):
         return []
+    s = os.stat(p)
+    return _read_csv(p, s.st_mtime_ns, s.st_size)
+
+
+@functools.lru_cache(maxsize=None)  # keyed by the file's path, time and size
+def _read_csv(p, mtime, size):
     with open(p) as f:
         return list(csv.DictReader(f))
 
