@@ -707,7 +707,8 @@ def main(argv):
         print("| geometry | delta 0.5 | delta 2 |\n|---|---|---|")
         for m in model:
             print(f"| {m['geometry']} | {m['delta_0.5']:.3f} | {m['delta_2.0']:.3f} |")
-    print(f"(tables and figures in {out})")
+    # Relative to the repository, so the printed tables do not depend on where it ran.
+    print(f"(tables and figures in {os.path.relpath(os.path.abspath(out), os.path.join(HERE, '..', '..'))})")
 
 
 if __name__ == "__main__":
