@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The optimal-indentation sweep (issue 16, part 3): efficiency per geometry.
 
-Usage: analyze.py [DATA_DIR] [--out DIR] [--at N]
+Usage: analyze.py [DATA_DIR] [--out DIR] [--at N] [--deltas 0.5,2]
        analyze.py --self-test   (a synthetic sweep whose every figure is known)
 
 DATA_DIR (default validation/geometry/data/horizontal) holds one directory per
@@ -11,7 +11,8 @@ ejection N_max (the largest N of the sweep), with standard errors over those
 configurations
 (--at N: every measure after N ejections instead, for a sweep where some runs
 stop early, e.g. a cruiser that travels to the box wall; runs that stopped before
-N are left out and counted as `short`):
+N are left out and counted as `short`; --deltas: only those shifts, e.g. for a
+geometry whose runs have more, as the paper-rule square's 0.5, 2, 3.5):
 
   D            displacement (X_C - X_C^0).e after N_max ejections, d_s
   D/N          D per ejection
@@ -76,14 +77,20 @@ def mse(v):
     return m, (st.stdev(v) / math.sqrt(len(v)) if len(v) > 1 else float("nan")), len(v)
 
 
+DELTAS = None  # --deltas: the shifts analysed (None: every one in the data)
+
+
 def read_csv(p):
     """the rows of a CSV file ([] if there is none), each file parsed once
-    (summary.csv and energy.csv serve several tables); rows are shared, not to
-    be modified"""
+    (summary.csv and energy.csv serve several tables), rows of a delta outside
+    DELTAS left out; rows are shared, not to be modified"""
     if not os.path.exists(p):
         return []
     s = os.stat(p)
-    return _read_csv(p, s.st_mtime_ns, s.st_size)
+    rows = _read_csv(p, s.st_mtime_ns, s.st_size)
+    if DELTAS is None or not rows or "delta" not in rows[0]:
+        return rows
+    return [r for r in rows if float(r["delta"]) in DELTAS]
 
 
 @functools.lru_cache(maxsize=None)  # keyed by the file's path, time and size
@@ -557,6 +564,16 @@ def self_test():
                     g.write(f"3,0.5,1,{e},{e / 4}\n")
         geoms, results, against, n_max = analyse(t)
         _, at1, _, _ = analyse(t, at=1)
+        # A delta-3.5 run added to the square (the file changes, so it is read
+        # again): --deltas 0.5 gives the results above, without it a 3.5 row.
+        with open(os.path.join(t, SQUARE, "summary.csv"), "a") as f, open(os.path.join(t, SQUARE, "energy.csv"), "a") as g:
+            f.write("0,3.5,1,1,7.0,true\n0,3.5,2,1,9.0,true\n")
+            g.write("0,3.5,1,0.5,0.1\n0,3.5,2,0.5,0.1\n")
+        _, with35, _, _ = analyse(t)
+        global DELTAS
+        DELTAS = {0.5}
+        _, only05, _, _ = analyse(t)
+        DELTAS = None
         d = os.path.join(t, "by_count", "g")
         os.makedirs(d)
         with open(os.path.join(d, "energy.csv"), "w") as g:
@@ -626,6 +643,7 @@ def self_test():
         ("paired difference", close(a["D"]["difference"], 1.0) and close(a["D"]["paired_se"], 1 / math.sqrt(3)) and a["D"]["pairs"] == 3),
         # The stopped run: left out and counted at N = 2, inside at N = 1 (D 0.5, 1, 1.5, 2.5).
         ("short run", r[SQUARE]["short"] == 1 and r[SQUARE]["configurations"] == 3 and r["v_w2_d2"]["short"] == 0),
+        ("--deltas", only05 == results and any(x["delta"] == 3.5 and close(x["D"], 9.0) for x in with35)),
         ("--at N", r1[SQUARE]["short"] == 0 and r1[SQUARE]["configurations"] == 4 and close(r1[SQUARE]["D"], 1.375) and close(r1[SQUARE]["D_per_ejection"], 1.375)),
         ("thrust by count", set(tb) == {1, 2} and close(tb[2]["thrust_share"], 0.25) and tb[2]["ejections"] == 2 and close(tb[1]["thrust_share"], 0.25)),
         # Up to ejection 2 only the two n = 2 ejections count.
@@ -659,6 +677,9 @@ def main(argv):
             out = next(it)
         elif a == "--at":
             at = int(next(it))
+        elif a == "--deltas":
+            global DELTAS
+            DELTAS = {float(x) for x in next(it).split(",")}
         else:
             data = a
     data = os.path.abspath(data)
