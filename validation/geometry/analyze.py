@@ -360,12 +360,14 @@ def fmt(m, se, digits=3):
     return f"{m:.{digits}f} ± {se:.{digits}f}" if math.isfinite(se) else f"{m:.{digits}f}"
 
 
-def runner_up(geoms, delta):
-    """the best and second-best geometry by mean D at delta, and their paired D difference"""
+def runner_up(geoms, delta, measure="D"):
+    """the best and second-best geometry by the mean of `measure` (D, or e.g.
+    D_per_energy, the paper's "propelling efficiency") at delta, and their paired
+    difference in it"""
     ranked = []
     for name, g in geoms.items():
         per = g["per"].get(delta, {})
-        m, _, n = mse([p["D"] for p in per.values()])
+        m, _, n = mse([p[measure] for p in per.values()])
         if n > 0 and math.isfinite(m):
             ranked.append((m, name))
     if len(ranked) < 2:
@@ -373,8 +375,8 @@ def runner_up(geoms, delta):
     ranked.sort(reverse=True)
     a, b = geoms[ranked[0][1]]["per"][delta], geoms[ranked[1][1]]["per"][delta]
     common = sorted(set(a) & set(b))
-    pm, pse, pn = mse([a[k]["D"] - b[k]["D"] for k in common])
-    return {"best": ranked[0][1], "second": ranked[1][1], "difference": pm, "paired_se": pse, "paired_z": pm / pse if pse > 0 else float("nan"), "pairs": pn}
+    pm, pse, pn = mse([a[k][measure] - b[k][measure] for k in common])
+    return {"measure": measure, "best": ranked[0][1], "second": ranked[1][1], "difference": pm, "paired_se": pse, "paired_z": pm / pse if pse > 0 else float("nan"), "pairs": pn}
 
 
 def delta_ordering(geoms):
@@ -417,6 +419,9 @@ def markdown(geoms, results, against, n_max):
             ru = runner_up(geoms, delta)
             if ru:
                 print(f"- best against the runner-up at delta = {delta}: {ru['best']} - {ru['second']}, D differs by {fmt(ru['difference'], ru['paired_se'])} d_s, {ru['paired_z']:.1f} paired standard errors over {ru['pairs']} configurations")
+            ru = runner_up(geoms, delta, "D_per_energy")
+            if ru:
+                print(f"- best against the runner-up in D per stored energy at delta = {delta}: {ru['best']} - {ru['second']}, D/E differs by {fmt(ru['difference'], ru['paired_se'], 5)} d_s/eps, {ru['paired_z']:.1f} paired standard errors over {ru['pairs']} configurations")
             print()
 
 
@@ -620,6 +625,7 @@ def self_test():
     areas_ok = all(abs(pocket_area(f, 3.0, 2.0, e, 7.56) - a) < 1e-12 and abs(geometric_alignment(f, 3.0, 2.0, e, 7.56, 0.5)[1] - a - cap3) < 2e-3 for f, (e, a) in closed.items())
     r = {x["geometry"]: x for x in results}
     ru = runner_up(geoms, 0.5)
+    rue = runner_up(geoms, 0.5, "D_per_energy")
     # Differences 3 - 1 = 2 and 5 - 2 = 3: mean 2.5, standard error 0.5; the
     # one-delta geometry is left out.
     do = delta_ordering({"g": {"per": {2.0: {0: {"D": 1.0}, 1: {"D": 2.0}}, 0.5: {0: {"D": 3.0}, 1: {"D": 5.0}, 2: {"D": 9.0}}}}, "h": {"per": {0.5: {0: {"D": 1.0}}}}})
@@ -651,6 +657,9 @@ def self_test():
         ("step by count", close(tb[2]["step"], 0.3) and close(tb[2]["step_se"], 0.1) and close(tb[2]["energy_per_ejection"], 2.0) and close(tb[1]["step"], 0.5)),
         # The V (mean 3) is best, the square runner-up: the same pairs as against the square.
         ("runner-up", ru["best"] == "v_w2_d2" and ru["second"] == SQUARE and close(ru["difference"], 1.0) and ru["pairs"] == 3),
+        # By D per energy (square D / 1: 1, 2, 3; V D / 2: 1, 2, 1.5) the square leads:
+        # paired differences 0, 0, 1.5, mean 0.5, standard error 0.5.
+        ("runner-up in D/E", rue["best"] == SQUARE and rue["second"] == "v_w2_d2" and close(rue["difference"], 0.5) and close(rue["paired_se"], 0.5)),
         ("unpaired standard error", close(a["D"]["unpaired_se"], math.hypot(1 / math.sqrt(3), 1 / math.sqrt(3)))),
         # The paper's cruiser R = 0.1 L: the 2 x 2 square's area up to its mouth chord.
         ("push alignment", len(al) == 1 and close(al[0]["force_e"], 6.0) and close(al[0]["force_sum"], 10.0) and close(al[0]["alignment"], 0.6) and close(al[0]["ejected"], 2.5)),
