@@ -163,7 +163,7 @@ def geometric_alignment(family, w, dp, extra, r, delta, grain_radius=0.6, n=300)
     Returns (alignment, area of the points used), the area to check the shape."""
     um = math.sqrt(r * r - w * w / 4)  # the mouth chord
     walls = pocket_vertices(family, w, dp, extra, r)
-    du, dw = (r - (r - dp)) / n, w / n
+    du, dw = dp / n, w / n
     push = total = area = 0.0
     for i in range(n):
         u = r - dp + (i + 0.5) * du
@@ -425,6 +425,14 @@ def markdown(geoms, results, against, n_max):
             print()
 
 
+def save(fig, out, name):
+    """write fig as NAME.svg and NAME.png; the SVG without its date and with fixed
+    ids (svg.hashsalt, set where matplotlib is imported), so a rerun on the same
+    data rewrites the same bytes"""
+    for ext in ("svg", "png"):
+        fig.savefig(os.path.join(out, f"{name}.{ext}"), dpi=110, metadata={"Date": None} if ext == "svg" else None)
+
+
 def figures(geoms, results, against, out):
     try:
         import matplotlib
@@ -462,8 +470,7 @@ def figures(geoms, results, against, out):
     uniq = dict(zip(labels, handles))
     fig.legend(uniq.values(), uniq.keys(), loc="lower center", ncol=4, fontsize=7)
     fig.tight_layout(rect=(0, 0.06, 1, 1))
-    for ext in ("svg", "png"):
-        fig.savefig(os.path.join(out, f"efficiency_vs_width.{ext}"), dpi=110, metadata={"Date": None} if ext == "svg" else None)
+    save(fig, out, "efficiency_vs_width")
     plt.close(fig)
 
     fams = [f for f in ("rectangle", "v", "rounded") if any(r["family"] == f for r in results)]
@@ -488,8 +495,7 @@ def figures(geoms, results, against, out):
                 ax.set_title(f"{fam}, delta = {delta:g}: D (d_s)", fontsize=9)
                 fig.colorbar(im, ax=ax)
         fig.tight_layout()
-        for ext in ("svg", "png"):
-            fig.savefig(os.path.join(out, f"heatmap_D.{ext}"), dpi=110, metadata={"Date": None} if ext == "svg" else None)
+        save(fig, out, "heatmap_D")
         plt.close(fig)
 
     rows = [a for a in against if a["measure"] == "D"]
@@ -504,8 +510,7 @@ def figures(geoms, results, against, out):
             ax.set_xlabel("D - D(square), paired over configurations (d_s)")
             ax.set_title(f"delta = {delta:g}")
         fig.tight_layout()
-        for ext in ("svg", "png"):
-            fig.savefig(os.path.join(out, f"ranking.{ext}"), dpi=110, metadata={"Date": None} if ext == "svg" else None)
+        save(fig, out, "ranking")
         plt.close(fig)
 
 
@@ -538,8 +543,7 @@ def thrust_figure(rows, out):
         axes[1][j].set_xlabel("grains ejected in the ejection, n")
     axes[0][-1].legend(fontsize=7)
     fig.tight_layout()
-    for ext in ("svg", "png"):
-        fig.savefig(os.path.join(out, f"thrust_by_count.{ext}"), dpi=110, metadata={"Date": None} if ext == "svg" else None)
+    save(fig, out, "thrust_by_count")
     plt.close(fig)
 
 
