@@ -129,6 +129,24 @@ def criterion(q):
     return "worst N" not in q
 
 
+def t_tail(x, df):
+    """P(|t| > x) for Student's t with df degrees of freedom (Simpson's rule on
+    the density from 0 to x; no scipy here)"""
+    c = math.exp(math.lgamma((df + 1) / 2) - math.lgamma(df / 2)) / math.sqrt(df * math.pi)
+    f = lambda t: c * (1 + t * t / df) ** (-(df + 1) / 2)
+    m = 2000
+    h = x / m
+    inner = f(0) + f(x) + sum((4 if i % 2 else 2) * f(i * h) for i in range(1, m))
+    return 1 - 2 * inner * h / 3
+
+
+def chance_of_worst(x, k, df):
+    """the chance that the largest of k independent unbiased paired |z| (each
+    Student's t with df degrees of freedom) exceeds x: how surprising a worst
+    bias of x is among k quantities"""
+    return 1 - (1 - t_tail(x, df)) ** k
+
+
 def worst(e):
     # A quantity with no spread (error nan) cannot be the worst.
     q = max((q for q in e if criterion(q) and e[q][0] == e[q][0]), key=lambda q: e[q][0])
@@ -173,6 +191,9 @@ def self_test():
         ("cost", close(cost, 0.25)),
         ("runs, at the limit", nruns == 6 and atlimit == 1),
         ("worst criterion quantity", close(worst(e)[0], math.sqrt(3) / 2)),
+        # Student's t with 1 degree of freedom is Cauchy: P(|t| > 1) = 1/2, so the
+        # largest of two exceeds 1 with chance 3/4; large df tends to the normal's 5 % at 1.96.
+        ("chance of the worst", abs(chance_of_worst(1.0, 2, 1) - 0.75) < 1e-6 and abs(t_tail(1.959964, 10000) - 0.05) < 1e-3),
         ("--at N", close(e1["D(1) delta 0.5"][0], 0.5 * math.sqrt(3)) and "D(2) delta 0.5" not in e1 and close(cost1, 0.25) and nruns1 == 6 and atlimit1 == 0),
     ]
     bad = [c for c, ok in checks if not ok]
@@ -209,6 +230,9 @@ def main():
         print(f"| {q} | {ref_m:.3f} ({ref_se:.3f}) | " + " | ".join(f"{r[1][q][2]:.3f}: {r[1][q][0]:.2f} SE (bias {r[1][q][5]:+.1f})" if q in r[1] else "-" for r in res) + " |")
     print("| worst error, criterion quantities | | " + " | ".join(f"**{worst(r[1])[0]:.2f} SE** ({worst(r[1])[1]})" for r in res) + " |")
     print("| worst bias, criterion quantities (own SE) | | " + " | ".join(f"**{max(abs(r[1][q][5]) for q in r[1] if criterion(q)):.2f}**" for r in res) + " |")
+    # Paired over the configurations of a delta: t with (configurations - 1) degrees of freedom.
+    print("| chance of a worst bias this large without any bias | | " + " | ".join(
+        f"{chance_of_worst(max(abs(r[1][q][5]) for q in r[1] if criterion(q)), sum(1 for q in r[1] if criterion(q)), min(r[1][q][4] for q in r[1] if criterion(q)) - 1):.0%}" for r in res) + " |")
     print("| worst error, also every N of D(N), n(N) | | " + " | ".join(f"{max(v[0] for v in r[1].values()):.2f} SE" for r in res) + " |")
     print("| relaxation steps / reference | 1 | " + " | ".join(f"{r[2]:.3f}" for r in res) + " |")
     print("| runs compared; relaxations at the time limit | | " + " | ".join(f"{r[3]}; {r[4]}" for r in res) + " |")
