@@ -444,8 +444,24 @@ pub struct ThreadLine {
     /// campaign jobs): `2 wall_1 / wall_pair` is the speedup the machine
     /// offers two threads that never wait for each other.
     pub wall_pair: f64,
+    /// Per round: the one-thread wall over the two-thread wall of the runs
+    /// just after it (a noisy machine moves both alike within a round).
+    pub round_speedups: Vec<f64>,
     /// The final states of the runs are bit-identical.
     pub identical: bool,
+}
+
+impl ThreadLine {
+    /// The median of [`ThreadLine::round_speedups`].
+    pub fn median_speedup(&self) -> f64 {
+        let mut v = self.round_speedups.clone();
+        v.sort_by(f64::total_cmp);
+        match v.len() {
+            0 => f64::NAN,
+            n if n % 2 == 1 => v[n / 2],
+            n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+        }
+    }
 }
 
 /// [`ThreadLine`]s of `sys` for the native backend and rapier (at the workload's
@@ -478,6 +494,7 @@ pub fn thread_lines(
         let (mut w1, mut w2, mut wp, mut wpair) =
             (f64::INFINITY, f64::INFINITY, f64::INFINITY, f64::INFINITY);
         let mut identical = true;
+        let mut round_speedups = Vec::new();
         let same = |a: &Simulation, b: &Simulation| {
             let (p, q) = (&a.sys.particles, &b.sys.particles);
             let eq =
@@ -498,6 +515,7 @@ pub fn thread_lines(
             });
             let (x, y) = (x?.1, y?.1);
             wpair = wpair.min(t0.elapsed().as_secs_f64());
+            round_speedups.push(a.wall / b.wall);
             w1 = w1.min(a.wall);
             w2 = w2.min(b.wall);
             wp = wp.min(c.wall);
@@ -512,6 +530,7 @@ pub fn thread_lines(
             wall_2: w2,
             wall_probe: wp,
             wall_pair: wpair,
+            round_speedups,
             identical,
         });
     }
@@ -1014,6 +1033,8 @@ pub fn run(o: &BenchOptions) -> anyhow::Result<()> {
                             "wall_1_thread": l.wall_1,
                             "wall_2_threads": l.wall_2,
                             "speedup_2_threads": speedup,
+                            "speedup_2_threads_median_round": l.median_speedup(),
+                            "round_speedups_2_threads": l.round_speedups,
                             "wall_probe": l.wall_probe,
                             "speedup_probe": l.wall_1 / l.wall_probe,
                             "wall_two_copies_at_once": l.wall_pair,
@@ -1023,8 +1044,9 @@ pub fn run(o: &BenchOptions) -> anyhow::Result<()> {
                     );
                 } else {
                     println!(
-                        "{:<8} {:<7} two threads     N = {:>7} {:>6} steps  wall {:>7.3} s on one, {:>7.3} s on two: speedup {speedup:.2}; measured choice {:.2}; two copies at once {:.2} (bit-identical: {})",
+                        "{:<8} {:<7} two threads     N = {:>7} {:>6} steps  wall {:>7.3} s on one, {:>7.3} s on two: speedup {speedup:.2} (median round {:.2} of {}); measured choice {:.2}; two copies at once {:.2} (bit-identical: {})",
                         l.workload, l.backend, l.particles, l.steps, l.wall_1, l.wall_2,
+                        l.median_speedup(), l.round_speedups.len(),
                         l.wall_1 / l.wall_probe, 2.0 * l.wall_1 / l.wall_pair, l.identical
                     );
                 }
@@ -1053,7 +1075,7 @@ mod tests {
             every_step_steps: 0,
             skin: 0.3,
             native_only: false,
-            rounds: 1,
+            rounds: 2,
         };
         let lines = thread_lines(
             "test",
@@ -1070,6 +1092,11 @@ mod tests {
             for w in [l.wall_1, l.wall_2, l.wall_probe, l.wall_pair] {
                 assert!(w.is_finite() && w > 0.0, "{l:?}");
             }
+            // One paired ratio per round; the median of two is their mean.
+            let r = &l.round_speedups;
+            assert_eq!(r.len(), 2, "{l:?}");
+            assert!(r.iter().all(|x| x.is_finite() && *x > 0.0));
+            assert_eq!(l.median_speedup(), 0.5 * (r[0] + r[1]));
             assert_eq!((l.particles, l.steps), (sys.particles.len(), 40));
         }
     }

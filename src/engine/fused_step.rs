@@ -17,6 +17,7 @@ use crate::engine::detection::detector::Moved;
 use crate::engine::forces::fast_pass::forces_only_prepared;
 use crate::engine::forces::kick_drift::kick_drift_pass;
 use crate::engine::simulation::{BlowUp, Simulation};
+use crate::engine::split_order::SplitOrder;
 use crate::engine::step_threads::Probe;
 use crate::engine::team::Team;
 
@@ -26,11 +27,31 @@ impl Simulation {
     /// deferred to this step's drift pass. `defer`: this step's will be (so its
     /// forces may stay in the pair kernel's accumulators). With a `team`: on two
     /// threads.
+    /// Returns whether the closing half kick was deferred after all (not when a
+    /// detection ended a two-thread segment for good: the next may start only
+    /// from forces in the particles).
     #[inline]
-    fn step_deferred(&mut self, pending: bool, defer: bool, team: Option<&Team>) {
+    fn step_deferred(&mut self, pending: bool, mut defer: bool, team: Option<&Team>) -> bool {
         let dt = self.model.dt;
         let (mut rows_ready, moved) = self.kick_drift(dt, pending, team);
-        if self.detect_moved(moved) {
+        if self.split.active {
+            // The detector works in the original order: a step that may detect
+            // ends the segment (the summary is a maximum, the same in any order).
+            let moved = moved.expect("a segment's drift pass summarises the displacements");
+            if self.detector.needs_update(&self.sys, moved) {
+                self.leave_split_order();
+                rows_ready = false;
+                self.detect_moved(Some(moved));
+                // Back into a segment's order for the force pass (which
+                // recomputes every force, so the stale ones moved along do not
+                // matter); if it cannot, the step ends the segment.
+                if self.split_order_possible() {
+                    self.enter_split_order();
+                } else {
+                    defer = false;
+                }
+            }
+        } else if self.detect_moved(moved) {
             rows_ready = false;
         }
         self.steps += 1;
@@ -52,6 +73,7 @@ impl Simulation {
             }
         }
         self.sys.time += dt;
+        defer
     }
 
     /// Run `n` steps, stopping at the first failed health check.
@@ -101,14 +123,33 @@ impl Simulation {
     pub const BLOCK: u64 = 500;
 
     /// `n` steps of [`Simulation::run`] (with a `team`: on two threads).
+    ///
+    /// On two threads the steps between two checked steps run in the storage
+    /// order of a [`SplitOrder`] segment (each thread's particles contiguous),
+    /// which ends before a checked step, a detection and the block's end.
     fn run_block(&mut self, n: u64, team: Option<&Team>) -> Result<(), BlowUp> {
+        let sorted = team.is_some() && self.split_order_possible();
+        let ce = self.check_every;
         let mut pending = false;
         for k in 0..n {
-            let check = (self.steps + 1).is_multiple_of(self.check_every);
-            let defer = !(check || k + 1 == n || self.friction.is_some());
-            self.step_deferred(pending, defer, team);
+            let step = self.steps + 1;
+            let check = step.is_multiple_of(ce);
+            if sorted && !pending && !check && !self.split.active {
+                // Steps before the next checked one, within the block.
+                let room = (n - k).min(step.div_ceil(ce) * ce - step);
+                if room >= SplitOrder::MIN_STEPS && self.split_order_possible() {
+                    self.enter_split_order();
+                }
+            }
+            // The last step of a segment closes with the particles' half kick.
+            let last = k + 1 == n || (self.split.active && (step + 1).is_multiple_of(ce));
+            let defer = !(check || last || self.friction.is_some());
+            let defer = self.step_deferred(pending, defer, team);
             if !defer {
                 self.particle_half_kick(self.model.dt, team);
+                if self.split.active && last {
+                    self.leave_split_order();
+                }
             }
             pending = defer;
             if check {
@@ -164,7 +205,12 @@ impl Simulation {
         }
         let h = 0.5 * dt;
         let n = self.sys.particles.len();
-        let refs = self.detector.reference(n);
+        // In a segment, the reference in the segment's order.
+        let refs = if self.split.active {
+            Some((&self.split.ref_x[..], &self.split.ref_y[..]))
+        } else {
+            self.detector.reference(n)
+        };
         let out = kick_drift_pass(
             &mut self.sys.particles,
             h,

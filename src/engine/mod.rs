@@ -7,7 +7,8 @@
 //! - [`simulation`]: the velocity-Verlet step as the algorithm reads, and health
 //!   checks; [`fused_step`]: its optimised implementation, bit-identical
 //! - [`step_threads`]: how many threads one system's step may use; [`team`]:
-//!   the two threads of a step's forks
+//!   the two threads of a step's forks; [`split_order`]: the storage order of a
+//!   two-thread segment
 
 pub mod candidates;
 pub mod detection;
@@ -15,5 +16,6 @@ pub mod forces;
 pub mod friction;
 pub mod fused_step;
 pub mod simulation;
+pub mod split_order;
 pub mod step_threads;
 pub mod team;

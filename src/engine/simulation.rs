@@ -19,6 +19,7 @@ use crate::engine::detection::detector::{Detector, Moved};
 use crate::engine::forces::law_loop::{cruiser_energy, cruiser_region};
 use crate::engine::forces::{accumulate, Energies, LawContext, PairTable, SumSink};
 use crate::engine::friction::FrictionState;
+use crate::engine::split_order::SplitOrder;
 use crate::engine::step_threads::{Probe, StepThreads};
 use crate::model::params::ModelParams;
 use crate::model::system::{cell_order, System};
@@ -156,7 +157,9 @@ pub struct Simulation {
     pub tally: Option<Tally>,
     /// Per particle: the notch-rule region at the last step it was a cruiser
     /// candidate, and that step (for [`Tally::partition`]).
-    tally_region: Vec<(bool, u64)>,
+    pub(super) tally_region: Vec<(bool, u64)>,
+    /// The storage order of the two-thread segments of [`Simulation::run`].
+    pub split: SplitOrder,
 }
 
 impl Simulation {
@@ -190,6 +193,7 @@ impl Simulation {
             probe: Probe::default(),
             tally: None,
             tally_region: Vec::new(),
+            split: SplitOrder::default(),
         };
         if s.model.friction.is_on() {
             s.friction = Some(FrictionState::new(s.model.friction, &s.sys));
@@ -686,10 +690,22 @@ mod tests {
                 .build()
                 .unwrap()
         };
-        for rapier in [false, true] {
+        // The protocol's storage order is random in space: shuffled, the
+        // two-thread segments sort it (and must give the same bits).
+        let shuffled = || {
+            let mut sys = paper_sized();
+            let n = sys.particles.len();
+            let order: Vec<usize> = (0..n).map(|k| (k * 2654435761) % n).collect();
+            let mut seen = vec![false; n];
+            order.iter().for_each(|&i| seen[i] = true);
+            assert!(seen.iter().all(|&b| b), "not a permutation");
+            sys.particles.permute(&order);
+            sys
+        };
+        for (rapier, shuffle) in [(false, false), (true, false), (false, true), (true, true)] {
             let run = |threads: usize| {
                 pool(threads).install(|| {
-                    let sys = paper_sized();
+                    let sys = if shuffle { shuffled() } else { paper_sized() };
                     let det: Box<dyn Detector> = if rapier {
                         Box::new(RapierDetector::new(
                             &sys,
@@ -712,17 +728,32 @@ mod tests {
                         s.run(chunk).unwrap();
                         trace.push(bits(&s));
                     }
-                    (trace, s.detections(), s.stats)
+                    (
+                        trace,
+                        s.detections(),
+                        s.stats,
+                        s.split.segments,
+                        s.split.sorts,
+                    )
                 })
             };
             let (one, two) = (run(1), run(2));
             assert!(one.1 >= 3, "the run should re-detect ({})", one.1);
             assert_eq!(one.1, two.1);
             assert_eq!(one.2, two.2);
+            // One thread never sorts; two run most steps in sorted segments,
+            // and a detection inside one sorts afresh only when the cut blurs.
+            assert_eq!(one.3, 0);
+            assert!(
+                two.3 >= 10 && two.4 >= 1 && two.4 <= two.3,
+                "{} segments, {} sorts",
+                two.3,
+                two.4
+            );
             for (k, (a, b)) in one.0.iter().zip(&two.0).enumerate() {
                 assert!(
                     a == b,
-                    "rapier {rapier}: one and two threads differ after chunk {k}"
+                    "rapier {rapier}, shuffled {shuffle}: one and two threads differ after chunk {k}"
                 );
             }
         }

@@ -32,6 +32,15 @@ pub trait Detector: Send {
         let _ = moved;
         self.update(sys, cand)
     }
+    /// Whether [`Detector::update_moved`] with this summary would do anything but
+    /// return `false`: rebuild, or look at the particles (a check). `false` lets
+    /// the integrator skip the call (a two-thread segment, whose storage order is
+    /// not the detector's, [`crate::engine::split_order`]); `true`, the default,
+    /// is always safe.
+    fn needs_update(&self, sys: &System, moved: Moved) -> bool {
+        let _ = (sys, moved);
+        true
+    }
     /// The cruiser position of the detector's [`Detector::reference`], if it keeps
     /// one: with the particles' reference, where the current candidates were
     /// built (a checkpoint stores both to rebuild the same candidates,

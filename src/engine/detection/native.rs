@@ -211,13 +211,13 @@ impl Detector for VerletList {
     fn reference(&self, n: usize) -> Option<(&[f64], &[f64])> {
         (self.valid && self.ref_x.len() == n).then_some((&self.ref_x[..], &self.ref_y[..]))
     }
-    fn update_moved(&mut self, sys: &System, cand: &mut Candidates, moved: Moved) -> bool {
+    fn needs_update(&self, sys: &System, moved: Moved) -> bool {
         // `moved.m1` is the `max2` of `needs_rebuild` (the largest squared
         // displacement; both ignore NaN).
-        if !self.valid
-            || self.ref_x.len() != sys.particles.len()
-            || self.moved_too_far(sys, moved.m1)
-        {
+        !self.valid || self.ref_x.len() != sys.particles.len() || self.moved_too_far(sys, moved.m1)
+    }
+    fn update_moved(&mut self, sys: &System, cand: &mut Candidates, moved: Moved) -> bool {
+        if self.needs_update(sys, moved) {
             self.rebuild(sys, cand);
             true
         } else {

@@ -1052,6 +1052,20 @@ impl Detector for RapierDetector {
             .then_some((&self.ref_x[..], &self.ref_y[..]))
     }
 
+    fn needs_update(&self, sys: &System, moved: Moved) -> bool {
+        // Every update runs the optional miss check on the particles.
+        match self.mode {
+            RapierMode::Amortised { skin }
+                if self.valid
+                    && self.ref_x.len() == sys.particles.len()
+                    && self.verify.is_none() =>
+            {
+                self.moved_too_far(sys, skin, moved)
+            }
+            _ => true,
+        }
+    }
+
     fn update_moved(&mut self, sys: &System, cand: &mut Candidates, moved: Moved) -> bool {
         let again = match self.mode {
             RapierMode::Amortised { skin }

@@ -22,12 +22,19 @@ struct Kernel<'a> {
     b: f64,
 }
 
-/// Gravity plus pair forces into the accumulators `t.acc` (overwritten); with
-/// `tally`, returns the power dissipated by the pair dashpots (else 0). With a
-/// `team` (and the table split by [`PairTable::split_for_two`]) on two threads:
-/// the forces of the particles thread 1 owns then land in `t.acc1`
-/// (`t.split_forces`). The caller checked AVX2 support, the table and the array
-/// lengths.
+/// The rest of a force pass after the pairs, on one thread's accumulators
+/// (with `(me, owner)` on a split pass, else every particle's): returns the
+/// cruiser's force and the notch's power (thread 0's are the pass's).
+pub(super) type Tail<'t> = dyn Fn(Option<(i64, &[i64])>, &mut [F2]) -> ([f64; 2], f64) + Sync + 't;
+
+/// Gravity plus pair forces into the accumulators `t.acc` (overwritten), then
+/// `tail`; returns the power dissipated by the pair dashpots (with `tally`, else
+/// 0) and the tail's result. With a `team` (and the table split by
+/// [`PairTable::split_for_two`]) on two threads: the forces of the particles
+/// thread 1 owns then land in `t.acc1` (`t.split_forces`), and each thread runs
+/// the tail on its own. The caller checked AVX2 support, the table and the
+/// array lengths.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn pair_forces(
     cand: &Candidates,
     t: &mut PairTable,
@@ -36,7 +43,8 @@ pub(super) fn pair_forces(
     rows_ready: bool,
     tally: bool,
     team: Option<&Team>,
-) -> f64 {
+    tail: &Tail,
+) -> (f64, ([f64; 2], f64)) {
     let n = p.len();
     if !(rows_ready && t.rows.len() == n && t.acc.len() == n) {
         t.rows.resize(n, Row::default());
@@ -53,23 +61,32 @@ pub(super) fn pair_forces(
         let [part0, part1] = &split.part;
         let [power0, power1] = &mut split.power;
         let (b, g, m) = (ctx.b, ctx.g, &p.m[..]);
+        // Thread 1 reads its accumulators only for the particles it owns: with a
+        // contiguous range, only that range needs its start (and stays in its cache).
+        let from = split.first1.unwrap_or(0);
         // SAFETY (every call): the caller checked AVX2 support.
-        team.join(
-            || unsafe { kernel_part(part0, rows, acc0, owner, 0, power0, b, tally) },
-            || unsafe {
+        let (out, _) = team.join(
+            || {
+                unsafe { kernel_part(part0, rows, acc0, owner, 0, power0, b, tally) };
+                tail(Some((0, owner)), acc0)
+            },
+            || {
                 // Thread 1's accumulators start from gravity, as `acc` does.
-                gravity(m, g, acc1);
-                kernel_part(part1, rows, acc1, owner, -1, power1, b, tally)
+                unsafe {
+                    gravity(&m[from..], g, &mut acc1[from..]);
+                    kernel_part(part1, rows, acc1, owner, -1, power1, b, tally)
+                };
+                tail(Some((-1, owner)), acc1)
             },
         );
         t.split_forces = true;
         if !tally {
-            return 0.0;
+            return (0.0, out);
         }
         // The one-thread kernel's lane sums over the whole list (each pair's
         // power is in exactly one of the two arrays, `+0.0` in the other).
         // SAFETY: the caller checked AVX2 support.
-        return unsafe { lane_sums(power0, power1) };
+        return (unsafe { lane_sums(power0, power1) }, out);
     }
     let k = Kernel {
         pairs,
@@ -79,13 +96,13 @@ pub(super) fn pair_forces(
         b: ctx.b,
     };
     let acc = &mut t.acc[..];
-    if tally {
-        // SAFETY: the caller checked AVX2 support.
+    // SAFETY (both): the caller checked AVX2 support.
+    let power = if tally {
         unsafe { kernel::<true>(&k, acc) }
     } else {
-        // SAFETY: the caller checked AVX2 support.
         unsafe { kernel::<false>(&k, acc) }
-    }
+    };
+    (power, tail(None, acc))
 }
 
 /// The accumulators back to the force arrays (from `t.acc1` for the particles
@@ -98,7 +115,9 @@ pub(super) fn unpack_all(t: &PairTable, fx: &mut [f64], fy: &mut [f64], team: Op
         _ => None,
     };
     if let Some(team) = team {
-        let k = n / 2;
+        // Where the owners split, if they split the storage (each thread then
+        // unpacks what it summed).
+        let k = t.first1().unwrap_or(n / 2);
         let (a0, a1) = t.acc.split_at(k);
         let (fx0, fx1) = fx.split_at_mut(k);
         let (fy0, fy1) = fy.split_at_mut(k);

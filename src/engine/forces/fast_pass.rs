@@ -96,22 +96,25 @@ pub(crate) fn forces_only_prepared(
             if team.is_some() && table.two.is_none() {
                 table.split_for_two(cand, &p.x, &p.y);
             }
-            let power_pair = avx2::pair_forces(cand, table, p, ctx, rows_ready, tally, team);
-            // The walls and the cruiser into the accumulators (each particle's
-            // owner's, after a split pass): each component sees the operations
-            // of `SumSink`, in the same order.
-            let split = match (table.split_forces, &table.two) {
-                (true, Some(s)) => Some((&mut table.acc1[..n], &s.owner[..n])),
-                _ => None,
+            // The walls and the cruiser into the accumulators, after the pairs:
+            // each component sees the operations of `SumSink`, in the same
+            // order. On two threads each thread adds its own particles' terms
+            // (a line written by the other core costs more than the laws), and
+            // thread 0 also sums the cruiser's force over the whole list, in
+            // its order.
+            let tail = |mine: Option<(i64, &[i64])>, acc: &mut [F2]| {
+                let mut sink = AccSink {
+                    acc,
+                    mine,
+                    cruiser: !matches!(mine, Some((me, _)) if me != 0),
+                    fc,
+                    power_notch: 0.0,
+                };
+                walls_and_cruiser(sys, cand, ctx, &mut sink);
+                (sink.fc, sink.power_notch)
             };
-            let mut sink = AccSink {
-                acc: &mut table.acc[..n],
-                split,
-                fc,
-                power_notch: 0.0,
-            };
-            walls_and_cruiser(sys, cand, ctx, &mut sink);
-            let (fc, power_notch) = (sink.fc, sink.power_notch);
+            let (power_pair, (fc, power_notch)) =
+                avx2::pair_forces(cand, table, p, ctx, rows_ready, tally, team, &tail);
             if !keep_in_acc {
                 avx2::unpack_all(table, fx, fy, team);
             }
@@ -151,23 +154,34 @@ pub(crate) fn forces_only_prepared(
     }
 }
 
-/// [`SumSink<false>`] on the AVX2 kernel's `[fx, fy]` accumulators (after a split
-/// pass, a particle owned by thread 1, owner `-1`, in its accumulators).
+/// [`SumSink<false>`] on the AVX2 kernel's `[fx, fy]` accumulators, for the
+/// walls and the cruiser. With `mine = (me, owner)` (a thread of a split pass)
+/// only the particles with `owner[i] == me`; `cruiser`: also sum the cruiser's
+/// force and the notch's power over every cruiser candidate.
 struct AccSink<'a> {
     acc: &'a mut [F2],
-    split: Option<(&'a mut [F2], &'a [i64])>,
+    mine: Option<(i64, &'a [i64])>,
+    cruiser: bool,
     fc: [f64; 2],
     power_notch: f64,
 }
 
 impl AccSink<'_> {
-    /// Particle `i`'s accumulator.
+    /// Whether particle `i`'s terms go into these accumulators.
     #[inline(always)]
-    fn at(&mut self, i: usize) -> &mut F2 {
-        let theirs = matches!(&self.split, Some((_, owner)) if owner[i] != 0);
-        match (theirs, &mut self.split) {
-            (true, Some((acc1, _))) => &mut acc1[i],
-            _ => &mut self.acc[i],
+    fn owns(&self, i: usize) -> bool {
+        match self.mine {
+            None => true,
+            Some((me, owner)) => owner[i] == me,
+        }
+    }
+
+    #[inline(always)]
+    fn add(&mut self, i: usize, o: &LawOut) {
+        if self.owns(i) {
+            let a = &mut self.acc[i];
+            a.0[0] += o.f[0];
+            a.0[1] += o.f[1];
         }
     }
 }
@@ -176,38 +190,54 @@ impl ForceSink for AccSink<'_> {
     const ENERGY: bool = false;
     #[inline(always)]
     fn pair(&mut self, i: usize, j: usize, o: &LawOut) {
-        let a = self.at(i);
-        a.0[0] += o.f[0];
-        a.0[1] += o.f[1];
-        let b = self.at(j);
-        b.0[0] -= o.f[0];
-        b.0[1] -= o.f[1];
+        if self.owns(i) {
+            let a = &mut self.acc[i];
+            a.0[0] += o.f[0];
+            a.0[1] += o.f[1];
+        }
+        if self.owns(j) {
+            let b = &mut self.acc[j];
+            b.0[0] -= o.f[0];
+            b.0[1] -= o.f[1];
+        }
     }
     #[inline(always)]
     fn wall(&mut self, i: usize, o: &LawOut) {
-        let a = self.at(i);
-        a.0[0] += o.f[0];
-        a.0[1] += o.f[1];
+        self.add(i, o);
     }
     #[inline(always)]
     fn body(&mut self, i: usize, o: &LawOut) {
-        let a = self.at(i);
-        a.0[0] += o.f[0];
-        a.0[1] += o.f[1];
-        self.fc[0] -= o.f[0];
-        self.fc[1] -= o.f[1];
+        self.add(i, o);
+        if self.cruiser {
+            self.fc[0] -= o.f[0];
+            self.fc[1] -= o.f[1];
+        }
     }
     #[inline(always)]
     fn notch(&mut self, i: usize, o: &LawOut) {
         self.body(i, o);
-        self.power_notch += o.power;
+        if self.cruiser {
+            self.power_notch += o.power;
+        }
     }
     #[inline(always)]
     fn gravity(&mut self, i: usize, o: &LawOut) {
-        self.at(i).0[1] += o.f[1];
+        if self.owns(i) {
+            self.acc[i].0[1] += o.f[1];
+        }
     }
     #[inline(always)]
     fn cruiser_gravity(&mut self, o: &LawOut) {
-        self.fc[1] += o.f[1];
+        if self.cruiser {
+            self.fc[1] += o.f[1];
+        }
+    }
+    #[inline(always)]
+    fn wants_wall(&self, i: usize) -> bool {
+        self.owns(i)
+    }
+    #[inline(always)]
+    fn wants_cruiser(&self, i: usize) -> bool {
+        self.cruiser || self.owns(i)
     }
 }

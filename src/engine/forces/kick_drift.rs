@@ -49,6 +49,9 @@ pub(crate) fn kick_drift_pass(
                 (true, Some(s)) => Some((&table.acc1[..n], &s.owner[..n])),
                 _ => None,
             };
+            // Where the pair loop's owners split the storage, if they do (each
+            // thread then writes the rows it reads next).
+            let cut = table.first1().unwrap_or(n / 8 * 4);
             let n_ = n;
             let d = avx2::Drift {
                 x: &mut p.x[..n_],
@@ -76,7 +79,7 @@ pub(crate) fn kick_drift_pass(
             let moved = if let Some(team) = team {
                 // Element-wise, and the two largest displacements of the whole are
                 // the two largest of the two halves': the same bits as one thread.
-                let (d0, d1) = d.split_at(n / 8 * 4);
+                let (d0, d1) = d.split_at(cut);
                 let (a, b) = team.join(|| run(d0), || run(d1));
                 a.zip(b).map(|(mut a, b)| {
                     a.insert(b.m1);

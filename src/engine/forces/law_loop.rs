@@ -100,6 +100,19 @@ pub trait ForceSink {
     fn gravity(&mut self, i: usize, o: &LawOut);
     /// Gravity on the cruiser.
     fn cruiser_gravity(&mut self, o: &LawOut);
+    /// Whether the sink takes particle `i`'s wall terms (`false` skips their
+    /// laws: a thread of a split pass takes only its own particles').
+    #[inline(always)]
+    fn wants_wall(&self, i: usize) -> bool {
+        let _ = i;
+        true
+    }
+    /// Whether the sink takes particle `i`'s cruiser terms.
+    #[inline(always)]
+    fn wants_cruiser(&self, i: usize) -> bool {
+        let _ = i;
+        true
+    }
 }
 
 /// Evaluate every law on the candidates, feeding `sink`. Order: gravity, pairs,
@@ -162,6 +175,9 @@ pub(super) fn walls_and_cruiser<S: ForceSink>(
     let (x, y, d) = (&p.x[..], &p.y[..], &p.d[..]);
     for &(i, w) in &cand.walls {
         let i = i as usize;
+        if !sink.wants_wall(i) {
+            continue;
+        }
         let h = sys.sim_box.distance(w, x[i], y[i]);
         let o = contact_laws::wall(
             h,
@@ -218,6 +234,9 @@ fn cruiser_contacts<S: ForceSink>(
     let segs = c.notch_segments();
     for &i in &cand.cruiser {
         let i = i as usize;
+        if !sink.wants_cruiser(i) {
+            continue;
+        }
         let pos = [p.x[i], p.y[i]];
         let region = cruiser_region(c, pos, ctx.notch_rule);
         cruiser_particle(
@@ -274,6 +293,9 @@ fn channel_partition<S: ForceSink>(
     let p = &sys.particles;
     for &i in &cand.cruiser {
         let i = i as usize;
+        if !sink.wants_cruiser(i) {
+            continue;
+        }
         let pos = [p.x[i], p.y[i]];
         if in_channel(pos) {
             let v_ic = [p.vx[i] - c.vel[0], p.vy[i] - c.vel[1]];

@@ -39,6 +39,10 @@ pub struct PairTable {
     /// The accumulators of the second thread of a split pass (its own array, so
     /// the two threads never write to one cache line).
     pub(super) acc1: Vec<F2>,
+    /// Builds so far (a split set aside is valid for the build it was made on).
+    generation: u64,
+    /// A split set aside by [`PairTable::park_split`].
+    parked: Option<TwoThreads>,
 }
 
 /// One particle's `[x, y, vx, vy]`, 32-byte aligned.
@@ -71,6 +75,9 @@ pub(super) struct TwoThreads {
     /// tally; summed after the join lane by lane as the one-thread kernel sums
     /// it, so it is bit-identical too).
     pub(super) power: [Vec<f64>; 2],
+    /// Thread 1's first particle when it owns a contiguous range of the storage
+    /// ([`Owners::Index`]).
+    pub(super) first1: Option<usize>,
 }
 
 /// One thread's pairs of a [`TwoThreads`] split.
@@ -81,6 +88,18 @@ pub(super) struct Part {
     pub(super) kij: Vec<f64>,
     /// Where each pair is in the whole list.
     pub(super) at: Vec<u32>,
+}
+
+/// Who owns a particle in a [`TwoThreads`] split.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Owners {
+    /// The half of the packing it is in: split at the median along its longer side
+    /// (any storage order).
+    Space,
+    /// Its storage index: thread 1 owns `first1..`, thread 0 the rest (storage
+    /// sorted in space by [`crate::engine::split_order`]). The per-particle passes
+    /// then split at the same index, so each thread touches the rows it owns.
+    Index { first1: usize },
 }
 
 impl PairTable {
@@ -102,7 +121,15 @@ impl PairTable {
         self.n = n;
         self.eps = eps;
         self.two = None;
+        self.parked = None;
         self.split_forces = false;
+        self.generation += 1;
+    }
+
+    /// Builds so far: the list, its constants and a parked split stay as they
+    /// are while this does.
+    pub fn generation(&self) -> u64 {
+        self.generation
     }
 
     /// Split the pair loop over two threads ([`TwoThreads`]) at the positions
@@ -111,6 +138,85 @@ impl PairTable {
     pub(crate) fn split_for_two(&mut self, cand: &Candidates, x: &[f64], y: &[f64]) {
         let n = x.len();
         assert!(self.n == n && y.len() == n && self.dij.len() == cand.pairs.len());
+        self.split_owned_by(cand, Owners::Space, x, y);
+    }
+
+    /// Split the pair loop over two threads ([`TwoThreads`]) with the owners
+    /// `owners` (positions `x`, `y` for [`Owners::Space`]). Any owners give the
+    /// same forces; they decide how evenly the work is shared and which rows
+    /// each thread touches.
+    pub(crate) fn split_owned_by(
+        &mut self,
+        cand: &Candidates,
+        owners: Owners,
+        x: &[f64],
+        y: &[f64],
+    ) {
+        let n = x.len();
+        assert!(self.n == n && y.len() == n && self.dij.len() == cand.pairs.len());
+        let mut two = self.two.take().unwrap_or_default();
+        two.owner.clear();
+        match owners {
+            Owners::Index { first1 } => {
+                assert!(first1 <= n, "thread 1's first particle out of range");
+                two.owner.resize(first1, 0);
+                two.owner.resize(n, -1);
+                two.first1 = Some(first1);
+            }
+            Owners::Space => {
+                two.first1 = None;
+                Self::owners_in_space(&mut two.owner, x, y);
+            }
+        }
+        // Two passes (count, then fill the exact lengths), the owners from the
+        // indices where they follow them (no table lookups).
+        let owner = &two.owner[..n];
+        let first1 = two.first1;
+        // Per pair: whether thread 0, thread 1 owns a particle of it.
+        let has = |i: u32, j: u32| -> [bool; 2] {
+            let (oi, oj) = match first1 {
+                Some(f) => (i as usize >= f, j as usize >= f),
+                None => (owner[i as usize] != 0, owner[j as usize] != 0),
+            };
+            [!(oi && oj), oi || oj]
+        };
+        let mut len = [0usize; 2];
+        for &[i, j] in &cand.pairs {
+            let h = has(i, j);
+            len[0] += h[0] as usize;
+            len[1] += h[1] as usize;
+        }
+        for (part, &l) in two.part.iter_mut().zip(&len) {
+            part.pairs.resize(l, [0; 2]);
+            part.dij.resize(l, 0.0);
+            part.kij.resize(l, 0.0);
+            part.at.resize(l, 0);
+        }
+        let mut at = [0usize; 2];
+        for (k, &[i, j]) in cand.pairs.iter().enumerate() {
+            let h = has(i, j);
+            for (t, part) in two.part.iter_mut().enumerate() {
+                if h[t] {
+                    let c = at[t];
+                    part.pairs[c] = [i, j];
+                    part.dij[c] = self.dij[k];
+                    part.kij[c] = self.k[k];
+                    part.at[c] = k as u32;
+                    at[t] = c + 1;
+                }
+            }
+        }
+        for power in &mut two.power {
+            power.clear();
+            power.resize(cand.pairs.len(), 0.0);
+        }
+        self.two = Some(two);
+        self.split_forces = false;
+    }
+
+    /// [`Owners::Space`]: `-1` (thread 1) above the median along the packing's
+    /// longer side, `0` below.
+    fn owners_in_space(owner: &mut Vec<i64>, x: &[f64], y: &[f64]) {
         let extent = |v: &[f64]| {
             let (lo, hi) = v
                 .iter()
@@ -127,34 +233,41 @@ impl PairTable {
             let mid = sorted.len() / 2;
             *sorted.select_nth_unstable_by(mid, f64::total_cmp).1
         };
-        let mut two = self.two.take().unwrap_or_default();
-        two.owner.clear();
-        two.owner
-            .extend(along.iter().map(|&v| if v > median { -1 } else { 0 }));
-        for part in &mut two.part {
-            part.pairs.clear();
-            part.dij.clear();
-            part.kij.clear();
-            part.at.clear();
-        }
-        for (k, &[i, j]) in cand.pairs.iter().enumerate() {
-            let (oi, oj) = (two.owner[i as usize], two.owner[j as usize]);
-            for (t, part) in two.part.iter_mut().enumerate() {
-                let me = -(t as i64);
-                if oi == me || oj == me {
-                    part.pairs.push([i, j]);
-                    part.dij.push(self.dij[k]);
-                    part.kij.push(self.k[k]);
-                    part.at.push(k as u32);
-                }
-            }
-        }
-        for power in &mut two.power {
-            power.clear();
-            power.resize(cand.pairs.len(), 0.0);
-        }
-        self.two = Some(two);
+        owner.extend(along.iter().map(|&v| if v > median { -1 } else { 0 }));
+    }
+
+    /// Set the two-thread split aside (its indices are no longer the storage's):
+    /// the next two-thread pass splits afresh, unless the storage order comes
+    /// back and [`PairTable::resume_split`] brings it back first.
+    pub(crate) fn park_split(&mut self) {
+        self.parked = self.two.take();
         self.split_forces = false;
+    }
+
+    /// Bring back the split [`PairTable::park_split`] set aside, if the table
+    /// was not rebuilt since. Returns whether there was one.
+    pub(crate) fn resume_split(&mut self) -> bool {
+        self.split_forces = false;
+        match self.parked.take() {
+            Some(t) => {
+                self.two = Some(t);
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Pairs the two threads of the split both compute (a particle on each side).
+    pub(crate) fn cross_pairs(&self) -> usize {
+        self.two.as_ref().map_or(0, |t| {
+            (t.part[0].pairs.len() + t.part[1].pairs.len()).saturating_sub(self.dij.len())
+        })
+    }
+
+    /// Thread 1's first particle if it owns a contiguous range of the storage
+    /// (where the per-particle passes split too), else `None`.
+    pub(crate) fn first1(&self) -> Option<usize> {
+        self.two.as_ref().and_then(|t| t.first1)
     }
 
     /// Particle count from which a step may run on two threads (when its rayon

@@ -1,0 +1,270 @@
+//! The storage order of a two-thread segment ([`SplitOrder`]).
+//!
+//! On two threads the pair loop is split by owner (each particle summed by one
+//! thread, [`PairTable::split_owned_by`](crate::engine::forces::PairTable)) and
+//! the per-particle passes by storage index. In the protocol's storage order,
+//! which is random in space, about half the particles' rows then cross from one
+//! core to the other every step, and the second thread costs more than it
+//! saves (issue 17). So while [`Simulation::run`] runs a block on two threads,
+//! the particles are stored in two contiguous halves of the packing, one per
+//! thread, each in cell order: thread 0 owns the slots `..first1`, thread 1
+//! the rest, in every pass.
+//!
+//! The same bits as one thread in the original order: the candidate list keeps
+//! its order (only its indices are renamed), so every particle receives its
+//! force terms in exactly the one-thread order, and the per-particle passes are
+//! element-wise. What sums over the particles in storage order (an observed
+//! step's energies, the health check) and the detector (its list order follows
+//! the storage order) run in the original order: a segment ends before a
+//! checked step, before a detection and at the end of a block. Nothing outside
+//! [`Simulation::run`] ever sees the sorted order.
+
+use crate::engine::candidates::Candidates;
+use crate::engine::forces::pair_table::Owners;
+use crate::engine::simulation::Simulation;
+use crate::model::particles::Particles;
+
+/// The permutation of a two-thread segment and the original-order state it
+/// keeps aside (buffers reused from segment to segment: no allocation once
+/// they have grown).
+#[derive(Debug, Clone, Default)]
+pub struct SplitOrder {
+    /// A segment is running: the simulation's particles, candidates and tally
+    /// regions are in the sorted order.
+    pub(super) active: bool,
+    /// Slot `k` of the sorted storage holds the particle at original index `order[k]`.
+    order: Vec<u32>,
+    /// Original index `i` is at slot `inv[i]`.
+    inv: Vec<u32>,
+    /// Thread 1's first slot.
+    first1: usize,
+    /// During a segment: the particles in the original order (positions,
+    /// velocities and forces stale; the rest exact).
+    particles: Particles,
+    /// During a segment: the candidates in the original indices.
+    cand: Candidates,
+    /// The detector's reference positions in the sorted order.
+    pub(super) ref_x: Vec<f64>,
+    pub(super) ref_y: Vec<f64>,
+    /// During a segment: the tally's regions in the original order (if the
+    /// tally keeps them).
+    regions: Option<Vec<(bool, u64)>>,
+    /// Scratch of the counting sort: a cell per particle, a count per cell.
+    cell: Vec<u32>,
+    count: Vec<u32>,
+    /// The pair table's generation `order`, `inv`, the renamed candidates and
+    /// the reference were made for: while it stays, the next segment reuses them
+    /// (and the table's parked split), and sorts only the particles' values.
+    generation: Option<u64>,
+    /// The pairs across the cut right after the last sort; `stale`: the
+    /// particles have moved so far since that the next segment sorts afresh.
+    cross_sorted: usize,
+    stale: bool,
+    /// Segments run so far.
+    pub segments: u64,
+    /// Segments that sorted afresh (the others reused the last order).
+    pub sorts: u64,
+}
+
+impl SplitOrder {
+    /// Fewest steps worth a segment (sorting in and out costs about two steps).
+    pub const MIN_STEPS: u64 = 16;
+    /// Crossing pairs above twice those right after a sort that still do not
+    /// call for a new one (a few particles wandering across a clean cut).
+    const CROSS_SLACK: usize = 64;
+
+    /// Sort `p` for two threads into `self.order` / `self.inv`: the packing
+    /// cut into two halves across its longer side, each half in cell order
+    /// (cells along the longer side major, so the first `first1` slots are
+    /// the lower half); within a cell, ascending original index.
+    fn sort(&mut self, p: &Particles, side: f64) {
+        let n = p.len();
+        let extent = |v: &[f64]| {
+            let (lo, hi) = v
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &c| {
+                    (a.min(c), b.max(c))
+                });
+            hi - lo
+        };
+        let (major, minor) = if extent(&p.x) >= extent(&p.y) {
+            (&p.x, &p.y)
+        } else {
+            (&p.y, &p.x)
+        };
+        // Cells about one interaction range wide (as `system::cell_order`),
+        // at most ~4 per particle so that the counts stay small in a sparse box.
+        let range = p.max_diameter().max(1e-9) + 0.3;
+        let cap = ((4 * n + 16) as f64).sqrt() as usize;
+        let nc = ((side / range).floor() as usize).clamp(1, cap.max(1));
+        let w = side / nc as f64;
+        let half = 0.5 * side;
+        // NaN and positions outside the box land in the edge cells: only the
+        // locality depends on the cells, never the forces.
+        let cell = |v: f64| (((v + half) / w).floor().max(0.0) as usize).min(nc - 1);
+        self.cell.clear();
+        self.cell
+            .extend((0..n).map(|i| (cell(major[i]) * nc + cell(minor[i])) as u32));
+        self.count.clear();
+        self.count.resize(nc * nc + 1, 0);
+        for &c in &self.cell {
+            self.count[c as usize + 1] += 1;
+        }
+        for c in 1..self.count.len() {
+            self.count[c] += self.count[c - 1];
+        }
+        self.order.clear();
+        self.order.resize(n, 0);
+        self.inv.clear();
+        self.inv.resize(n, 0);
+        for (i, &c) in self.cell.iter().enumerate() {
+            let k = &mut self.count[c as usize];
+            self.order[*k as usize] = i as u32;
+            self.inv[i] = *k;
+            *k += 1;
+        }
+        // A multiple of four near the middle (the drift pass's lanes).
+        self.first1 = n / 8 * 4;
+    }
+}
+
+/// `dst[k] = src[order[k]]` (reusing `dst`'s buffer).
+fn gather<T: Copy>(dst: &mut Vec<T>, src: &[T], order: &[u32]) {
+    dst.clear();
+    dst.extend(order.iter().map(|&i| src[i as usize]));
+}
+
+/// `dst[order[k]] = src[k]`.
+fn scatter<T: Copy>(dst: &mut [T], src: &[T], order: &[u32]) {
+    for (k, &i) in order.iter().enumerate() {
+        dst[i as usize] = src[k];
+    }
+}
+
+impl Simulation {
+    /// Whether this simulation's two-thread blocks run in a [`SplitOrder`]:
+    /// where the split pair kernel runs (AVX2, gravity along `-y`), the detector
+    /// gives the drift pass its reference (so that it need not see the
+    /// particles at every step), and in frictionless scenes (the tangential
+    /// history is kept by storage index).
+    pub(super) fn split_order_possible(&self) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        let kernel = self.ctx.tilt.is_none() && std::arch::is_x86_feature_detected!("avx2");
+        #[cfg(not(target_arch = "x86_64"))]
+        let kernel = false;
+        kernel
+            && self.friction.is_none()
+            && !self.forces_in_acc
+            && self.detector.reference(self.sys.particles.len()).is_some()
+    }
+
+    /// Start a segment: sort the storage for two threads ([`SplitOrder`]).
+    /// The forces must be in the particles (`p.fx`, `p.fy`), as after a
+    /// step's closing half kick.
+    pub(super) fn enter_split_order(&mut self) {
+        debug_assert!(!self.split.active && !self.forces_in_acc);
+        let n = self.sys.particles.len();
+        // The pair table is indexed by the list's positions, which do not move
+        // (and `d_ij` by the particles it names): built for either order alike.
+        if !self.table_valid || !self.table.fits(&self.cand, n, self.ctx.eps) {
+            self.table
+                .build(&self.cand, &self.sys.particles.d, self.ctx.eps);
+            self.table_valid = true;
+        }
+        let s = &mut self.split;
+        // The same list as the last segment's: its order, renamed list,
+        // reference and split still hold (a reference moves only with a new
+        // list, and the order decides only locality and balance, never the bits).
+        let reuse = s.generation == Some(self.table.generation())
+            && s.order.len() == n
+            && self.table.resume_split();
+        // After a detection the last order still serves (the particles moved
+        // less than a skin) until the cut's crossing pairs have doubled.
+        let resort = !reuse && (s.order.len() != n || s.stale);
+        if resort {
+            s.sort(&self.sys.particles, self.sys.sim_box.side);
+            s.sorts += 1;
+        }
+        let (p, o) = (&self.sys.particles, &s.order[..]);
+        let q = &mut s.particles;
+        gather(&mut q.id, &p.id, o);
+        gather(&mut q.d, &p.d, o);
+        gather(&mut q.m, &p.m, o);
+        gather(&mut q.inv_m, &p.inv_m, o);
+        gather(&mut q.x, &p.x, o);
+        gather(&mut q.y, &p.y, o);
+        gather(&mut q.vx, &p.vx, o);
+        gather(&mut q.vy, &p.vy, o);
+        gather(&mut q.fx, &p.fx, o);
+        gather(&mut q.fy, &p.fy, o);
+        std::mem::swap(&mut self.sys.particles, &mut s.particles);
+        if !reuse {
+            // The candidates renamed, in their order.
+            let (c, inv) = (&self.cand, &s.inv[..]);
+            let r = |i: u32| inv[i as usize];
+            s.cand.pairs.clear();
+            s.cand
+                .pairs
+                .extend(c.pairs.iter().map(|&[i, j]| [r(i), r(j)]));
+            s.cand.walls.clear();
+            s.cand.walls.extend(c.walls.iter().map(|&(i, w)| (r(i), w)));
+            s.cand.cruiser.clear();
+            s.cand.cruiser.extend(c.cruiser.iter().map(|&i| r(i)));
+            let (rx, ry) = self
+                .detector
+                .reference(n)
+                .expect("a segment needs the detector's reference");
+            gather(&mut s.ref_x, rx, o);
+            gather(&mut s.ref_y, ry, o);
+        }
+        std::mem::swap(&mut self.cand, &mut s.cand);
+        if self.tally.is_some() && self.tally_region.len() != n {
+            // What the tally's first step would set them to (in any order).
+            self.tally_region.clear();
+            self.tally_region.resize(n, (false, u64::MAX));
+        }
+        s.regions = (self.tally_region.len() == n).then(|| {
+            let mut v = s.regions.take().unwrap_or_default();
+            gather(&mut v, &self.tally_region, o);
+            std::mem::swap(&mut v, &mut self.tally_region);
+            v
+        });
+        if !reuse {
+            let p = &self.sys.particles;
+            self.table
+                .split_owned_by(&self.cand, Owners::Index { first1: s.first1 }, &p.x, &p.y);
+            s.generation = Some(self.table.generation());
+            let cross = self.table.cross_pairs();
+            if resort {
+                s.cross_sorted = cross;
+            }
+            s.stale = cross > 2 * s.cross_sorted + SplitOrder::CROSS_SLACK;
+        }
+        s.active = true;
+        s.segments += 1;
+    }
+
+    /// End a segment: back to the original order. The forces must be in the
+    /// particles, or about to be recomputed (a detection).
+    pub(super) fn leave_split_order(&mut self) {
+        debug_assert!(self.split.active && !self.forces_in_acc);
+        let s = &mut self.split;
+        let (p, q, o) = (&self.sys.particles, &mut s.particles, &s.order[..]);
+        scatter(&mut q.x, &p.x, o);
+        scatter(&mut q.y, &p.y, o);
+        scatter(&mut q.vx, &p.vx, o);
+        scatter(&mut q.vy, &p.vy, o);
+        scatter(&mut q.fx, &p.fx, o);
+        scatter(&mut q.fy, &p.fy, o);
+        std::mem::swap(&mut self.sys.particles, &mut s.particles);
+        std::mem::swap(&mut self.cand, &mut s.cand);
+        if let Some(mut v) = s.regions.take() {
+            scatter(&mut v, &self.tally_region, o);
+            std::mem::swap(&mut v, &mut self.tally_region);
+            s.regions = Some(v);
+        }
+        // The split names sorted slots: set aside for the next segment.
+        self.table.park_split();
+        s.active = false;
+    }
+}
