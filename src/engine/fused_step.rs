@@ -13,11 +13,12 @@
 //!   half kick is deferred into the next step's drift pass, and its forces may stay
 //!   in the kernel's accumulators.
 
+use crate::engine::detection::detector::Detector;
 use crate::engine::detection::detector::Moved;
 use crate::engine::forces::fast_pass::forces_only_prepared;
 use crate::engine::forces::kick_drift::kick_drift_pass;
 use crate::engine::simulation::{BlowUp, Simulation};
-use crate::engine::split_order::SplitOrder;
+use crate::engine::split_order::{SplitOrder, Stored};
 use crate::engine::step_threads::Probe;
 use crate::engine::team::Team;
 
@@ -117,6 +118,54 @@ impl Simulation {
             left -= block;
         }
         Ok(())
+    }
+
+    /// Whether this simulation's two-thread blocks run in [`SplitOrder`]
+    /// segments: where the split pair kernel runs (AVX2, gravity along `-y`),
+    /// the detector gives the drift pass its reference (so that it need not see
+    /// the particles at every step), and in frictionless scenes (the tangential
+    /// history is kept by storage index).
+    fn split_order_possible(&self) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        let kernel = self.ctx.tilt.is_none() && std::arch::is_x86_feature_detected!("avx2");
+        #[cfg(not(target_arch = "x86_64"))]
+        let kernel = false;
+        kernel
+            && self.friction.is_none()
+            && !self.forces_in_acc
+            && self.detector.reference(self.sys.particles.len()).is_some()
+    }
+
+    /// The parts of the simulation a [`SplitOrder`] sorts.
+    fn stored(&mut self) -> (&mut SplitOrder, Stored<'_>, &dyn Detector) {
+        let st = Stored {
+            particles: &mut self.sys.particles,
+            side: self.sys.sim_box.side,
+            cand: &mut self.cand,
+            table: &mut self.table,
+            table_valid: &mut self.table_valid,
+            eps: self.ctx.eps,
+            tally_region: self.tally.is_some().then_some(&mut self.tally_region),
+        };
+        (&mut self.split, st, &*self.detector)
+    }
+
+    /// Start a [`SplitOrder`] segment (see [`Simulation::split_order_possible`]).
+    fn enter_split_order(&mut self) {
+        debug_assert!(!self.forces_in_acc);
+        let n = self.sys.particles.len();
+        let (split, st, detector) = self.stored();
+        let reference = detector
+            .reference(n)
+            .expect("a segment needs the detector's reference");
+        split.enter(st, reference);
+    }
+
+    /// End the [`SplitOrder`] segment.
+    fn leave_split_order(&mut self) {
+        debug_assert!(!self.forces_in_acc);
+        let (split, st, _) = self.stored();
+        split.leave(st);
     }
 
     /// Most steps [`Simulation::run`] takes in one block (one choice of threads).

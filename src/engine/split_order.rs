@@ -18,10 +18,12 @@
 //! the storage order) run in the original order: a segment ends before a
 //! checked step, before a detection and at the end of a block. Nothing outside
 //! [`Simulation::run`] ever sees the sorted order.
+//!
+//! [`Simulation::run`]: crate::engine::simulation::Simulation::run
 
 use crate::engine::candidates::Candidates;
 use crate::engine::forces::pair_table::Owners;
-use crate::engine::simulation::Simulation;
+use crate::engine::forces::PairTable;
 use crate::model::particles::Particles;
 
 /// The permutation of a two-thread segment and the original-order state it
@@ -141,52 +143,50 @@ fn scatter<T: Copy>(dst: &mut [T], src: &[T], order: &[u32]) {
     }
 }
 
-impl Simulation {
-    /// Whether this simulation's two-thread blocks run in a [`SplitOrder`]:
-    /// where the split pair kernel runs (AVX2, gravity along `-y`), the detector
-    /// gives the drift pass its reference (so that it need not see the
-    /// particles at every step), and in frictionless scenes (the tangential
-    /// history is kept by storage index).
-    pub(super) fn split_order_possible(&self) -> bool {
-        #[cfg(target_arch = "x86_64")]
-        let kernel = self.ctx.tilt.is_none() && std::arch::is_x86_feature_detected!("avx2");
-        #[cfg(not(target_arch = "x86_64"))]
-        let kernel = false;
-        kernel
-            && self.friction.is_none()
-            && !self.forces_in_acc
-            && self.detector.reference(self.sys.particles.len()).is_some()
-    }
+/// The parts of a simulation indexed by storage, which a segment sorts.
+pub(super) struct Stored<'a> {
+    pub particles: &'a mut Particles,
+    /// The box side (the cells of the sort).
+    pub side: f64,
+    pub cand: &'a mut Candidates,
+    pub table: &'a mut PairTable,
+    /// The pair table was built for `cand` (it is built here if not).
+    pub table_valid: &'a mut bool,
+    /// The pair stiffness the table is built with.
+    pub eps: f64,
+    /// The energy budget's per-particle regions, if the budget is kept.
+    pub tally_region: Option<&'a mut Vec<(bool, u64)>>,
+}
 
-    /// Start a segment: sort the storage for two threads ([`SplitOrder`]).
-    /// The forces must be in the particles (`p.fx`, `p.fy`), as after a
-    /// step's closing half kick.
-    pub(super) fn enter_split_order(&mut self) {
-        debug_assert!(!self.split.active && !self.forces_in_acc);
-        let n = self.sys.particles.len();
+impl SplitOrder {
+    /// Start a segment: sort the storage for two threads. `reference`: the
+    /// detector's reference positions (original order). The forces must be in
+    /// the particles (`p.fx`, `p.fy`), as after a step's closing half kick, or
+    /// about to be recomputed (right after a detection).
+    pub(super) fn enter(&mut self, st: Stored, reference: (&[f64], &[f64])) {
+        debug_assert!(!self.active);
+        let n = st.particles.len();
         // The pair table is indexed by the list's positions, which do not move
         // (and `d_ij` by the particles it names): built for either order alike.
-        if !self.table_valid || !self.table.fits(&self.cand, n, self.ctx.eps) {
-            self.table
-                .build(&self.cand, &self.sys.particles.d, self.ctx.eps);
-            self.table_valid = true;
+        if !*st.table_valid || !st.table.fits(st.cand, n, st.eps) {
+            st.table.build(st.cand, &st.particles.d, st.eps);
+            *st.table_valid = true;
         }
-        let s = &mut self.split;
         // The same list as the last segment's: its order, renamed list,
         // reference and split still hold (a reference moves only with a new
         // list, and the order decides only locality and balance, never the bits).
-        let reuse = s.generation == Some(self.table.generation())
-            && s.order.len() == n
-            && self.table.resume_split();
+        let reuse = self.generation == Some(st.table.generation())
+            && self.order.len() == n
+            && st.table.resume_split();
         // After a detection the last order still serves (the particles moved
         // less than a skin) until the cut's crossing pairs have doubled.
-        let resort = !reuse && (s.order.len() != n || s.stale);
+        let resort = !reuse && (self.order.len() != n || self.stale);
         if resort {
-            s.sort(&self.sys.particles, self.sys.sim_box.side);
-            s.sorts += 1;
+            self.sort(st.particles, st.side);
+            self.sorts += 1;
         }
-        let (p, o) = (&self.sys.particles, &s.order[..]);
-        let q = &mut s.particles;
+        let (p, o) = (&*st.particles, &self.order[..]);
+        let q = &mut self.particles;
         gather(&mut q.id, &p.id, o);
         gather(&mut q.d, &p.d, o);
         gather(&mut q.m, &p.m, o);
@@ -197,74 +197,77 @@ impl Simulation {
         gather(&mut q.vy, &p.vy, o);
         gather(&mut q.fx, &p.fx, o);
         gather(&mut q.fy, &p.fy, o);
-        std::mem::swap(&mut self.sys.particles, &mut s.particles);
+        std::mem::swap(st.particles, &mut self.particles);
         if !reuse {
             // The candidates renamed, in their order.
-            let (c, inv) = (&self.cand, &s.inv[..]);
+            let (c, inv) = (&*st.cand, &self.inv[..]);
             let r = |i: u32| inv[i as usize];
-            s.cand.pairs.clear();
-            s.cand
+            self.cand.pairs.clear();
+            self.cand
                 .pairs
                 .extend(c.pairs.iter().map(|&[i, j]| [r(i), r(j)]));
-            s.cand.walls.clear();
-            s.cand.walls.extend(c.walls.iter().map(|&(i, w)| (r(i), w)));
-            s.cand.cruiser.clear();
-            s.cand.cruiser.extend(c.cruiser.iter().map(|&i| r(i)));
-            let (rx, ry) = self
-                .detector
-                .reference(n)
-                .expect("a segment needs the detector's reference");
-            gather(&mut s.ref_x, rx, o);
-            gather(&mut s.ref_y, ry, o);
+            self.cand.walls.clear();
+            self.cand
+                .walls
+                .extend(c.walls.iter().map(|&(i, w)| (r(i), w)));
+            self.cand.cruiser.clear();
+            self.cand.cruiser.extend(c.cruiser.iter().map(|&i| r(i)));
+            gather(&mut self.ref_x, reference.0, o);
+            gather(&mut self.ref_y, reference.1, o);
         }
-        std::mem::swap(&mut self.cand, &mut s.cand);
-        if self.tally.is_some() && self.tally_region.len() != n {
-            // What the tally's first step would set them to (in any order).
-            self.tally_region.clear();
-            self.tally_region.resize(n, (false, u64::MAX));
-        }
-        s.regions = (self.tally_region.len() == n).then(|| {
-            let mut v = s.regions.take().unwrap_or_default();
-            gather(&mut v, &self.tally_region, o);
-            std::mem::swap(&mut v, &mut self.tally_region);
+        std::mem::swap(st.cand, &mut self.cand);
+        self.regions = st.tally_region.map(|regions| {
+            if regions.len() != n {
+                // What the tally's first step would set them to (in any order).
+                regions.clear();
+                regions.resize(n, (false, u64::MAX));
+            }
+            let mut v = self.regions.take().unwrap_or_default();
+            gather(&mut v, regions, o);
+            std::mem::swap(&mut v, regions);
             v
         });
         if !reuse {
-            let p = &self.sys.particles;
-            self.table
-                .split_owned_by(&self.cand, Owners::Index { first1: s.first1 }, &p.x, &p.y);
-            s.generation = Some(self.table.generation());
-            let cross = self.table.cross_pairs();
+            let p = &*st.particles;
+            st.table.split_owned_by(
+                st.cand,
+                Owners::Index {
+                    first1: self.first1,
+                },
+                &p.x,
+                &p.y,
+            );
+            self.generation = Some(st.table.generation());
+            let cross = st.table.cross_pairs();
             if resort {
-                s.cross_sorted = cross;
+                self.cross_sorted = cross;
             }
-            s.stale = cross > 2 * s.cross_sorted + SplitOrder::CROSS_SLACK;
+            self.stale = cross > 2 * self.cross_sorted + Self::CROSS_SLACK;
         }
-        s.active = true;
-        s.segments += 1;
+        self.active = true;
+        self.segments += 1;
     }
 
     /// End a segment: back to the original order. The forces must be in the
     /// particles, or about to be recomputed (a detection).
-    pub(super) fn leave_split_order(&mut self) {
-        debug_assert!(self.split.active && !self.forces_in_acc);
-        let s = &mut self.split;
-        let (p, q, o) = (&self.sys.particles, &mut s.particles, &s.order[..]);
+    pub(super) fn leave(&mut self, st: Stored) {
+        debug_assert!(self.active);
+        let (p, q, o) = (&*st.particles, &mut self.particles, &self.order[..]);
         scatter(&mut q.x, &p.x, o);
         scatter(&mut q.y, &p.y, o);
         scatter(&mut q.vx, &p.vx, o);
         scatter(&mut q.vy, &p.vy, o);
         scatter(&mut q.fx, &p.fx, o);
         scatter(&mut q.fy, &p.fy, o);
-        std::mem::swap(&mut self.sys.particles, &mut s.particles);
-        std::mem::swap(&mut self.cand, &mut s.cand);
-        if let Some(mut v) = s.regions.take() {
-            scatter(&mut v, &self.tally_region, o);
-            std::mem::swap(&mut v, &mut self.tally_region);
-            s.regions = Some(v);
+        std::mem::swap(st.particles, &mut self.particles);
+        std::mem::swap(st.cand, &mut self.cand);
+        if let (Some(regions), Some(mut v)) = (st.tally_region, self.regions.take()) {
+            scatter(&mut v, regions, o);
+            std::mem::swap(&mut v, regions);
+            self.regions = Some(v);
         }
         // The split names sorted slots: set aside for the next segment.
-        self.table.park_split();
-        s.active = false;
+        st.table.park_split();
+        self.active = false;
     }
 }
