@@ -440,9 +440,10 @@ pub struct ThreadLine {
     /// Wall seconds with the measured choice ([`StepThreads::Pool`], what a
     /// lone campaign job gets).
     pub wall_probe: f64,
-    /// Wall seconds of two independent one-thread copies run at once (two
-    /// campaign jobs): `2 wall_1 / wall_pair` is the speedup the machine
-    /// offers two threads that never wait for each other.
+    /// Wall seconds of the timed steps of two independent one-thread copies
+    /// run at once (two campaign jobs), both set up before either starts:
+    /// `2 wall_1 / wall_pair` is the speedup the machine offers two threads that
+    /// never wait for each other.
     pub wall_pair: f64,
     /// Per round: the one-thread wall over the two-thread wall of the runs
     /// just after it (a noisy machine moves both alike within a round).
@@ -507,14 +508,27 @@ pub fn thread_lines(
             let (a, sa) = on(StepThreads::One)?;
             let (b, sb) = on(StepThreads::Two)?;
             let (c, sc) = on(StepThreads::Pool)?;
-            let t0 = std::time::Instant::now();
+            // Both copies set up and warmed before either clock starts (a
+            // rapier world takes a while to build, which is no step).
+            let start = std::sync::Barrier::new(2);
+            let copy = || {
+                pool.install(|| -> anyhow::Result<_> {
+                    let mut sim = Simulation::new(sys.clone(), model.clone(), det(sys));
+                    sim.threads = StepThreads::One;
+                    sim.run(warm)?;
+                    start.wait();
+                    let t0 = std::time::Instant::now();
+                    sim.run(o.steps)?;
+                    Ok((t0, std::time::Instant::now(), sim))
+                })
+            };
             let (x, y) = std::thread::scope(|sc| {
-                let h = sc.spawn(|| on(StepThreads::One));
-                let x = on(StepThreads::One);
+                let h = sc.spawn(copy);
+                let x = copy();
                 (x, h.join().expect("bench thread"))
             });
-            let (x, y) = (x?.1, y?.1);
-            wpair = wpair.min(t0.elapsed().as_secs_f64());
+            let ((x0, x1, x), (y0, y1, y)) = (x?, y?);
+            wpair = wpair.min((x1.max(y1) - x0.min(y0)).as_secs_f64());
             round_speedups.push(a.wall / b.wall);
             w1 = w1.min(a.wall);
             w2 = w2.min(b.wall);
