@@ -41,6 +41,7 @@ impl Simulation {
             let moved = moved.expect("a segment's drift pass summarises the displacements");
             if self.detector.needs_update(&self.sys, moved) {
                 self.leave_split_order();
+                self.split.detections += 1;
                 rows_ready = false;
                 self.detect_moved(Some(moved));
                 // Back into a segment's order for the force pass (which

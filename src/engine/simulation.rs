@@ -734,6 +734,7 @@ mod tests {
                         s.stats,
                         s.split.segments,
                         s.split.sorts,
+                        s.split.detections,
                     )
                 })
             };
@@ -750,6 +751,9 @@ mod tests {
                 two.3,
                 two.4
             );
+            // Some detections fell inside a segment (left, and entered again
+            // within the step).
+            assert!(two.5 >= 1, "no detection inside a segment");
             for (k, (a, b)) in one.0.iter().zip(&two.0).enumerate() {
                 assert!(
                     a == b,

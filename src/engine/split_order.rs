@@ -66,6 +66,8 @@ pub struct SplitOrder {
     pub segments: u64,
     /// Segments that sorted afresh (the others reused the last order).
     pub sorts: u64,
+    /// Segments ended by a detection (the step then went on in a new one).
+    pub detections: u64,
 }
 
 impl SplitOrder {
