@@ -43,7 +43,7 @@ impl Simulation {
                 self.leave_split_order();
                 self.split.detections += 1;
                 rows_ready = false;
-                self.detect_moved(Some(moved));
+                self.detect_moved(Some(moved), team);
                 // Back into a segment's order for the force pass (which
                 // recomputes every force, so the stale ones moved along do not
                 // matter); if it cannot, the step ends the segment.
@@ -53,7 +53,7 @@ impl Simulation {
                     defer = false;
                 }
             }
-        } else if self.detect_moved(moved) {
+        } else if self.detect_moved(moved, team) {
             rows_ready = false;
         }
         self.steps += 1;

@@ -21,6 +21,7 @@ use crate::engine::forces::{accumulate, Energies, LawContext, PairTable, SumSink
 use crate::engine::friction::FrictionState;
 use crate::engine::split_order::SplitOrder;
 use crate::engine::step_threads::{Probe, StepThreads};
+use crate::engine::team::Team;
 use crate::model::params::ModelParams;
 use crate::model::system::{cell_order, System};
 
@@ -210,15 +211,18 @@ impl Simulation {
     /// Let the detector refresh the candidates; a rebuild invalidates the pair table.
     #[inline]
     fn detect(&mut self) {
-        self.detect_moved(None);
+        self.detect_moved(None, None);
     }
 
     /// [`Simulation::detect`], with the displacement summary of the drift pass if
     /// it made one. Returns whether the storage was reordered.
+    /// With a `team`, the detector may use two threads.
     #[inline]
-    pub(super) fn detect_moved(&mut self, moved: Option<Moved>) -> bool {
+    pub(super) fn detect_moved(&mut self, moved: Option<Moved>, team: Option<&Team>) -> bool {
         let rebuilt = match moved {
-            Some(m) => self.detector.update_moved(&self.sys, &mut self.cand, m),
+            Some(m) => self
+                .detector
+                .update_moved_on(&self.sys, &mut self.cand, m, team),
             None => self.detector.update(&self.sys, &mut self.cand),
         };
         if rebuilt {

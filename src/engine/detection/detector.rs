@@ -3,6 +3,7 @@
 //! positions; [`crate::engine::forces`] evaluates the laws on it.
 
 use crate::engine::candidates::Candidates;
+use crate::engine::team::Team;
 use crate::model::system::System;
 
 /// A contact-detection backend.
@@ -31,6 +32,18 @@ pub trait Detector: Send {
     fn update_moved(&mut self, sys: &System, cand: &mut Candidates, moved: Moved) -> bool {
         let _ = moved;
         self.update(sys, cand)
+    }
+    /// [`Detector::update_moved`], with a `team` of two threads it may use (the
+    /// same candidates, in the same order, as without).
+    fn update_moved_on(
+        &mut self,
+        sys: &System,
+        cand: &mut Candidates,
+        moved: Moved,
+        team: Option<&Team>,
+    ) -> bool {
+        let _ = team;
+        self.update_moved(sys, cand, moved)
     }
     /// Whether [`Detector::update_moved`] with this summary would do anything but
     /// return `false`: rebuild, or look at the particles (a check). `false` lets

@@ -8,6 +8,7 @@
 
 use super::detector::{Detector, Moved};
 use crate::engine::candidates::Candidates;
+use crate::engine::team::Team;
 use crate::model::system::System;
 use crate::model::walls::Wall;
 
@@ -25,6 +26,8 @@ pub struct VerletList {
     cell_start: Vec<u32>,
     cell_items: Vec<u32>,
     cell_fill: Vec<u32>,
+    /// The second thread's pairs of a two-thread rebuild.
+    tail: Vec<[u32; 2]>,
 }
 
 impl VerletList {
@@ -41,6 +44,7 @@ impl VerletList {
             cell_start: Vec::new(),
             cell_items: Vec::new(),
             cell_fill: Vec::new(),
+            tail: Vec::new(),
         }
     }
 
@@ -78,7 +82,9 @@ impl VerletList {
         false
     }
 
-    fn rebuild(&mut self, sys: &System, cand: &mut Candidates) {
+    /// Rebuild the candidates; with a `team`, the pair search on two threads
+    /// (the same list, in the same order).
+    fn rebuild(&mut self, sys: &System, cand: &mut Candidates, team: Option<&Team>) {
         cand.clear();
         let p = &sys.particles;
         let n = p.len();
@@ -114,32 +120,33 @@ impl VerletList {
             self.cell_fill[c] += 1;
         }
 
-        let (x, y, d) = (&p.x, &p.y, &p.d);
-        let start = &self.cell_start;
-        let items = &self.cell_items;
-        // Half shell: the same cell plus E, NE, N, NW, so each pair is seen once.
-        const SHELL: [(isize, isize); 4] = [(1, 0), (1, 1), (0, 1), (-1, 1)];
-        for cy in 0..nc {
-            for cx in 0..nc {
-                let c = cy * nc + cx;
-                let a = &items[start[c] as usize..start[c + 1] as usize];
-                for (k, &i) in a.iter().enumerate() {
-                    let iu = i as usize;
-                    for &j in &a[k + 1..] {
-                        push_if_near(cand, iu, j as usize, x, y, d, skin);
-                    }
-                    for (ox, oy) in SHELL {
-                        let (nx, ny) = (cx as isize + ox, cy as isize + oy);
-                        if nx < 0 || ny < 0 || nx >= nc as isize || ny >= nc as isize {
-                            continue;
-                        }
-                        let nb = ny as usize * nc + nx as usize;
-                        for &j in &items[start[nb] as usize..start[nb + 1] as usize] {
-                            push_if_near(cand, iu, j as usize, x, y, d, skin);
-                        }
-                    }
-                }
+        let (x, y, d) = (&p.x[..], &p.y[..], &p.d[..]);
+        let cells = Cells {
+            nc,
+            start: &self.cell_start,
+            items: &self.cell_items,
+        };
+        let search = |rows: std::ops::Range<usize>, out: &mut Vec<[u32; 2]>| {
+            cells.pairs_in_rows(rows, x, y, d, skin, out)
+        };
+        match team {
+            Some(team) if nc >= 2 => {
+                // The rows split where half the particles lie below, and the
+                // upper rows' pairs appended after the lower rows': the
+                // one-thread list, in its order.
+                let cut = (1..nc)
+                    .find(|&cy| cells.start[cy * nc] as usize >= n / 2)
+                    .unwrap_or(nc - 1);
+                let mut tail = std::mem::take(&mut self.tail);
+                tail.clear();
+                team.join(
+                    || search(0..cut, &mut cand.pairs),
+                    || search(cut..nc, &mut tail),
+                );
+                cand.pairs.extend_from_slice(&tail);
+                self.tail = tail;
             }
+            _ => search(0..nc, &mut cand.pairs),
         }
 
         for i in 0..n {
@@ -177,9 +184,56 @@ impl VerletList {
     }
 }
 
+/// The cell list of a rebuild: particle indices by cell, row-major cells.
+struct Cells<'a> {
+    nc: usize,
+    start: &'a [u32],
+    items: &'a [u32],
+}
+
+impl Cells<'_> {
+    /// The candidate pairs of the cells in rows `rows`, in the order of the
+    /// one-thread search, appended to `out`.
+    fn pairs_in_rows(
+        &self,
+        rows: std::ops::Range<usize>,
+        x: &[f64],
+        y: &[f64],
+        d: &[f64],
+        skin: f64,
+        out: &mut Vec<[u32; 2]>,
+    ) {
+        let (nc, start, items) = (self.nc, self.start, self.items);
+        // Half shell: the same cell plus E, NE, N, NW, so each pair is seen once.
+        const SHELL: [(isize, isize); 4] = [(1, 0), (1, 1), (0, 1), (-1, 1)];
+        for cy in rows {
+            for cx in 0..nc {
+                let c = cy * nc + cx;
+                let a = &items[start[c] as usize..start[c + 1] as usize];
+                for (k, &i) in a.iter().enumerate() {
+                    let iu = i as usize;
+                    for &j in &a[k + 1..] {
+                        push_if_near(out, iu, j as usize, x, y, d, skin);
+                    }
+                    for (ox, oy) in SHELL {
+                        let (nx, ny) = (cx as isize + ox, cy as isize + oy);
+                        if nx < 0 || ny < 0 || nx >= nc as isize || ny >= nc as isize {
+                            continue;
+                        }
+                        let nb = ny as usize * nc + nx as usize;
+                        for &j in &items[start[nb] as usize..start[nb + 1] as usize] {
+                            push_if_near(out, iu, j as usize, x, y, d, skin);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
 #[inline(always)]
 fn push_if_near(
-    cand: &mut Candidates,
+    out: &mut Vec<[u32; 2]>,
     i: usize,
     j: usize,
     x: &[f64],
@@ -192,14 +246,14 @@ fn push_if_near(
     let reach = 0.5 * (d[i] + d[j]) + skin;
     if dx * dx + dy * dy < reach * reach {
         let (a, b) = if i < j { (i, j) } else { (j, i) };
-        cand.pairs.push([a as u32, b as u32]);
+        out.push([a as u32, b as u32]);
     }
 }
 
 impl Detector for VerletList {
     fn update(&mut self, sys: &System, cand: &mut Candidates) -> bool {
         if self.needs_rebuild(sys) {
-            self.rebuild(sys, cand);
+            self.rebuild(sys, cand, None);
             true
         } else {
             false
@@ -217,8 +271,17 @@ impl Detector for VerletList {
         !self.valid || self.ref_x.len() != sys.particles.len() || self.moved_too_far(sys, moved.m1)
     }
     fn update_moved(&mut self, sys: &System, cand: &mut Candidates, moved: Moved) -> bool {
+        self.update_moved_on(sys, cand, moved, None)
+    }
+    fn update_moved_on(
+        &mut self,
+        sys: &System,
+        cand: &mut Candidates,
+        moved: Moved,
+        team: Option<&Team>,
+    ) -> bool {
         if self.needs_update(sys, moved) {
-            self.rebuild(sys, cand);
+            self.rebuild(sys, cand, team);
             true
         } else {
             false
@@ -232,5 +295,44 @@ impl Detector for VerletList {
     }
     fn detections(&self) -> u64 {
         self.detections
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_two_thread_rebuild_lists_the_same_candidates_in_the_same_order() {
+        let mut sys = crate::model::lattice::jittered_lattice(3000, 7);
+        // Shuffled storage (the protocol's order is random in space) and a cruiser.
+        let n = sys.particles.len();
+        let order: Vec<usize> = (0..n).map(|k| (k * 2654435761) % n).collect();
+        sys.particles.permute(&order);
+        let side = sys.sim_box.side;
+        sys.cruiser = Some(crate::model::cruiser::Cruiser::new(
+            [0.0, -0.2 * side],
+            0.1 * side,
+            [0.0, 1.0],
+            crate::model::cruiser::Notch::default(),
+        ));
+        let (mut one, mut two) = (VerletList::new(0.3), VerletList::new(0.3));
+        let (mut a, mut b) = (Candidates::default(), Candidates::default());
+        one.rebuild(&sys, &mut a, None);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        pool.install(|| Team::with_helper(|team| two.rebuild(&sys, &mut b, Some(team))));
+        assert!(a.pairs.len() > 5000 && !a.walls.is_empty() && !a.cruiser.is_empty());
+        // The second thread found a good part of the pairs, appended in order.
+        assert!(
+            two.tail.len() > a.pairs.len() / 4,
+            "{} of {}",
+            two.tail.len(),
+            a.pairs.len()
+        );
+        assert!(a == b, "the two-thread list differs");
+        assert_eq!((one.ref_x, one.ref_c), (two.ref_x, two.ref_c));
     }
 }
