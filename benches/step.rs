@@ -2,16 +2,19 @@
 //! (`validation/bench_state.csv`, see `cruiser bench`):
 //! - `force_pass/fast`: the integrator's force pass (`forces::forces_only`);
 //! - `force_pass/reference`: the generic loop (`forces::accumulate`, `SumSink<false>`);
-//! - `step/native`, `step/native_sorted`: one full velocity-Verlet step.
+//! - `step/native`, `step/native_sorted`: one full velocity-Verlet step;
+//! - `rebuild/one_thread`, `rebuild/two_threads`: a native Verlet rebuild, its
+//!   pair search alone or split over a two-thread `Team` (the same list).
 //!
 //! `cargo bench --bench step`. On a shared machine compare within one run.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use cruiser::engine::candidates::Candidates;
-use cruiser::engine::detection::detector::Detector;
+use cruiser::engine::detection::detector::{Detector, Moved};
 use cruiser::engine::detection::native::VerletList;
 use cruiser::engine::forces::{accumulate, forces_only, LawContext, PairTable, SumSink};
 use cruiser::engine::simulation::Simulation;
+use cruiser::engine::team::Team;
 use cruiser::model::params::ModelParams;
 use cruiser::model::system::System;
 
@@ -71,9 +74,38 @@ fn step(c: &mut Criterion) {
     g.finish();
 }
 
+fn rebuild(c: &mut Criterion) {
+    let sys = state();
+    let mut det = VerletList::new(VerletList::DEFAULT_SKIN);
+    let mut cand = Candidates::default();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .expect("a two-thread pool");
+    let mut g = c.benchmark_group("rebuild");
+    for (name, two) in [("one_thread", false), ("two_threads", true)] {
+        g.bench_function(name, |b| {
+            b.iter_custom(|iters| {
+                pool.install(|| {
+                    Team::with_helper(|team| {
+                        let team = two.then_some(team);
+                        let t0 = std::time::Instant::now();
+                        for _ in 0..iters {
+                            det.invalidate();
+                            black_box(det.update_moved_on(&sys, &mut cand, Moved::default(), team));
+                        }
+                        t0.elapsed()
+                    })
+                })
+            })
+        });
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(30).measurement_time(std::time::Duration::from_secs(3));
-    targets = force_pass, step
+    targets = force_pass, step, rebuild
 }
 criterion_main!(benches);
