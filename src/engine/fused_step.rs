@@ -13,8 +13,7 @@
 //!   half kick is deferred into the next step's drift pass, and its forces may stay
 //!   in the kernel's accumulators.
 
-use crate::engine::detection::detector::Detector;
-use crate::engine::detection::detector::Moved;
+use crate::engine::detection::detector::{Detector, Moved};
 use crate::engine::forces::fast_pass::forces_only_prepared;
 use crate::engine::forces::kick_drift::kick_drift_pass;
 use crate::engine::simulation::{BlowUp, Simulation};
@@ -144,8 +143,6 @@ impl Simulation {
             side: self.sys.sim_box.side,
             cand: &mut self.cand,
             table: &mut self.table,
-            table_valid: &mut self.table_valid,
-            eps: self.ctx.eps,
             tally_region: self.tally.is_some().then_some(&mut self.tally_region),
         };
         (&mut self.split, st, &*self.detector)
@@ -155,6 +152,7 @@ impl Simulation {
     fn enter_split_order(&mut self) {
         debug_assert!(!self.forces_in_acc);
         let n = self.sys.particles.len();
+        self.ensure_table();
         let (split, st, detector) = self.stored();
         let reference = detector
             .reference(n)
@@ -285,6 +283,16 @@ impl Simulation {
         out
     }
 
+    /// Build the pair table for the current candidates if it is not.
+    fn ensure_table(&mut self) {
+        let n = self.sys.particles.len();
+        if !self.table_valid || !self.table.fits(&self.cand, n, self.ctx.eps) {
+            self.table
+                .build(&self.cand, &self.sys.particles.d, self.ctx.eps);
+            self.table_valid = true;
+        }
+    }
+
     /// The force pass without energies ([`forces::forces_only`](crate::engine::forces::forces_only)).
     /// `keep_in_acc`: the forces may stay in the kernel's accumulators (for the
     /// next drift pass; see [`Simulation::run`]). Returns the dashpots' dissipated
@@ -296,12 +304,7 @@ impl Simulation {
         keep_in_acc: bool,
         team: Option<&Team>,
     ) -> [f64; 2] {
-        let n = self.sys.particles.len();
-        if !self.table_valid || !self.table.fits(&self.cand, n, self.ctx.eps) {
-            self.table
-                .build(&self.cand, &self.sys.particles.d, self.ctx.eps);
-            self.table_valid = true;
-        }
+        self.ensure_table();
         let p = &mut self.sys.particles;
         let mut fx = std::mem::take(&mut p.fx);
         let mut fy = std::mem::take(&mut p.fy);

@@ -22,7 +22,7 @@
 //! [`Simulation::run`]: crate::engine::simulation::Simulation::run
 
 use crate::engine::candidates::Candidates;
-use crate::engine::forces::pair_table::Owners;
+use crate::engine::forces::pair_table::{along_longer_side, Owners};
 use crate::engine::forces::PairTable;
 use crate::model::particles::Particles;
 
@@ -83,19 +83,7 @@ impl SplitOrder {
     /// the lower half); within a cell, ascending original index.
     fn sort(&mut self, p: &Particles, side: f64) {
         let n = p.len();
-        let extent = |v: &[f64]| {
-            let (lo, hi) = v
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &c| {
-                    (a.min(c), b.max(c))
-                });
-            hi - lo
-        };
-        let (major, minor) = if extent(&p.x) >= extent(&p.y) {
-            (&p.x, &p.y)
-        } else {
-            (&p.y, &p.x)
-        };
+        let (major, minor) = along_longer_side(&p.x, &p.y);
         // Cells about one interaction range wide (as `system::cell_order`),
         // at most ~4 per particle so that the counts stay small in a sparse box.
         let range = p.max_diameter().max(1e-9) + 0.3;
@@ -151,11 +139,9 @@ pub(super) struct Stored<'a> {
     /// The box side (the cells of the sort).
     pub side: f64,
     pub cand: &'a mut Candidates,
+    /// Built for `cand` (indexed by the list's positions, which do not move,
+    /// and `d_ij` by the particles it names: built for either order alike).
     pub table: &'a mut PairTable,
-    /// The pair table was built for `cand` (it is built here if not).
-    pub table_valid: &'a mut bool,
-    /// The pair stiffness the table is built with.
-    pub eps: f64,
     /// The energy budget's per-particle regions, if the budget is kept.
     pub tally_region: Option<&'a mut Vec<(bool, u64)>>,
 }
@@ -168,12 +154,6 @@ impl SplitOrder {
     pub(super) fn enter(&mut self, st: Stored, reference: (&[f64], &[f64])) {
         debug_assert!(!self.active);
         let n = st.particles.len();
-        // The pair table is indexed by the list's positions, which do not move
-        // (and `d_ij` by the particles it names): built for either order alike.
-        if !*st.table_valid || !st.table.fits(st.cand, n, st.eps) {
-            st.table.build(st.cand, &st.particles.d, st.eps);
-            *st.table_valid = true;
-        }
         // The same list as the last segment's: its order, renamed list,
         // reference and split still hold (a reference moves only with a new
         // list, and the order decides only locality and balance, never the bits).

@@ -217,15 +217,7 @@ impl PairTable {
     /// [`Owners::Space`]: `-1` (thread 1) above the median along the packing's
     /// longer side, `0` below.
     fn owners_in_space(owner: &mut Vec<i64>, x: &[f64], y: &[f64]) {
-        let extent = |v: &[f64]| {
-            let (lo, hi) = v
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &c| {
-                    (a.min(c), b.max(c))
-                });
-            hi - lo
-        };
-        let along = if extent(x) >= extent(y) { x } else { y };
+        let (along, _) = along_longer_side(x, y);
         let mut sorted: Vec<f64> = along.iter().copied().filter(|v| !v.is_nan()).collect();
         let median = if sorted.is_empty() {
             0.0
@@ -285,6 +277,24 @@ impl PairTable {
     /// Whether the table is valid for `cand`, `n` particles and `eps`.
     pub fn fits(&self, cand: &Candidates, n: usize, eps: f64) -> bool {
         self.n == n && self.dij.len() == cand.pairs.len() && self.eps == eps
+    }
+}
+
+/// The coordinates `(along, across)` of the packing's longer side first: a
+/// two-thread split cuts across it, so that the cut is short.
+pub(crate) fn along_longer_side<'a>(x: &'a [f64], y: &'a [f64]) -> (&'a [f64], &'a [f64]) {
+    let extent = |v: &[f64]| {
+        let (lo, hi) = v
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &c| {
+                (a.min(c), b.max(c))
+            });
+        hi - lo
+    };
+    if extent(x) >= extent(y) {
+        (x, y)
+    } else {
+        (y, x)
     }
 }
 
