@@ -135,6 +135,10 @@ enum Command {
         /// Start of the settling workload (the state after FIRE; computed and saved there if missing).
         #[arg(long, default_value = cruiser::commands::bench::SETTLING_STATE)]
         settling_state: PathBuf,
+        /// The pair kernel's skin of every timed run ([detection] pair_skin; 0: every
+        /// candidate pair; default: the tuned one).
+        #[arg(long)]
+        pair_skin: Option<f64>,
     },
     /// Stress around the cruiser: per-particle stress, its surface load, coarse-grained
     /// fields (lab and cruiser frame) and force chains at the phase boundaries of one
@@ -344,6 +348,7 @@ fn real_main() -> Result<()> {
             settling_state,
             rounds,
             threads,
+            pair_skin,
         } => {
             cruiser::commands::bench::run(&cruiser::commands::bench::BenchOptions {
                 json,
@@ -360,6 +365,7 @@ fn real_main() -> Result<()> {
                 settling_state,
                 rounds,
                 threads,
+                pair_skin,
             })?;
         }
         Command::Stress {

@@ -62,6 +62,10 @@ pub struct BenchLine {
     pub cpu_seconds: f64,
     /// Which state was timed (`relaxed`, `ejection`, `lattice`).
     pub workload: String,
+    /// CPU seconds of each round, in round order ([`run_backends`]; empty
+    /// elsewhere): a ratio of two lines per round, then its median, is steadier
+    /// on a shared machine than the ratio of the best rounds.
+    pub round_cpu: Vec<f64>,
 }
 
 impl BenchLine {
@@ -76,7 +80,30 @@ impl BenchLine {
             particle_steps_per_s: particles as f64 * steps as f64 / t.wall,
             cpu_seconds: t.cpu,
             workload: String::new(),
+            round_cpu: Vec::new(),
         }
+    }
+
+    /// The median over the rounds of `other`'s CPU time over this line's (the
+    /// speedup of this line over `other`, paired round by round); `None`
+    /// without rounds.
+    pub fn median_round_speedup(&self, other: &BenchLine) -> Option<f64> {
+        let mut r: Vec<f64> = self
+            .round_cpu
+            .iter()
+            .zip(&other.round_cpu)
+            .map(|(a, b)| b / a)
+            .collect();
+        if r.is_empty() {
+            return None;
+        }
+        r.sort_by(f64::total_cmp);
+        let m = r.len();
+        Some(if m % 2 == 1 {
+            r[m / 2]
+        } else {
+            0.5 * (r[m / 2 - 1] + r[m / 2])
+        })
     }
 
     /// `particles * steps / cpu_seconds`.
@@ -256,8 +283,25 @@ pub fn time_steps_on(
     steps: u64,
     threads: StepThreads,
 ) -> anyhow::Result<(Timing, Simulation)> {
-    let mut sim = Simulation::new(sys.clone(), model.clone(), det);
+    time_steps_with(sys, model, det, warmup, steps, threads, None)
+}
+
+/// [`time_steps_on`] with the pair kernel's skin `pair_skin` (`None`: the
+/// run's, `bench --pair-skin` or the default).
+fn time_steps_with(
+    sys: &System,
+    model: &ModelParams,
+    det: Box<dyn Detector>,
+    warmup: u64,
+    steps: u64,
+    threads: StepThreads,
+    pair_skin: Option<Option<f64>>,
+) -> anyhow::Result<(Timing, Simulation)> {
+    let mut sim = bench_simulation(sys, model, det);
     sim.threads = threads;
+    if let Some(s) = pair_skin {
+        sim.pair_skin = s;
+    }
     sim.run(warmup)?;
     let (t, r) = timed(|| sim.run(steps));
     r?;
@@ -290,6 +334,8 @@ struct Case {
     steps: u64,
     warm: u64,
     detector: MakeDetector,
+    /// The pair kernel's skin, if not the run's ([`PAIR_SKIN`] or the default).
+    pair_skin: Option<Option<f64>>,
 }
 
 /// Native, native on storage sorted by cell, rapier amortised (at the scenario
@@ -313,6 +359,7 @@ pub fn run_backends(
         steps: o.steps,
         warm,
         detector: Box::new(move |_| Box::new(VerletList::new(skin))),
+        pair_skin: None,
     }];
     let mut sorted = Simulation::new(sys.clone(), model.clone(), Box::new(VerletList::new(skin)));
     sorted.sort_by_cell();
@@ -323,15 +370,27 @@ pub fn run_backends(
         steps: o.steps,
         warm,
         detector: Box::new(move |_| Box::new(VerletList::new(skin))),
+        pair_skin: None,
+    });
+    // The kernel on every candidate pair, for the kept pairs' gain in this run.
+    cases.push(Case {
+        backend: "native",
+        detection: "verlet-all-pairs".into(),
+        sys: sys.clone(),
+        steps: o.steps,
+        warm,
+        detector: Box::new(move |_| Box::new(VerletList::new(skin))),
+        pair_skin: Some(None),
     });
     if !o.native_only {
         // The scenario default first (what a campaign runs), then `--skin` if it differs.
         let tuned = rapier_skin;
-        let mut skins = vec![(tuned, "amortised".to_string())];
+        let mut skins = vec![(tuned, "amortised".to_string(), None)];
         if skin != tuned {
-            skins.push((skin, format!("amortised-{skin}")));
+            skins.push((skin, format!("amortised-{skin}"), None));
         }
-        for (sk, label) in skins {
+        skins.push((tuned, "amortised-all-pairs".to_string(), Some(None)));
+        for (sk, label, pair_skin) in skins {
             cases.push(Case {
                 backend: "rapier",
                 detection: label,
@@ -341,6 +400,7 @@ pub fn run_backends(
                 detector: Box::new(move |s| {
                     Box::new(RapierDetector::new(s, RapierMode::Amortised { skin: sk }))
                 }),
+                pair_skin,
             });
         }
         if o.every_step_steps > 0 {
@@ -351,17 +411,28 @@ pub fn run_backends(
                 steps: o.every_step_steps,
                 warm: warm.min(5),
                 detector: Box::new(|s| Box::new(RapierDetector::new(s, RapierMode::EveryStep))),
+                pair_skin: None,
             });
         }
     }
     let mut best: Vec<Option<Timing>> = vec![None; cases.len()];
+    let mut rounds: Vec<Vec<f64>> = vec![Vec::new(); cases.len()];
     for round in 0..o.rounds.max(1) {
-        for (c, b) in cases.iter().zip(&mut best) {
-            let (t, sim) = time_steps(&c.sys, model, (c.detector)(&c.sys), c.warm, c.steps)?;
+        for ((c, b), r) in cases.iter().zip(&mut best).zip(&mut rounds) {
+            let (t, sim) = time_steps_with(
+                &c.sys,
+                model,
+                (c.detector)(&c.sys),
+                c.warm,
+                c.steps,
+                StepThreads::One,
+                c.pair_skin,
+            )?;
             if round == 0 {
                 let cd = sim.candidates();
+                let (kept, filters) = sim.kept_pairs();
                 eprintln!(
-                    "bench: {} {}: {} candidate pairs ({:.2} per particle), {} wall, {} cruiser candidates, {} detections in {} steps",
+                    "bench: {} {}: {} candidate pairs ({:.2} per particle), {} wall, {} cruiser candidates, {} detections in {} steps; the kernel's last pass {} pairs, {} filters",
                     c.backend,
                     c.detection,
                     cd.pairs.len(),
@@ -369,18 +440,26 @@ pub fn run_backends(
                     cd.walls.len(),
                     cd.cruiser.len(),
                     sim.detections(),
-                    sim.steps
+                    sim.steps,
+                    kept,
+                    filters
                 );
             }
             if b.is_none_or(|b| t.cpu < b.cpu) {
                 *b = Some(t);
             }
+            r.push(t.cpu);
         }
     }
     Ok(cases
         .iter()
         .zip(best)
-        .map(|(c, t)| BenchLine::new(c.backend, &c.detection, n, c.steps, t.unwrap_or_default()))
+        .zip(rounds)
+        .map(|((c, t), r)| {
+            let mut l = BenchLine::new(c.backend, &c.detection, n, c.steps, t.unwrap_or_default());
+            l.round_cpu = r;
+            l
+        })
         .collect())
 }
 
@@ -513,7 +592,7 @@ pub fn thread_lines(
             let start = std::sync::Barrier::new(2);
             let copy = || {
                 pool.install(|| -> anyhow::Result<_> {
-                    let mut sim = Simulation::new(sys.clone(), model.clone(), det(sys));
+                    let mut sim = bench_simulation(sys, model, det(sys));
                     sim.threads = StepThreads::One;
                     sim.run(warm)?;
                     start.wait();
@@ -590,6 +669,8 @@ pub struct BenchOptions {
     pub rounds: u32,
     /// Also time every workload on two threads against one (wall clock).
     pub threads: bool,
+    /// `[detection] pair_skin` of every timed run (`None`: the default).
+    pub pair_skin: Option<f64>,
 }
 
 impl Default for BenchOptions {
@@ -609,6 +690,7 @@ impl Default for BenchOptions {
             kernel_reps: 500,
             rounds: 3,
             threads: false,
+            pair_skin: None,
         }
     }
 }
@@ -897,8 +979,27 @@ pub fn scaling(max: usize, model: &ModelParams) -> anyhow::Result<Vec<ScalingRow
 }
 
 /// The `bench` command.
+/// The pair kernel's skin of the timed runs, when `bench --pair-skin` sets it.
+static PAIR_SKIN: std::sync::OnceLock<Option<f64>> = std::sync::OnceLock::new();
+
+/// A bench simulation: `sys`, `det`, and the pair kernel's skin of `--pair-skin`.
+fn bench_simulation(sys: &System, model: &ModelParams, det: Box<dyn Detector>) -> Simulation {
+    let mut sim = Simulation::new(sys.clone(), model.clone(), det);
+    if let Some(&s) = PAIR_SKIN.get() {
+        sim.pair_skin = s;
+    }
+    sim
+}
+
 pub fn run(o: &BenchOptions) -> anyhow::Result<()> {
     let model = ModelParams::default();
+    if let Some(s) = o.pair_skin {
+        anyhow::ensure!(
+            s.is_finite() && (0.0..=10.0).contains(&s),
+            "--pair-skin {s}: allowed 0 <= pair_skin <= 10"
+        );
+        let _ = PAIR_SKIN.set(Simulation::pair_skin_for(Some(s)));
+    }
     if o.scaling {
         let rows = scaling(o.scaling_max, &model)?;
         let base = rows
@@ -1002,11 +1103,19 @@ pub fn run(o: &BenchOptions) -> anyhow::Result<()> {
         }
         let native = lines[0].cpu_particle_steps_per_s();
         for l in &lines {
-            print_line(
-                l,
-                o.json,
-                &[("ratio_to_native", l.cpu_particle_steps_per_s() / native)],
-            );
+            let mut extra = vec![("ratio_to_native", l.cpu_particle_steps_per_s() / native)];
+            if let Some(r) = l.median_round_speedup(&lines[0]) {
+                extra.push(("ratio_to_native_median_round", r));
+            }
+            // The kept pairs' gain: the same backend on every candidate pair.
+            let all_pairs = format!("{}-all-pairs", l.detection);
+            let whole = lines
+                .iter()
+                .find(|w| w.backend == l.backend && w.detection == all_pairs);
+            if let Some(r) = whole.and_then(|w| l.median_round_speedup(w)) {
+                extra.push(("speedup_kept_pairs_median_round", r));
+            }
+            print_line(l, o.json, &extra);
         }
         all.extend(lines);
         if o.lammps {
@@ -1139,6 +1248,23 @@ mod tests {
         }
         let (c, d) = (sim.sys.cruiser.unwrap(), want.cruiser.unwrap());
         assert_eq!(c.pos, d.pos);
+    }
+
+    #[test]
+    fn median_round_speedup_pairs_the_rounds() {
+        let line = |r: &[f64]| {
+            let mut l = BenchLine::new("native", "verlet", 10, 1, Timing::default());
+            l.round_cpu = r.to_vec();
+            l
+        };
+        // Per round 2/1, 2/2, 9/3: the median 2, where the best rounds say 2/1.
+        let (a, b) = (line(&[1.0, 2.0, 3.0]), line(&[2.0, 2.0, 9.0]));
+        assert_eq!(a.median_round_speedup(&b), Some(2.0));
+        assert_eq!(b.median_round_speedup(&a), Some(0.5));
+        // An even count: the mean of the middle two (1/2 and 3/2).
+        let (c, d) = (line(&[2.0, 1.0, 1.0, 1.0]), line(&[1.0, 1.5, 4.0, 5.0]));
+        assert_eq!(c.median_round_speedup(&d), Some(0.5 * (1.5 + 4.0)));
+        assert_eq!(line(&[]).median_round_speedup(&a), None);
     }
 
     #[test]

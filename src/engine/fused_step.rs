@@ -259,7 +259,7 @@ impl Simulation {
         } else {
             self.detector.reference(n)
         };
-        let out = kick_drift_pass(
+        let (rows_ready, moved, kept_moved) = kick_drift_pass(
             &mut self.sys.particles,
             h,
             dt,
@@ -271,6 +271,8 @@ impl Simulation {
             team,
         );
         self.forces_in_acc = false;
+        // For this step's force pass only (see `compute_forces_fast`).
+        self.kept_moved = kept_moved;
         if let Some(c) = &mut self.sys.cruiser {
             if !c.fixed {
                 let s = h / c.mass;
@@ -280,7 +282,7 @@ impl Simulation {
                 c.pos[1] += dt * c.vel[1];
             }
         }
-        out
+        (rows_ready, moved)
     }
 
     /// Build the pair table for the current candidates if it is not.
@@ -305,6 +307,13 @@ impl Simulation {
         team: Option<&Team>,
     ) -> [f64; 2] {
         self.ensure_table();
+        // The kernel on the pairs near enough to touch (the same bits), checked
+        // against this step's drift-pass summary.
+        let moved = self.kept_moved.take();
+        if let Some(skin) = self.pair_skin {
+            let p = &self.sys.particles;
+            self.table.arm_kept(&self.cand, &p.x, &p.y, skin, moved);
+        }
         let p = &mut self.sys.particles;
         let mut fx = std::mem::take(&mut p.fx);
         let mut fy = std::mem::take(&mut p.fy);

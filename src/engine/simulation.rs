@@ -161,6 +161,14 @@ pub struct Simulation {
     pub(super) tally_region: Vec<(bool, u64)>,
     /// The storage order of the two-thread segments of [`Simulation::run`].
     pub split: SplitOrder,
+    /// [`Simulation::run`]'s pair kernel computes only the pairs within this
+    /// distance of touching, refiltered when the particles have moved it
+    /// (`PairTable::arm_kept`; the same bits at any value). `None`: the whole
+    /// candidate list.
+    pub pair_skin: Option<f64>,
+    /// The drift pass's displacement summary against the kept pairs' reference,
+    /// for the force pass of the same step.
+    pub(super) kept_moved: Option<Moved>,
 }
 
 impl Simulation {
@@ -195,6 +203,8 @@ impl Simulation {
             tally: None,
             tally_region: Vec::new(),
             split: SplitOrder::default(),
+            pair_skin: Self::pair_skin_for(None),
+            kept_moved: None,
         };
         if s.model.friction.is_on() {
             s.friction = Some(FrictionState::new(s.model.friction, &s.sys));
@@ -285,6 +295,23 @@ impl Simulation {
     /// Number of full contact detections so far.
     pub fn detections(&self) -> u64 {
         self.detector.detections()
+    }
+
+    /// [`Simulation::pair_skin`] from a scene's `[detection] pair_skin`:
+    /// omitted, the tuned [`PairTable::KEPT_SKIN`]; `0`, the whole list.
+    pub fn pair_skin_for(pair_skin: Option<f64>) -> Option<f64> {
+        match pair_skin {
+            None => Some(PairTable::KEPT_SKIN),
+            Some(s) if s > 0.0 => Some(s),
+            Some(_) => None,
+        }
+    }
+
+    /// The pairs the pair kernel computed at its last pass (the kept ones, see
+    /// [`Simulation::pair_skin`], or the whole list), and the kept pairs'
+    /// filters so far.
+    pub fn kept_pairs(&self) -> (usize, u64) {
+        self.table.kept_stats()
     }
 
     /// Current contact candidates.
@@ -707,7 +734,8 @@ mod tests {
             sys
         };
         for (rapier, shuffle) in [(false, false), (true, false), (false, true), (true, true)] {
-            let run = |threads: usize| {
+            // `all_pairs`: the pair kernel on the whole list, not the kept pairs.
+            let run = |threads: usize, all_pairs: bool| {
                 pool(threads).install(|| {
                     let sys = if shuffle { shuffled() } else { paper_sized() };
                     let det: Box<dyn Detector> = if rapier {
@@ -721,6 +749,13 @@ mod tests {
                     let mut s = Simulation::new(sys, model.clone(), det);
                     s.check_every = 37;
                     s.tally = Some(Tally::default());
+                    if all_pairs {
+                        s.pair_skin = None;
+                    } else {
+                        // Refiltered every few steps in this fast scene.
+                        s.pair_skin = Some(0.02);
+                    }
+                    let mut kept = Vec::new();
                     s.threads = if threads > 1 {
                         StepThreads::Two
                     } else {
@@ -731,6 +766,7 @@ mod tests {
                     for chunk in [1, 150, 3, 250, Simulation::BLOCK + 77] {
                         s.run(chunk).unwrap();
                         trace.push(bits(&s));
+                        kept.push((s.kept_pairs(), s.candidates().pairs.len()));
                     }
                     (
                         trace,
@@ -739,10 +775,32 @@ mod tests {
                         s.split.segments,
                         s.split.sorts,
                         s.split.detections,
+                        kept,
                     )
                 })
             };
-            let (one, two) = (run(1), run(2));
+            let (whole, one, two) = (run(1, true), run(1, false), run(2, false));
+            // The kept pairs were filtered many times (inside segments too), and
+            // the kernel computed fewer pairs than the list holds.
+            for (label, r) in [("one", &one), ("two", &two)] {
+                let &((last, filters), listed) = r.6.last().unwrap();
+                assert!(
+                    filters > r.1 + 5,
+                    "{label}: {filters} filters, {} detections",
+                    r.1
+                );
+                assert!(
+                    last < listed,
+                    "{label}: the kernel ran {last} of {listed} pairs"
+                );
+            }
+            assert_eq!(whole.6.last().unwrap().0 .1, 0, "the whole list filtered");
+            for (k, (a, b)) in whole.0.iter().zip(&one.0).enumerate() {
+                assert!(
+                    a == b,
+                    "rapier {rapier}, shuffled {shuffle}: kept and all pairs differ after chunk {k}"
+                );
+            }
             assert!(one.1 >= 3, "the run should re-detect ({})", one.1);
             assert_eq!(one.1, two.1);
             assert_eq!(one.2, two.2);

@@ -48,6 +48,10 @@ pub struct SplitOrder {
     /// The detector's reference positions in the sorted order.
     pub(super) ref_x: Vec<f64>,
     pub(super) ref_y: Vec<f64>,
+    /// The pair table's kept-pairs reference in the other order (the original
+    /// during a segment).
+    kept_x: Vec<f64>,
+    kept_y: Vec<f64>,
     /// During a segment: the tally's regions in the original order (if the
     /// tally keeps them).
     regions: Option<Vec<(bool, u64)>>,
@@ -198,6 +202,17 @@ impl SplitOrder {
             gather(&mut self.ref_y, reference.1, o);
         }
         std::mem::swap(st.cand, &mut self.cand);
+        // The kept pairs and their reference, if any, into the segment's order.
+        if let Some((kx, ky, pairs)) = st.table.kept_mut() {
+            gather(&mut self.kept_x, kx, o);
+            gather(&mut self.kept_y, ky, o);
+            std::mem::swap(kx, &mut self.kept_x);
+            std::mem::swap(ky, &mut self.kept_y);
+            let inv = &self.inv[..];
+            for p in pairs.iter_mut() {
+                *p = [inv[p[0] as usize], inv[p[1] as usize]];
+            }
+        }
         self.regions = st.tally_region.map(|regions| {
             if regions.len() != n {
                 // What the tally's first step would set them to (in any order).
@@ -243,6 +258,20 @@ impl SplitOrder {
         scatter(&mut q.fy, &p.fy, o);
         std::mem::swap(st.particles, &mut self.particles);
         std::mem::swap(st.cand, &mut self.cand);
+        // The kept pairs and their reference, if any, are in the segment's
+        // order (carried in, or filtered during the segment).
+        if let Some((kx, ky, pairs)) = st.table.kept_mut() {
+            let n = kx.len();
+            self.kept_x.resize(n, 0.0);
+            self.kept_y.resize(n, 0.0);
+            scatter(&mut self.kept_x, kx, o);
+            scatter(&mut self.kept_y, ky, o);
+            std::mem::swap(kx, &mut self.kept_x);
+            std::mem::swap(ky, &mut self.kept_y);
+            for p in pairs.iter_mut() {
+                *p = [o[p[0] as usize], o[p[1] as usize]];
+            }
+        }
         if let (Some(regions), Some(mut v)) = (st.tally_region, self.regions.take()) {
             scatter(&mut v, regions, o);
             std::mem::swap(&mut v, regions);

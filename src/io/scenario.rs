@@ -594,6 +594,14 @@ impl Scenario {
             10.0,
             false,
         )?;
+        check_range(
+            "detection.pair_skin",
+            self.detection.pair_skin.unwrap_or(0.0),
+            0.0,
+            false,
+            10.0,
+            false,
+        )?;
 
         let p = &self.packing;
         if p.n_small + p.n_large == 0 || p.n_small + p.n_large > 50_000_000 {

@@ -50,6 +50,12 @@ pub struct DetectionSpec {
     pub skin: Option<f64>,
     /// Rapier only: amortised (default) or every step.
     pub mode: DetectionMode,
+    /// The pair kernel computes only the candidate pairs within this distance
+    /// of touching, filtered again when the particles have moved it (length;
+    /// `0`: every candidate pair). Omitted: the tuned default
+    /// (`Simulation::pair_skin_for`). Like the skin, it never changes a result
+    /// (the same bits), only the cost.
+    pub pair_skin: Option<f64>,
 }
 
 impl DetectionSpec {

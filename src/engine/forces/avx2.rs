@@ -16,6 +16,12 @@ use std::arch::x86_64::*;
 /// Inputs of [`kernel`] (a contiguous part of the candidate list).
 struct Kernel<'a> {
     pairs: &'a [[u32; 2]],
+    /// With `KEPT`: each pair's position in the whole list of `whole` pairs
+    /// ([`Kept`](super::pair_table::Kept): the tally's lanes).
+    sel: &'a [u32],
+    whole: usize,
+    /// With `FILTER`: the kept pairs' skin.
+    skin: f64,
     dij: &'a [f64],
     kij: &'a [f64],
     rows: &'a [Row],
@@ -53,7 +59,22 @@ pub(super) fn pair_forces(
         unsafe { load_rows(p, ctx.g, &mut t.rows, &mut t.acc) };
     }
     let pairs = &cand.pairs[..];
+    // Filter the kept pairs in this pass, if the step asked for it (one thread:
+    // the whole list is computed anyway; on two, filter now).
+    let mut filter = t.kept_filter.take();
+    if let (Some(skin), Some(_)) = (filter, team) {
+        t.filter_kept(cand, &p.x, &p.y, skin);
+        t.kept_armed = true;
+        filter = None;
+    }
+    // Only the kept pairs, if the step checked them for this pass.
+    let kept = t.kept_armed && t.kept_reference().is_some();
+    if team.is_some() {
+        t.refill_parts(cand);
+    }
+    t.kept_armed = false;
     t.split_forces = false;
+    t.last_pass = if kept { t.kept.at.len() } else { pairs.len() };
     if let (Some(team), Some(split)) = (team, t.two.as_mut()) {
         t.acc1.resize(n, F2::default());
         let (rows, acc0, acc1) = (&t.rows[..], &mut t.acc[..], &mut t.acc1[..]);
@@ -88,21 +109,47 @@ pub(super) fn pair_forces(
         // SAFETY: the caller checked AVX2 support.
         return (unsafe { lane_sums(power0, power1) }, out);
     }
+    let (pairs, sel, dij, kij) = if kept {
+        (
+            &t.kept.pairs[..],
+            &t.kept.at[..],
+            &t.kept.dij[..],
+            &t.kept.k[..],
+        )
+    } else {
+        (pairs, &[][..], &t.dij[..pairs.len()], &t.k[..pairs.len()])
+    };
     let k = Kernel {
         pairs,
-        dij: &t.dij[..pairs.len()],
-        kij: &t.k[..pairs.len()],
+        sel,
+        whole: cand.pairs.len(),
+        skin: filter.unwrap_or(0.0),
+        dij,
+        kij,
         rows: &t.rows,
         b: ctx.b,
     };
     let acc = &mut t.acc[..];
-    // SAFETY (both): the caller checked AVX2 support.
-    let power = if tally {
-        unsafe { kernel::<true>(&k, acc) }
-    } else {
-        unsafe { kernel::<false>(&k, acc) }
+    let near = &mut t.near;
+    if filter.is_some() {
+        near.clear();
+        near.resize(pairs.len() / 4 + 1, 0);
+    }
+    // SAFETY (all): the caller checked AVX2 support.
+    let power = match (kept, tally, filter.is_some()) {
+        (false, true, false) => unsafe { kernel::<false, true, false>(&k, acc, near) },
+        (false, false, false) => unsafe { kernel::<false, false, false>(&k, acc, near) },
+        (false, true, true) => unsafe { kernel::<false, true, true>(&k, acc, near) },
+        (false, false, true) => unsafe { kernel::<false, false, true>(&k, acc, near) },
+        (true, true, _) => unsafe { kernel::<true, true, false>(&k, acc, near) },
+        (true, false, _) => unsafe { kernel::<true, false, false>(&k, acc, near) },
     };
-    (power, tail(None, acc))
+    let out = tail(None, acc);
+    if let Some(skin) = filter {
+        // The pass marked the pairs near enough: they are the kept ones from now.
+        t.kept_from_near(cand, &p.x, &p.y, skin);
+    }
+    (power, out)
 }
 
 /// The accumulators back to the force arrays (from `t.acc1` for the particles
@@ -154,7 +201,9 @@ pub(super) struct Drift<'a> {
     /// After a split pass: thread 1's accumulators and the owners (the forces of
     /// a particle with owner `-1` are read there).
     pub split: Option<(&'a [F2], &'a [i64])>,
-    pub refs: Option<(&'a [f64], &'a [f64])>,
+    /// The detector's reference and the kept pairs' ([`PairTable::kept_reference`]):
+    /// each summarised if given.
+    pub refs: [Option<(&'a [f64], &'a [f64])>; 2],
 }
 
 impl<'a> Drift<'a> {
@@ -177,13 +226,15 @@ impl<'a> Drift<'a> {
             }
             None => (None, None),
         };
-        let (f0, f1) = match self.refs {
+        let halves = |r: Option<(&'a [f64], &'a [f64])>| match r {
             Some((rx, ry)) => {
                 let ((rx0, rx1), (ry0, ry1)) = (rx.split_at(k), ry.split_at(k));
                 (Some((rx0, ry0)), Some((rx1, ry1)))
             }
             None => (None, None),
         };
+        let ((h0, h1), (q0, q1)) = (halves(self.refs[0]), halves(self.refs[1]));
+        let (f0, f1) = ([h0, q0], [h1, q1]);
         (
             Drift {
                 x: x0,
@@ -228,7 +279,7 @@ pub(super) fn kick_drift<const PENDING: bool, const FROM_ACC: bool>(
     h: f64,
     dt: f64,
     g: f64,
-) -> Option<Moved> {
+) -> [Option<Moved>; 2] {
     let Drift {
         x,
         y,
@@ -254,16 +305,22 @@ pub(super) fn kick_drift<const PENDING: bool, const FROM_ACC: bool>(
     let with_split = FROM_ACC && split.is_some();
     let (x, y, vx, vy) = (&mut x[..n], &mut y[..n], &mut vx[..n], &mut vy[..n]);
     let (fx, fy, inv_m, m) = (&fx[..n], &fy[..n], &inv_m[..n], &m[..n]);
-    let (rx, ry) = match refs {
+    let (rx, ry) = match refs[0] {
         Some((rx, ry)) => (&rx[..n], &ry[..n]),
         None => (&[][..], &[][..]),
     };
-    let with_refs = refs.is_some();
+    let (kx, ky) = match refs[1] {
+        Some((rx, ry)) => (&rx[..n], &ry[..n]),
+        None => (&[][..], &[][..]),
+    };
+    let with_refs = refs[0].is_some();
+    let with_kept = refs[1].is_some();
     let full = n / 4 * 4;
     let (hv, dtv, gv) = (_mm256_set1_pd(h), _mm256_set1_pd(dt), _mm256_set1_pd(g));
     let zero = _mm256_setzero_pd();
     let sign = _mm256_set1_pd(-0.0);
     let (mut m1, mut m2) = (zero, zero);
+    let (mut k1, mut k2) = (zero, zero);
     let rp = rows.as_mut_ptr() as *mut f64;
     let ap = acc.as_mut_ptr() as *mut f64;
     let bp = acc1.as_ptr() as *const f64;
@@ -320,6 +377,14 @@ pub(super) fn kick_drift<const PENDING: bool, const FROM_ACC: bool>(
                 m2 = _mm256_max_pd(m2, _mm256_min_pd(m1, d2));
                 m1 = _mm256_max_pd(m1, d2);
             }
+            if with_kept {
+                let dx = _mm256_sub_pd(xn, _mm256_loadu_pd(kx.as_ptr().add(i)));
+                let dy = _mm256_sub_pd(yn, _mm256_loadu_pd(ky.as_ptr().add(i)));
+                let d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+                let d2 = _mm256_max_pd(d2, zero);
+                k2 = _mm256_max_pd(k2, _mm256_min_pd(k1, d2));
+                k1 = _mm256_max_pd(k1, d2);
+            }
             let t0 = _mm256_unpacklo_pd(xn, yn);
             let t1 = _mm256_unpackhi_pd(xn, yn);
             let t2 = _mm256_unpacklo_pd(u, w);
@@ -368,20 +433,24 @@ pub(super) fn kick_drift<const PENDING: bool, const FROM_ACC: bool>(
             F2::default()
         };
     }
-    if !with_refs {
-        return None;
-    }
-    let (mut l1, mut l2) = ([0.0; 4], [0.0; 4]);
-    // SAFETY: stores into local arrays of four f64.
-    unsafe {
-        _mm256_storeu_pd(l1.as_mut_ptr(), m1);
-        _mm256_storeu_pd(l2.as_mut_ptr(), m2);
-    }
-    let mut out = Moved::of(&x[full..], &y[full..], &rx[full..], &ry[full..]);
-    for d2 in l1.into_iter().chain(l2) {
-        out.insert(d2);
-    }
-    Some(out)
+    // The lanes' two largest and the tail's.
+    let merge = |m1: __m256d, m2: __m256d, rx: &[f64], ry: &[f64]| {
+        let (mut l1, mut l2) = ([0.0; 4], [0.0; 4]);
+        // SAFETY: stores into local arrays of four f64.
+        unsafe {
+            _mm256_storeu_pd(l1.as_mut_ptr(), m1);
+            _mm256_storeu_pd(l2.as_mut_ptr(), m2);
+        }
+        let mut out = Moved::of(&x[full..], &y[full..], &rx[full..], &ry[full..]);
+        for d2 in l1.into_iter().chain(l2) {
+            out.insert(d2);
+        }
+        out
+    };
+    [
+        with_refs.then(|| merge(m1, m2, rx, ry)),
+        with_kept.then(|| merge(k1, k2, kx, ky)),
+    ]
 }
 
 /// Rows `[x, y, vx, vy]` of `p`, and the accumulators set to gravity,
@@ -475,13 +544,20 @@ fn lane_sums(power0: &[f64], power1: &[f64]) -> f64 {
     lanes.iter().sum::<f64>() + tail
 }
 
-/// The pair kernel on the whole list, into `acc` (all particles). With `TALLY`
-/// it returns the power dissipated by the dashpots, else 0.
+/// The pair kernel on the whole list (with `KEPT`, on the kept pairs), into
+/// `acc` (all particles). With `TALLY` it returns the power dissipated by the
+/// dashpots, else 0. With `FILTER`, bit `c % 4` of `near[c / 4]` says whether
+/// pair `c` is within `k.skin` of touching.
 #[target_feature(enable = "avx2")]
-unsafe fn kernel<const TALLY: bool>(k: &Kernel, acc: &mut [F2]) -> f64 {
+unsafe fn kernel<const KEPT: bool, const TALLY: bool, const FILTER: bool>(
+    k: &Kernel,
+    acc: &mut [F2],
+    near: &mut [u8],
+) -> f64 {
     assert!(acc.len() == k.rows.len());
+    assert!(!FILTER || near.len() > k.pairs.len() / 4);
     // SAFETY: forwarded (the caller checked AVX2 support).
-    unsafe { core::<false, TALLY>(k, acc, &[], 0, &[], &mut []) }
+    unsafe { core::<false, KEPT, TALLY, FILTER>(k, acc, &[], 0, &[], &mut [], near) }
 }
 
 /// One thread's part of a split pass ([`TwoThreads`](super::pair_table::TwoThreads)):
@@ -508,6 +584,9 @@ unsafe fn kernel_part(
     assert!(part.at.iter().all(|&k| (k as usize) < power.len()));
     let k = Kernel {
         pairs: &part.pairs,
+        sel: &[],
+        whole: 0,
+        skin: 0.0,
         dij: &part.dij,
         kij: &part.kij,
         rows,
@@ -516,9 +595,9 @@ unsafe fn kernel_part(
     // SAFETY: forwarded (the caller checked AVX2 support); the checks above.
     unsafe {
         if tally {
-            core::<true, true>(&k, acc, owner, me, &part.at, power);
+            core::<true, false, true, false>(&k, acc, owner, me, &part.at, power, &mut []);
         } else {
-            core::<true, false>(&k, acc, owner, me, &[], &mut []);
+            core::<true, false, false, false>(&k, acc, owner, me, &[], &mut [], &mut []);
         }
     }
 }
@@ -527,23 +606,44 @@ unsafe fn kernel_part(
 /// the scatter in pair order. Without `SPLIT` every particle is added to and the
 /// tally is summed lane by lane and returned; with `SPLIT` only the particles
 /// with `owner[q] == me`, and the tally is written per pair to `power[at[c]]`.
+/// With `KEPT` (not with `SPLIT`) it computes the pairs at the positions `k.sel`
+/// of the list, and sums each pair's power in the lane of its position in the
+/// whole list: the pairs it skips add `+0.0`, so the tally has the bits of the
+/// whole list's.
 #[target_feature(enable = "avx2")]
 #[allow(clippy::too_many_arguments)]
-unsafe fn core<const SPLIT: bool, const TALLY: bool>(
+unsafe fn core<const SPLIT: bool, const KEPT: bool, const TALLY: bool, const FILTER: bool>(
     k: &Kernel,
     acc: &mut [F2],
     owner: &[i64],
     me: i64,
     at: &[u32],
     power_out: &mut [f64],
+    near: &mut [u8],
 ) -> f64 {
     let n = k.rows.len();
     // Every index was checked against the particle count when the table was
     // built, and the rows, the accumulators and the owners were sized to it.
     assert!(acc.len() == n && (!SPLIT || owner.len() == n));
     let (pairs, dij, kij) = (k.pairs, k.dij, k.kij);
-    assert!(dij.len() == pairs.len() && kij.len() == pairs.len());
-    assert!(!(SPLIT && TALLY) || at.len() == pairs.len());
+    let sel = k.sel;
+    assert!(!(SPLIT && KEPT) && !(FILTER && (SPLIT || KEPT)));
+    let m = pairs.len();
+    assert!(!FILTER || near.len() > m / 4);
+    let sv = _mm256_set1_pd(k.skin);
+    assert!(dij.len() == m && kij.len() == m);
+    assert!(!(SPLIT && TALLY) || at.len() == m);
+    assert!(!(KEPT && TALLY) || sel.len() == m);
+    // With `KEPT`, the whole list's lanes: `a & 3` below `whole`, else the tail (4).
+    let whole = k.whole / 4 * 4;
+    let lane = |a: u32| {
+        if (a as usize) < whole {
+            a as usize & 3
+        } else {
+            4
+        }
+    };
+    let mut kept_power = [0.0; 5];
     let sp = k.rows.as_ptr() as *const f64;
     let ap = acc.as_mut_ptr() as *mut f64;
     let bv = _mm256_set1_pd(k.b);
@@ -567,7 +667,7 @@ unsafe fn core<const SPLIT: bool, const TALLY: bool>(
     }
     let mine = |q: u32| !SPLIT || unsafe { *owner.get_unchecked(q as usize) } == me;
     let mut power = zero;
-    let full = pairs.len() / 4 * 4;
+    let full = m / 4 * 4;
     let mut c = 0;
     while c < full {
         let pc = pairs.as_ptr().add(c);
@@ -602,6 +702,12 @@ unsafe fn core<const SPLIT: bool, const TALLY: bool>(
         );
         let f0 = _mm256_and_pd(_mm256_mul_pd(fmag, n0), touch);
         let f1 = _mm256_and_pd(_mm256_mul_pd(fmag, n1), touch);
+        if FILTER {
+            // `r2 < (d + skin)^2`, as `PairTable::filter_kept`.
+            let reach = _mm256_add_pd(d, sv);
+            let is_near = _mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(reach, reach));
+            *near.get_unchecked_mut(c / 4) = _mm256_movemask_pd(is_near) as u8;
+        }
         if TALLY {
             let pw = _mm256_and_pd(_mm256_mul_pd(_mm256_mul_pd(bv, vn), vn), touch);
             if SPLIT {
@@ -612,6 +718,13 @@ unsafe fn core<const SPLIT: bool, const TALLY: bool>(
                 _mm256_storeu_pd(lanes.as_mut_ptr(), _mm256_and_pd(pw, own));
                 for (l, v) in lanes.into_iter().enumerate() {
                     *power_out.get_unchecked_mut(*at.get_unchecked(c + l) as usize) = v;
+                }
+            } else if KEPT {
+                // Each pair in its whole-list lane, in list order.
+                let mut lanes = [0.0; 4];
+                _mm256_storeu_pd(lanes.as_mut_ptr(), pw);
+                for (l, v) in lanes.into_iter().enumerate() {
+                    *kept_power.get_unchecked_mut(lane(*sel.get_unchecked(c + l))) += v;
                 }
             } else {
                 power = _mm256_add_pd(power, pw);
@@ -635,7 +748,7 @@ unsafe fn core<const SPLIT: bool, const TALLY: bool>(
         c += 4;
     }
     let mut tail = 0.0;
-    for c in full..pairs.len() {
+    for c in full..m {
         let [i, j] = pairs[c];
         let (a, b) = (k.rows[i as usize].0, k.rows[j as usize].0);
         let (f0, f1, pw) = pair_force(
@@ -650,9 +763,16 @@ unsafe fn core<const SPLIT: bool, const TALLY: bool>(
         let l = _mm_set_pd(f1, f0);
         add_to!(i, l, _mm_add_pd);
         add_to!(j, l, _mm_sub_pd);
+        if FILTER {
+            let (dx, dy) = (a[0] - b[0], a[1] - b[1]);
+            let reach = dij[c] + k.skin;
+            near[c / 4] |= ((dx * dx + dy * dy < reach * reach) as u8) << (c % 4);
+        }
         if TALLY {
             if SPLIT {
                 power_out[at[c] as usize] = if mine(i) { pw } else { 0.0 };
+            } else if KEPT {
+                kept_power[lane(sel[c])] += pw;
             } else {
                 tail += pw;
             }
@@ -660,6 +780,10 @@ unsafe fn core<const SPLIT: bool, const TALLY: bool>(
     }
     if !TALLY || SPLIT {
         return 0.0;
+    }
+    if KEPT {
+        // As below: the four lanes, then the tail.
+        return kept_power[..4].iter().sum::<f64>() + kept_power[4];
     }
     let mut lanes = [0.0; 4];
     // SAFETY: a store into a local array of four f64.

@@ -142,6 +142,9 @@ pub(crate) fn forces_only_prepared(
     } else {
         fy.fill(0.0);
     }
+    // The portable kernel runs the whole list.
+    table.kept_armed = false;
+    table.kept_filter = None;
     let power_pair = pair_forces(cand, table, p, ctx.b, fx, fy, tally);
     let mut sink = SumSink::<false>::new(fx, fy);
     sink.fc = fc;

@@ -19,7 +19,9 @@ use crate::model::particles::Particles;
 ///   [`Detector::update_moved`](crate::engine::detection::detector::Detector::update_moved);
 /// - on AVX2 CPUs, the pair kernel's rows and gravity-initialised accumulators in
 ///   `table`: the returned flag says they are ready for
-///   [`forces_only_prepared`] (as long as the particles are not touched again).
+///   [`forces_only_prepared`] (as long as the particles are not touched again);
+///   and the [`Moved`] summary against the table's kept pairs' reference, if it
+///   has one ([`PairTable::kept_reference`], for [`PairTable::arm_kept`]).
 ///
 /// `pending`: first the previous step's closing half kick `v += (h / m) F` (the
 /// forces have not changed since), i.e. `v = (v + s F) + s F`. `forces_in_acc`:
@@ -38,13 +40,18 @@ pub(crate) fn kick_drift_pass(
     table: &mut PairTable,
     refs: Option<(&[f64], &[f64])>,
     team: Option<&Team>,
-) -> (bool, Option<Moved>) {
+) -> (bool, Option<Moved>, Option<Moved>) {
     let n = p.len();
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
             table.rows.resize(n, Row::default());
             table.acc.resize(n, F2::default());
+            // The kept pairs' reference too, if the kernel keeps some.
+            let kept_ref = table
+                .kept_reference()
+                .is_some()
+                .then(|| (&table.kept.ref_x[..], &table.kept.ref_y[..]));
             let split = match (forces_in_acc && table.split_forces, &table.two) {
                 (true, Some(s)) => Some((&table.acc1[..n], &s.owner[..n])),
                 _ => None,
@@ -65,7 +72,10 @@ pub(crate) fn kick_drift_pass(
                 rows: &mut table.rows[..],
                 acc: &mut table.acc[..],
                 split,
-                refs: refs.map(|(rx, ry)| (&rx[..n_], &ry[..n_])),
+                refs: [
+                    refs.map(|(rx, ry)| (&rx[..n_], &ry[..n_])),
+                    kept_ref.map(|(rx, ry)| (&rx[..n_], &ry[..n_])),
+                ],
             };
             // SAFETY (both calls): the CPU supports AVX2 (checked just above).
             let run = |d: avx2::Drift| unsafe {
@@ -81,24 +91,27 @@ pub(crate) fn kick_drift_pass(
                 // the two largest of the two halves': the same bits as one thread.
                 let (d0, d1) = d.split_at(cut);
                 let (a, b) = team.join(|| run(d0), || run(d1));
-                a.zip(b).map(|(mut a, b)| {
-                    a.insert(b.m1);
-                    a.insert(b.m2);
-                    a
-                })
+                let both = |a: Option<Moved>, b: Option<Moved>| {
+                    a.zip(b).map(|(mut a, b)| {
+                        a.insert(b.m1);
+                        a.insert(b.m2);
+                        a
+                    })
+                };
+                [both(a[0], b[0]), both(a[1], b[1])]
             } else {
                 run(d)
             };
             // The accumulators now hold gravity only: no forces of a split pass.
             table.split_forces = false;
-            return (true, moved);
+            return (true, moved[0], moved[1]);
         }
     }
     assert!(
         !forces_in_acc,
         "forces kept in the accumulators without AVX2"
     );
-    (false, kick_drift_scalar(p, h, dt, pending, refs))
+    (false, kick_drift_scalar(p, h, dt, pending, refs), None)
 }
 
 /// The portable [`kick_drift_pass`] (no rows): the reference arithmetic.

@@ -8,6 +8,7 @@
 //! law loop, so its sums are bit-identical to [`super::law_loop::accumulate`]'s.
 
 use crate::engine::candidates::Candidates;
+use crate::engine::detection::detector::Moved;
 use crate::model::particles::Particles;
 
 /// Per-pair constants of the candidate pairs, for the integrator's fast kernel
@@ -43,6 +44,52 @@ pub struct PairTable {
     generation: u64,
     /// A split set aside by [`PairTable::park_split`].
     parked: Option<TwoThreads>,
+    /// The pairs of the list near enough to touch before the particles move
+    /// [`Kept::skin`] ([`PairTable::arm_kept`]).
+    pub(super) kept: Kept,
+    /// The next AVX2 pass may compute only [`PairTable::kept`]'s pairs (set by
+    /// [`PairTable::arm_kept`], which checked them; every pass clears it).
+    pub(super) kept_armed: bool,
+    /// Pairs the last AVX2 pass computed.
+    pub(super) last_pass: usize,
+    /// The next AVX2 pass filters the kept pairs with this skin (set by
+    /// [`PairTable::arm_kept`]; the pass computes the whole list).
+    pub(super) kept_filter: Option<f64>,
+    /// Scratch of a filtering pass: bit `c % 4` of `near[c / 4]` marks pair `c`.
+    pub(super) near: Vec<u8>,
+}
+
+/// The pairs of the candidate list within `skin` of touching at the positions
+/// `ref_x`, `ref_y`, in the list's order: until two particles have moved
+/// `skin` between them since, no other pair of the list touches. The others
+/// give `+0.0` terms, which change no sum (every accumulator starts at `+0.0`
+/// or gravity, so never holds `-0.0`), so the kernel computes these alone with
+/// the same bits. Near rest the list keeps the pairs within the detector's
+/// skin for hundreds of steps, and most of them never touch (issue 17: 12 352
+/// pairs in rapier's list at skin 0.6 on the bench packing, 9 883 touching).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub(super) struct Kept {
+    /// The filter's distance beyond touching.
+    skin: f64,
+    /// The kept pairs, named in the current storage order (a two-thread
+    /// segment renames them with the list).
+    pub(crate) pairs: Vec<[u32; 2]>,
+    /// Each kept pair's position in the whole list, ascending (the tally sums
+    /// a pair's power in its whole-list lane).
+    pub(super) at: Vec<u32>,
+    /// `d_ij` and `k_ij` of the kept pairs.
+    pub(super) dij: Vec<f64>,
+    pub(super) k: Vec<f64>,
+    /// Positions at the filter, in the storage order of the moment (a
+    /// two-thread segment carries them into its order and back).
+    pub(crate) ref_x: Vec<f64>,
+    pub(crate) ref_y: Vec<f64>,
+    /// The table build it filtered (`None`: none yet).
+    generation: Option<u64>,
+    /// Filters so far (a two-thread split made from an older one is stale).
+    pub(super) version: u64,
+    /// Filters so far (for reports and tests).
+    pub refreshes: u64,
 }
 
 /// One particle's `[x, y, vx, vy]`, 32-byte aligned.
@@ -78,6 +125,11 @@ pub(super) struct TwoThreads {
     /// Thread 1's first particle when it owns a contiguous range of the storage
     /// ([`Owners::Index`]).
     pub(super) first1: Option<usize>,
+    /// The list the parts were made from: the whole list (`None`) or the kept
+    /// pairs of that [`Kept::version`].
+    pub(super) list: Option<u64>,
+    /// Pairs in that list.
+    listed: usize,
 }
 
 /// One thread's pairs of a [`TwoThreads`] split.
@@ -123,6 +175,8 @@ impl PairTable {
         self.two = None;
         self.parked = None;
         self.split_forces = false;
+        self.kept_armed = false;
+        self.kept_filter = None;
         self.generation += 1;
     }
 
@@ -130,6 +184,97 @@ impl PairTable {
     /// are while this does.
     pub fn generation(&self) -> u64 {
         self.generation
+    }
+
+    /// Default skin of [`Kept`] (`cruiser bench`; a larger one refilters less
+    /// often after an ejection, a smaller one computes fewer pairs near rest).
+    pub const KEPT_SKIN: f64 = 0.05;
+    /// Refilter when the two largest displacements since the filter add up to
+    /// this fraction of its skin (a margin far above rounding).
+    const KEPT_MARGIN: f64 = 0.999;
+
+    /// Let the next AVX2 pass compute only the pairs within `skin` of touching
+    /// ([`Kept`]), filtering the list `cand` afresh at the positions `x`, `y` if
+    /// the last filter is not of this build and skin or `moved` (the drift
+    /// pass's summary against [`PairTable::kept_reference`]) says the particles
+    /// moved too far since. Returns whether it filtered. On AVX2 the filter
+    /// runs in the next pass instead, which then computes the whole list
+    /// (one thread: its distances are computed anyway).
+    pub(crate) fn arm_kept(
+        &mut self,
+        cand: &Candidates,
+        x: &[f64],
+        y: &[f64],
+        skin: f64,
+        moved: Option<Moved>,
+    ) -> bool {
+        let n = x.len();
+        assert!(self.n == n && y.len() == n && self.dij.len() == cand.pairs.len());
+        let still = self.kept_reference().is_some()
+            && self.kept.skin == skin
+            && moved.is_some_and(|m| m.m1.sqrt() + m.m2.sqrt() < Self::KEPT_MARGIN * skin);
+        self.kept_armed = still;
+        self.kept_filter = None;
+        if !still {
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                self.kept_filter = Some(skin);
+                return true;
+            }
+            self.filter_kept(cand, x, y, skin);
+            self.kept_armed = true;
+        }
+        !still
+    }
+
+    /// [`Kept`] from the marks of a filtering pass (`near`) at `x`, `y`.
+    pub(super) fn kept_from_near(&mut self, cand: &Candidates, x: &[f64], y: &[f64], skin: f64) {
+        let near = &self.near;
+        let (d, k, g) = (&self.dij[..], &self.k[..], self.generation);
+        compact_kept(&mut self.kept, g, cand, d, k, x, y, skin, |c| {
+            (near[c / 4] >> (c % 4)) & 1 != 0
+        });
+    }
+
+    /// [`Kept`] afresh: the pairs of `cand` within `skin` of touching at `x`, `y`.
+    pub(super) fn filter_kept(&mut self, cand: &Candidates, x: &[f64], y: &[f64], skin: f64) {
+        let n = x.len();
+        let (x, y) = (&x[..n], &y[..n]);
+        let pairs = &cand.pairs[..];
+        let (d, k, g) = (&self.dij[..], &self.k[..], self.generation);
+        compact_kept(&mut self.kept, g, cand, d, k, x, y, skin, |c| {
+            let [i, j] = pairs[c];
+            let (i, j) = (i as usize, j as usize);
+            let (dx, dy) = (x[i] - x[j], y[i] - y[j]);
+            let reach = d[c] + skin;
+            dx * dx + dy * dy < reach * reach
+        });
+    }
+
+    /// The positions of the last [`Kept`] filter, if it is of this build (the
+    /// drift pass then summarises the displacements from them).
+    pub(crate) fn kept_reference(&self) -> Option<(&[f64], &[f64])> {
+        (self.kept.generation == Some(self.generation) && self.kept.ref_x.len() == self.n)
+            .then_some((&self.kept.ref_x[..], &self.kept.ref_y[..]))
+    }
+
+    /// [`PairTable::kept_reference`] and the kept pairs, to carry into another
+    /// storage order.
+    #[allow(clippy::type_complexity)]
+    pub(crate) fn kept_mut(
+        &mut self,
+    ) -> Option<(&mut Vec<f64>, &mut Vec<f64>, &mut Vec<[u32; 2]>)> {
+        let k = &mut self.kept;
+        (k.generation == Some(self.generation) && k.ref_x.len() == self.n).then_some((
+            &mut k.ref_x,
+            &mut k.ref_y,
+            &mut k.pairs,
+        ))
+    }
+
+    /// Pairs the last pass computed, and filters so far.
+    pub fn kept_stats(&self) -> (usize, u64) {
+        (self.last_pass, self.kept.refreshes)
     }
 
     /// Split the pair loop over two threads ([`TwoThreads`]) at the positions
@@ -168,9 +313,42 @@ impl PairTable {
                 Self::owners_in_space(&mut two.owner, x, y);
             }
         }
+        self.two = Some(two);
+        self.fill_parts(cand);
+    }
+
+    /// The kernel's list in a split pass: [`PairTable::kept`]'s pairs if armed,
+    /// else the whole list.
+    fn kernel_list(&self) -> Option<u64> {
+        self.kept_armed.then_some(self.kept.version)
+    }
+
+    /// Make the split's parts from the kernel's current list, if they were made
+    /// from another (the owners stay).
+    pub(super) fn refill_parts(&mut self, cand: &Candidates) {
+        let want = self.kernel_list();
+        if self.two.as_ref().is_some_and(|t| t.list != want) {
+            self.fill_parts(cand);
+        }
+    }
+
+    /// The parts of the split (its owners set) from the kernel's current list.
+    fn fill_parts(&mut self, cand: &Candidates) {
+        let list = self.kernel_list();
+        let mut two = self.two.take().expect("a split to fill");
+        // The list: positions in the whole list and their constants.
+        let kept = list.is_some();
+        let (pairs, dij, kij) = if kept {
+            (&self.kept.pairs[..], &self.kept.dij[..], &self.kept.k[..])
+        } else {
+            (&cand.pairs[..], &self.dij[..], &self.k[..])
+        };
+        let at = kept.then_some(&self.kept.at[..]);
+        let m = dij.len();
+        let pos = |c: usize| at.map_or(c, |a| a[c] as usize);
         // Two passes (count, then fill the exact lengths), the owners from the
         // indices where they follow them (no table lookups).
-        let owner = &two.owner[..n];
+        let owner = &two.owner[..];
         let first1 = two.first1;
         // Per pair: whether thread 0, thread 1 owns a particle of it.
         let has = |i: u32, j: u32| -> [bool; 2] {
@@ -181,7 +359,7 @@ impl PairTable {
             [!(oi && oj), oi || oj]
         };
         let mut len = [0usize; 2];
-        for &[i, j] in &cand.pairs {
+        for &[i, j] in &pairs[..m] {
             let h = has(i, j);
             len[0] += h[0] as usize;
             len[1] += h[1] as usize;
@@ -192,24 +370,28 @@ impl PairTable {
             part.kij.resize(l, 0.0);
             part.at.resize(l, 0);
         }
-        let mut at = [0usize; 2];
-        for (k, &[i, j]) in cand.pairs.iter().enumerate() {
+        let mut next = [0usize; 2];
+        for (c, &[i, j]) in pairs[..m].iter().enumerate() {
+            let k = pos(c);
             let h = has(i, j);
             for (t, part) in two.part.iter_mut().enumerate() {
                 if h[t] {
-                    let c = at[t];
-                    part.pairs[c] = [i, j];
-                    part.dij[c] = self.dij[k];
-                    part.kij[c] = self.k[k];
-                    part.at[c] = k as u32;
-                    at[t] = c + 1;
+                    let q = next[t];
+                    part.pairs[q] = [i, j];
+                    part.dij[q] = dij[c];
+                    part.kij[q] = kij[c];
+                    part.at[q] = k as u32;
+                    next[t] = q + 1;
                 }
             }
         }
+        // Per pair of the whole list (a pair the kernel skips stays `+0.0`).
         for power in &mut two.power {
             power.clear();
             power.resize(cand.pairs.len(), 0.0);
         }
+        two.list = list;
+        two.listed = m;
         self.two = Some(two);
         self.split_forces = false;
     }
@@ -252,7 +434,7 @@ impl PairTable {
     /// Pairs the two threads of the split both compute (a particle on each side).
     pub(crate) fn cross_pairs(&self) -> usize {
         self.two.as_ref().map_or(0, |t| {
-            (t.part[0].pairs.len() + t.part[1].pairs.len()).saturating_sub(self.dij.len())
+            (t.part[0].pairs.len() + t.part[1].pairs.len()).saturating_sub(t.listed)
         })
     }
 
@@ -278,6 +460,50 @@ impl PairTable {
     pub fn fits(&self, cand: &Candidates, n: usize, eps: f64) -> bool {
         self.n == n && self.dij.len() == cand.pairs.len() && self.eps == eps
     }
+}
+
+/// [`Kept`]: the pairs `c` of `cand` with `near(c)`, filtered at `x`, `y`.
+#[allow(clippy::too_many_arguments)]
+fn compact_kept(
+    kept: &mut Kept,
+    generation: u64,
+    cand: &Candidates,
+    all_d: &[f64],
+    all_k: &[f64],
+    x: &[f64],
+    y: &[f64],
+    skin: f64,
+    near: impl Fn(usize) -> bool,
+) {
+    let m = cand.pairs.len();
+    // Branch-free: every pair written, the next write kept if it is near.
+    kept.pairs.resize(m, [0; 2]);
+    kept.at.resize(m, 0);
+    kept.dij.resize(m, 0.0);
+    kept.k.resize(m, 0.0);
+    let (pairs, at) = (&mut kept.pairs[..m], &mut kept.at[..m]);
+    let (dij, k) = (&mut kept.dij[..m], &mut kept.k[..m]);
+    let (all_d, all_k) = (&all_d[..m], &all_k[..m]);
+    let mut q = 0;
+    for (c, &p) in cand.pairs.iter().enumerate() {
+        pairs[q] = p;
+        at[q] = c as u32;
+        dij[q] = all_d[c];
+        k[q] = all_k[c];
+        q += near(c) as usize;
+    }
+    kept.pairs.truncate(q);
+    kept.at.truncate(q);
+    kept.dij.truncate(q);
+    kept.k.truncate(q);
+    kept.ref_x.clear();
+    kept.ref_x.extend_from_slice(x);
+    kept.ref_y.clear();
+    kept.ref_y.extend_from_slice(y);
+    kept.skin = skin;
+    kept.generation = Some(generation);
+    kept.version += 1;
+    kept.refreshes += 1;
 }
 
 /// The coordinates `(along, across)` of the packing's longer side first: a

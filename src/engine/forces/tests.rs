@@ -7,7 +7,7 @@ use super::law_loop::{accumulate, LawContext};
 use super::pair_table::{pair_kernel, Kernel, PairTable, Portable, F2};
 use super::sinks::SumSink;
 use crate::engine::candidates::Candidates;
-use crate::engine::detection::detector::Detector;
+use crate::engine::detection::detector::{Detector, Moved};
 use crate::engine::detection::native::VerletList;
 use crate::engine::team::Team;
 use crate::model::cruiser::{Cruiser, Notch};
@@ -112,6 +112,12 @@ fn fused_drift_pass_is_bit_identical_to_the_scalar_one() {
             ry[11] = p0.y[11];
             let (mut a, mut b) = (p0.clone(), p0.clone());
             let mut t = PairTable::default();
+            // A kept-pairs reference (of an empty list): the second summary, the
+            // detector's moved by 0.02 in y.
+            let none = Candidates::default();
+            t.build(&none, &p0.d, 1.0);
+            let ky: Vec<f64> = ry.iter().map(|v| v + 0.02).collect();
+            t.filter_kept(&none, &rx, &ky, 0.05);
             // Forces read from the accumulators (garbage in `a.fx`) when on AVX2.
             let in_acc = pending && cfg!(target_arch = "x86_64") && avx2();
             if in_acc {
@@ -119,7 +125,7 @@ fn fused_drift_pass_is_bit_identical_to_the_scalar_one() {
                 a.fx.fill(f64::NAN);
                 a.fy.fill(f64::NAN);
             }
-            let (ready, ma) = kick_drift_pass(
+            let (ready, ma, mk) = kick_drift_pass(
                 &mut a,
                 0.05,
                 0.1,
@@ -138,6 +144,16 @@ fn fused_drift_pass_is_bit_identical_to_the_scalar_one() {
                 ma.map(|m| (m.m1.to_bits(), m.m2.to_bits())),
                 mb.map(|m| (m.m1.to_bits(), m.m2.to_bits()))
             );
+            if ready {
+                // The AVX2 pass also summarised against the kept pairs' reference.
+                let of = Moved::of(&b.x, &b.y, &rx, &ky);
+                let mk = mk.expect("a summary against the kept reference");
+                assert_eq!(
+                    (mk.m1.to_bits(), mk.m2.to_bits()),
+                    (of.m1.to_bits(), of.m2.to_bits())
+                );
+                assert_ne!(mk, mb.unwrap());
+            }
             for (u, v) in [(&a.x, &b.x), (&a.y, &b.y), (&a.vx, &b.vx), (&a.vy, &b.vy)] {
                 assert!(u.iter().zip(v).all(|(u, v)| u.to_bits() == v.to_bits()));
             }
