@@ -6,7 +6,7 @@
 //! component sees exactly the operations of the scalar scatter, in order.
 
 use super::law_loop::LawContext;
-use super::pair_table::{pair_force, PairTable, Part, Row, F2};
+use super::pair_table::{keep_near, pair_force, PairTable, Part, Row, F2};
 use crate::engine::candidates::Candidates;
 use crate::engine::detection::detector::Moved;
 use crate::engine::team::Team;
@@ -59,17 +59,13 @@ pub(super) fn pair_forces(
         unsafe { load_rows(p, ctx.g, &mut t.rows, &mut t.acc) };
     }
     let pairs = &cand.pairs[..];
-    // Filter the kept pairs in this pass, if the step asked for it (one thread:
-    // the whole list is computed anyway; on two, filter now).
-    let mut filter = t.kept_filter.take();
-    if let (Some(skin), Some(_)) = (filter, team) {
-        t.filter_kept(cand, &p.x, &p.y, skin);
-        t.kept_armed = true;
-        filter = None;
-    }
+    // Filter the kept pairs in this pass, if the step asked for it: the pass
+    // computes the whole list anyway, and marks the near pairs (on two threads
+    // each its own, and keeps them in its part).
+    let filter = t.kept_filter.take();
     // Only the kept pairs, if the step checked them for this pass.
-    let kept = t.kept_armed && t.kept_reference().is_some();
-    if team.is_some() {
+    let kept = filter.is_none() && t.kept_armed && t.kept_reference().is_some();
+    if team.is_some() && filter.is_none() {
         t.refill_parts(cand);
     }
     t.kept_armed = false;
@@ -79,31 +75,51 @@ pub(super) fn pair_forces(
         t.acc1.resize(n, F2::default());
         let (rows, acc0, acc1) = (&t.rows[..], &mut t.acc[..], &mut t.acc1[..]);
         let owner = &split.owner[..];
-        let [part0, part1] = &split.part;
         let [power0, power1] = &mut split.power;
         let (b, g, m) = (ctx.b, ctx.g, &p.m[..]);
         // Thread 1 reads its accumulators only for the particles it owns: with a
         // contiguous range, only that range needs its start (and stays in its cache).
         let from = split.first1.unwrap_or(0);
+        // Per thread: the pairs it runs and, filtering, its whole part's marks
+        // and where it keeps the near ones.
+        let (parts, mut filtering) = match filter {
+            Some(skin) => {
+                let [n0, n1] = &mut split.near;
+                let [k0, k1] = &mut split.part;
+                (
+                    [&split.whole[0], &split.whole[1]],
+                    [Some((skin, n0, k0)), Some((skin, n1, k1))],
+                )
+            }
+            None => ([&split.part[0], &split.part[1]], [None, None]),
+        };
+        let [f0, f1] = &mut filtering;
+        let [part0, part1] = parts;
         // SAFETY (every call): the caller checked AVX2 support.
         let (out, _) = team.join(
             || {
-                unsafe { kernel_part(part0, rows, acc0, owner, 0, power0, b, tally) };
+                unsafe { kernel_part(part0, rows, acc0, owner, 0, power0, b, tally, f0) };
                 tail(Some((0, owner)), acc0)
             },
             || {
                 // Thread 1's accumulators start from gravity, as `acc` does.
                 unsafe {
                     gravity(&m[from..], g, &mut acc1[from..]);
-                    kernel_part(part1, rows, acc1, owner, -1, power1, b, tally)
+                    kernel_part(part1, rows, acc1, owner, -1, power1, b, tally, f1)
                 };
                 tail(Some((-1, owner)), acc1)
             },
         );
         t.split_forces = true;
+        if let Some(skin) = filter {
+            // Each thread kept its near pairs: together, the kept pairs.
+            t.kept_from_parts(&p.x, &p.y, skin);
+        }
+        let Some(split) = &t.two else { unreachable!() };
         if !tally {
             return (0.0, out);
         }
+        let [power0, power1] = &split.power;
         // The one-thread kernel's lane sums over the whole list (each pair's
         // power is in exactly one of the two arrays, `+0.0` in the other).
         // SAFETY: the caller checked AVX2 support.
@@ -575,6 +591,7 @@ unsafe fn kernel_part(
     power: &mut [f64],
     b: f64,
     tally: bool,
+    filter: &mut Option<(f64, &mut Vec<u8>, &mut Part)>,
 ) {
     let n = rows.len();
     assert!(acc.len() == n && owner.len() == n);
@@ -586,19 +603,38 @@ unsafe fn kernel_part(
         pairs: &part.pairs,
         sel: &[],
         whole: 0,
-        skin: 0.0,
+        skin: filter.as_ref().map_or(0.0, |f| f.0),
         dij: &part.dij,
         kij: &part.kij,
         rows,
         b,
     };
+    let (at, mut none) = (&part.at[..], Vec::new());
+    let filtering = filter.is_some();
+    let near = match filter {
+        Some((_, near, _)) => {
+            near.clear();
+            near.resize(m / 4 + 1, 0);
+            near
+        }
+        None => &mut none,
+    };
     // SAFETY: forwarded (the caller checked AVX2 support); the checks above.
     unsafe {
-        if tally {
-            core::<true, false, true, false>(&k, acc, owner, me, &part.at, power, &mut []);
-        } else {
-            core::<true, false, false, false>(&k, acc, owner, me, &[], &mut [], &mut []);
-        }
+        match (tally, filtering) {
+            (true, false) => core::<true, false, true, false>(&k, acc, owner, me, at, power, near),
+            (false, false) => {
+                core::<true, false, false, false>(&k, acc, owner, me, &[], &mut [], near)
+            }
+            (true, true) => core::<true, false, true, true>(&k, acc, owner, me, at, power, near),
+            (false, true) => {
+                core::<true, false, false, true>(&k, acc, owner, me, &[], &mut [], near)
+            }
+        };
+    }
+    if let Some((_, near, kept)) = filter {
+        // This thread's near pairs, in order: its part of the kept pairs.
+        keep_near(part, near, kept);
     }
 }
 
@@ -627,7 +663,7 @@ unsafe fn core<const SPLIT: bool, const KEPT: bool, const TALLY: bool, const FIL
     assert!(acc.len() == n && (!SPLIT || owner.len() == n));
     let (pairs, dij, kij) = (k.pairs, k.dij, k.kij);
     let sel = k.sel;
-    assert!(!(SPLIT && KEPT) && !(FILTER && (SPLIT || KEPT)));
+    assert!(!(SPLIT && KEPT) && !(FILTER && KEPT));
     let m = pairs.len();
     assert!(!FILTER || near.len() > m / 4);
     let sv = _mm256_set1_pd(k.skin);

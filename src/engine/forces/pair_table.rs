@@ -115,8 +115,15 @@ pub(super) struct F2(pub(super) [f64; 2]);
 pub(super) struct TwoThreads {
     /// Per particle: `-1` (every bit set) if thread 1 owns it, `0` if thread 0.
     pub(super) owner: Vec<i64>,
-    /// Per thread: its pairs, in list order.
+    /// Per thread: its pairs of the kernel's list (the whole list or the kept
+    /// pairs, [`TwoThreads::list`]), in list order.
     pub(super) part: [Part; 2],
+    /// Per thread: its pairs of the whole list (a pass that filters the kept
+    /// pairs runs these, and each thread keeps its near ones).
+    pub(super) whole: [Part; 2],
+    /// Per thread, in a filtering pass: bit `c % 4` of `near[c / 4]` marks
+    /// pair `c` of its whole part as near.
+    pub(super) near: [Vec<u8>; 2],
     /// Per thread and pair of the whole list: the power the pair's dashpot
     /// dissipates if the thread owns its first particle, else `+0.0` (the
     /// tally; summed after the join lane by lane as the one-thread kernel sums
@@ -313,6 +320,15 @@ impl PairTable {
                 Self::owners_in_space(&mut two.owner, x, y);
             }
         }
+        split_list(
+            &two.owner,
+            two.first1,
+            &cand.pairs,
+            None,
+            &self.dij,
+            &self.k,
+            &mut two.whole,
+        );
         self.two = Some(two);
         self.fill_parts(cand);
     }
@@ -336,64 +352,85 @@ impl PairTable {
     fn fill_parts(&mut self, cand: &Candidates) {
         let list = self.kernel_list();
         let mut two = self.two.take().expect("a split to fill");
-        // The list: positions in the whole list and their constants.
-        let kept = list.is_some();
-        let (pairs, dij, kij) = if kept {
-            (&self.kept.pairs[..], &self.kept.dij[..], &self.kept.k[..])
+        if list.is_some() {
+            let k = &self.kept;
+            let at = Some(&k.at[..]);
+            split_list(
+                &two.owner,
+                two.first1,
+                &k.pairs,
+                at,
+                &k.dij,
+                &k.k,
+                &mut two.part,
+            );
         } else {
-            (&cand.pairs[..], &self.dij[..], &self.k[..])
+            // The whole list's parts are made with the split.
+            two.part.clone_from(&two.whole);
+        }
+        two.list = list;
+        two.listed = if list.is_some() {
+            self.kept.at.len()
+        } else {
+            cand.pairs.len()
         };
-        let at = kept.then_some(&self.kept.at[..]);
-        let m = dij.len();
-        let pos = |c: usize| at.map_or(c, |a| a[c] as usize);
-        // Two passes (count, then fill the exact lengths), the owners from the
-        // indices where they follow them (no table lookups).
-        let owner = &two.owner[..];
-        let first1 = two.first1;
-        // Per pair: whether thread 0, thread 1 owns a particle of it.
-        let has = |i: u32, j: u32| -> [bool; 2] {
-            let (oi, oj) = match first1 {
-                Some(f) => (i as usize >= f, j as usize >= f),
-                None => (owner[i as usize] != 0, owner[j as usize] != 0),
-            };
-            [!(oi && oj), oi || oj]
-        };
-        let mut len = [0usize; 2];
-        for &[i, j] in &pairs[..m] {
-            let h = has(i, j);
-            len[0] += h[0] as usize;
-            len[1] += h[1] as usize;
-        }
-        for (part, &l) in two.part.iter_mut().zip(&len) {
-            part.pairs.resize(l, [0; 2]);
-            part.dij.resize(l, 0.0);
-            part.kij.resize(l, 0.0);
-            part.at.resize(l, 0);
-        }
-        let mut next = [0usize; 2];
-        for (c, &[i, j]) in pairs[..m].iter().enumerate() {
-            let k = pos(c);
-            let h = has(i, j);
-            for (t, part) in two.part.iter_mut().enumerate() {
-                if h[t] {
-                    let q = next[t];
-                    part.pairs[q] = [i, j];
-                    part.dij[q] = dij[c];
-                    part.kij[q] = kij[c];
-                    part.at[q] = k as u32;
-                    next[t] = q + 1;
-                }
-            }
-        }
         // Per pair of the whole list (a pair the kernel skips stays `+0.0`).
         for power in &mut two.power {
             power.clear();
             power.resize(cand.pairs.len(), 0.0);
         }
-        two.list = list;
-        two.listed = m;
         self.two = Some(two);
         self.split_forces = false;
+    }
+
+    /// [`Kept`] from the parts a filtering two-thread pass kept (each thread's
+    /// near pairs of its whole part, [`keep_near`]): the two merged in list
+    /// order, a pair on both sides once, at the positions `x`, `y`.
+    pub(super) fn kept_from_parts(&mut self, x: &[f64], y: &[f64], skin: f64) {
+        let mut two = self.two.take().expect("a split pass");
+        let kept = &mut self.kept;
+        let [a, b] = &two.part;
+        let m = a.at.len() + b.at.len();
+        kept.pairs.clear();
+        kept.at.clear();
+        kept.dij.clear();
+        kept.k.clear();
+        kept.pairs.reserve(m);
+        kept.at.reserve(m);
+        kept.dij.reserve(m);
+        kept.k.reserve(m);
+        let (mut u, mut v) = (0, 0);
+        while u < a.at.len() || v < b.at.len() {
+            let (pu, pv) = (a.at.get(u).copied(), b.at.get(v).copied());
+            // The part whose next pair comes first in the list (both: one pair).
+            let (p, c) = match (pu, pv) {
+                (Some(i), Some(j)) if i == j => {
+                    v += 1;
+                    u += 1;
+                    (a, u - 1)
+                }
+                (Some(i), Some(j)) if i < j => {
+                    u += 1;
+                    (a, u - 1)
+                }
+                (Some(_), None) => {
+                    u += 1;
+                    (a, u - 1)
+                }
+                _ => {
+                    v += 1;
+                    (b, v - 1)
+                }
+            };
+            kept.pairs.push(p.pairs[c]);
+            kept.at.push(p.at[c]);
+            kept.dij.push(p.dij[c]);
+            kept.k.push(p.kij[c]);
+        }
+        set_reference(kept, self.generation, x, y, skin);
+        two.list = Some(kept.version);
+        two.listed = kept.at.len();
+        self.two = Some(two);
     }
 
     /// [`Owners::Space`]: `-1` (thread 1) above the median along the packing's
@@ -496,6 +533,11 @@ fn compact_kept(
     kept.at.truncate(q);
     kept.dij.truncate(q);
     kept.k.truncate(q);
+    set_reference(kept, generation, x, y, skin);
+}
+
+/// A new [`Kept`] filtered at `x`, `y` with `skin`, for the table build `generation`.
+fn set_reference(kept: &mut Kept, generation: u64, x: &[f64], y: &[f64], skin: f64) {
     kept.ref_x.clear();
     kept.ref_x.extend_from_slice(x);
     kept.ref_y.clear();
@@ -504,6 +546,80 @@ fn compact_kept(
     kept.generation = Some(generation);
     kept.version += 1;
     kept.refreshes += 1;
+}
+
+/// The near pairs of `whole` (bit `c % 4` of `near[c / 4]`) into `out`, in order.
+pub(super) fn keep_near(whole: &Part, near: &[u8], out: &mut Part) {
+    let m = whole.pairs.len();
+    out.pairs.resize(m, [0; 2]);
+    out.at.resize(m, 0);
+    out.dij.resize(m, 0.0);
+    out.kij.resize(m, 0.0);
+    let mut q = 0;
+    for c in 0..m {
+        out.pairs[q] = whole.pairs[c];
+        out.at[q] = whole.at[c];
+        out.dij[q] = whole.dij[c];
+        out.kij[q] = whole.kij[c];
+        q += ((near[c / 4] >> (c % 4)) & 1) as usize;
+    }
+    out.pairs.truncate(q);
+    out.at.truncate(q);
+    out.dij.truncate(q);
+    out.kij.truncate(q);
+}
+
+/// Split a list (`pairs` with their constants, at the whole-list positions
+/// `at`, or their own) between the two threads by the owners: each thread's
+/// part holds the pairs with a particle it owns, in list order.
+fn split_list(
+    owner: &[i64],
+    first1: Option<usize>,
+    pairs: &[[u32; 2]],
+    at: Option<&[u32]>,
+    dij: &[f64],
+    kij: &[f64],
+    out: &mut [Part; 2],
+) {
+    let m = dij.len();
+    let pos = |c: usize| at.map_or(c, |a| a[c] as usize);
+    // Per pair: whether thread 0, thread 1 owns a particle of it (the owners
+    // from the indices where they follow them: no table lookups).
+    let has = |i: u32, j: u32| -> [bool; 2] {
+        let (oi, oj) = match first1 {
+            Some(f) => (i as usize >= f, j as usize >= f),
+            None => (owner[i as usize] != 0, owner[j as usize] != 0),
+        };
+        [!(oi && oj), oi || oj]
+    };
+    // Two passes: count, then fill the exact lengths.
+    let mut len = [0usize; 2];
+    for &[i, j] in &pairs[..m] {
+        let h = has(i, j);
+        len[0] += h[0] as usize;
+        len[1] += h[1] as usize;
+    }
+    for (part, &l) in out.iter_mut().zip(&len) {
+        part.pairs.resize(l, [0; 2]);
+        part.dij.resize(l, 0.0);
+        part.kij.resize(l, 0.0);
+        part.at.resize(l, 0);
+    }
+    let mut next = [0usize; 2];
+    for (c, &[i, j]) in pairs[..m].iter().enumerate() {
+        let k = pos(c);
+        let h = has(i, j);
+        for (t, part) in out.iter_mut().enumerate() {
+            if h[t] {
+                let q = next[t];
+                part.pairs[q] = [i, j];
+                part.dij[q] = dij[c];
+                part.kij[q] = kij[c];
+                part.at[q] = k as u32;
+                next[t] = q + 1;
+            }
+        }
+    }
 }
 
 /// The coordinates `(along, across)` of the packing's longer side first: a
