@@ -642,10 +642,11 @@ unsafe fn kernel_part(
 /// the scatter in pair order. Without `SPLIT` every particle is added to and the
 /// tally is summed lane by lane and returned; with `SPLIT` only the particles
 /// with `owner[q] == me`, and the tally is written per pair to `power[at[c]]`.
-/// With `KEPT` (not with `SPLIT`) it computes the pairs at the positions `k.sel`
-/// of the list, and sums each pair's power in the lane of its position in the
-/// whole list: the pairs it skips add `+0.0`, so the tally has the bits of the
-/// whole list's.
+/// With `KEPT` (one thread, the kept pairs) it sums each pair's power in the
+/// lane of its position `k.sel` in the whole list: the pairs it skips add
+/// `+0.0`, so the tally has the bits of the whole list's. With `FILTER` (not
+/// with `KEPT`) bit `c % 4` of `near[c / 4]` says whether pair `c` is within
+/// `k.skin` of touching.
 #[target_feature(enable = "avx2")]
 #[allow(clippy::too_many_arguments)]
 unsafe fn core<const SPLIT: bool, const KEPT: bool, const TALLY: bool, const FILTER: bool>(
@@ -663,7 +664,7 @@ unsafe fn core<const SPLIT: bool, const KEPT: bool, const TALLY: bool, const FIL
     assert!(acc.len() == n && (!SPLIT || owner.len() == n));
     let (pairs, dij, kij) = (k.pairs, k.dij, k.kij);
     let sel = k.sel;
-    assert!(!(SPLIT && KEPT) && !(FILTER && KEPT));
+    assert!(!(KEPT && (SPLIT || FILTER)));
     let m = pairs.len();
     assert!(!FILTER || near.len() > m / 4);
     let sv = _mm256_set1_pd(k.skin);
