@@ -310,7 +310,8 @@ impl Simulation {
         // The kernel on the pairs near enough to touch (the same bits), checked
         // against this step's drift-pass summary.
         let moved = self.kept_moved.take();
-        if let Some(skin) = self.pair_skin {
+        // (Tilted gravity takes the portable kernel, which runs the whole list.)
+        if let (Some(skin), None) = (self.pair_skin, self.ctx.tilt) {
             let p = &self.sys.particles;
             self.table.arm_kept(&self.cand, &p.x, &p.y, skin, moved);
         }

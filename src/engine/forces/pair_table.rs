@@ -204,9 +204,10 @@ impl PairTable {
     /// ([`Kept`]), filtering the list `cand` afresh at the positions `x`, `y` if
     /// the last filter is not of this build and skin or `moved` (the drift
     /// pass's summary against [`PairTable::kept_reference`]) says the particles
-    /// moved too far since. Returns whether it filtered. On AVX2 the filter
-    /// runs in the next pass instead, which then computes the whole list
-    /// (one thread: its distances are computed anyway).
+    /// moved too far since. Returns whether it filters. The filter runs in the
+    /// next pass, which then computes the whole list (its distances are
+    /// computed anyway). Only the AVX2 kernel knows the kept pairs: elsewhere
+    /// this does nothing.
     pub(crate) fn arm_kept(
         &mut self,
         cand: &Candidates,
@@ -217,21 +218,16 @@ impl PairTable {
     ) -> bool {
         let n = x.len();
         assert!(self.n == n && y.len() == n && self.dij.len() == cand.pairs.len());
+        #[cfg(target_arch = "x86_64")]
+        let avx2 = std::arch::is_x86_feature_detected!("avx2");
+        #[cfg(not(target_arch = "x86_64"))]
+        let avx2 = false;
         let still = self.kept_reference().is_some()
             && self.kept.skin == skin
             && moved.is_some_and(|m| m.m1.sqrt() + m.m2.sqrt() < Self::KEPT_MARGIN * skin);
-        self.kept_armed = still;
-        self.kept_filter = None;
-        if !still {
-            #[cfg(target_arch = "x86_64")]
-            if std::arch::is_x86_feature_detected!("avx2") {
-                self.kept_filter = Some(skin);
-                return true;
-            }
-            self.filter_kept(cand, x, y, skin);
-            self.kept_armed = true;
-        }
-        !still
+        self.kept_armed = avx2 && still;
+        self.kept_filter = (avx2 && !still).then_some(skin);
+        self.kept_filter.is_some()
     }
 
     /// [`Kept`] from the marks of a filtering pass (`near`) at `x`, `y`.
@@ -243,7 +239,9 @@ impl PairTable {
         });
     }
 
-    /// [`Kept`] afresh: the pairs of `cand` within `skin` of touching at `x`, `y`.
+    /// [`Kept`] afresh: the pairs of `cand` within `skin` of touching at `x`, `y`
+    /// (the scalar filter; the kernel marks them as it goes).
+    #[cfg(test)]
     pub(super) fn filter_kept(&mut self, cand: &Candidates, x: &[f64], y: &[f64], skin: f64) {
         let n = x.len();
         let (x, y) = (&x[..n], &y[..n]);

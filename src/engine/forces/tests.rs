@@ -317,6 +317,62 @@ fn two_thread_pass_is_bit_identical_to_one_thread() {
 }
 
 #[test]
+fn a_filtering_pass_keeps_what_the_scalar_filter_keeps() {
+    // The pass that filters the kept pairs marks them in the kernel, on one
+    // thread or on two (each its part, merged): the same list as the scalar
+    // filter, in list order; a strict subset of the candidates holding every
+    // touching pair.
+    if !avx2() {
+        return;
+    }
+    let sys = random_system(6);
+    let (x, y) = (&sys.particles.x, &sys.particles.y);
+    let mut cand = Candidates::default();
+    VerletList::new(0.3).update(&sys, &mut cand);
+    let ctx = LawContext::new(&ModelParams::default());
+    let skin = 0.05;
+    let mut oracle = PairTable::default();
+    oracle.build(&cand, &sys.particles.d, ctx.eps);
+    oracle.filter_kept(&cand, x, y, skin);
+    let kept = &oracle.kept;
+    assert!(kept.at.len() < cand.pairs.len() && !kept.at.is_empty());
+    assert!(kept.at.windows(2).all(|w| w[0] < w[1]));
+    let touching = cand.pairs.iter().filter(|&&[i, j]| {
+        let (i, j) = (i as usize, j as usize);
+        let d = 0.5 * (sys.particles.d[i] + sys.particles.d[j]);
+        (x[i] - x[j]).hypot(y[i] - y[j]) < d
+    });
+    let (listed, near) = (cand.pairs.len(), kept.at.len());
+    assert!(touching.count() < near, "{near} kept of {listed}");
+    for threads in [1, 2] {
+        let team = Team::new();
+        let t = std::thread::scope(|s| {
+            if threads > 1 {
+                s.spawn(|| team.help());
+            }
+            let mut t = PairTable::default();
+            t.build(&cand, &sys.particles.d, ctx.eps);
+            assert!(t.arm_kept(&cand, x, y, skin, None), "a first filter");
+            let n = sys.particles.len();
+            let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
+            let team_ = (threads > 1).then_some(&team);
+            forces_only_prepared(
+                &sys, &cand, &mut t, &ctx, &mut fx, &mut fy, false, false, true, team_,
+            );
+            team.finish();
+            t
+        });
+        let k = &t.kept;
+        assert_eq!(k.at, kept.at, "{threads} thread(s)");
+        assert_eq!(k.pairs, kept.pairs);
+        assert_eq!(k.dij, kept.dij);
+        assert_eq!(k.k, kept.k);
+        assert_eq!((&k.ref_x, &k.ref_y), (x, y));
+        assert_eq!(t.kept_reference().map(|r| r.0.len()), Some(x.len()));
+    }
+}
+
+#[test]
 fn split_owners_balance_the_pairs() {
     let sys = random_system(4);
     let mut cand = Candidates::default();
