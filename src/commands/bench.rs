@@ -372,15 +372,16 @@ pub fn run_backends(
         detector: Box::new(move |_| Box::new(VerletList::new(skin))),
         pair_skin: None,
     });
-    // The kernel on every candidate pair, for the kept pairs' gain in this run.
+    // The kernel on the kept pairs, which native's tight list does not use by
+    // default: what they would give it, in this run.
     cases.push(Case {
         backend: "native",
-        detection: "verlet-all-pairs".into(),
+        detection: "verlet-kept".into(),
         sys: sys.clone(),
         steps: o.steps,
         warm,
         detector: Box::new(move |_| Box::new(VerletList::new(skin))),
-        pair_skin: Some(None),
+        pair_skin: Some(Some(crate::engine::detection::detector::KEPT_PAIR_SKIN)),
     });
     if !o.native_only {
         // The scenario default first (what a campaign runs), then `--skin` if it differs.
@@ -419,7 +420,7 @@ pub fn run_backends(
     let mut rounds: Vec<Vec<f64>> = vec![Vec::new(); cases.len()];
     for round in 0..o.rounds.max(1) {
         for ((c, b), r) in cases.iter().zip(&mut best).zip(&mut rounds) {
-            let (t, sim) = time_steps_with(
+            let (t, mut sim) = time_steps_with(
                 &c.sys,
                 model,
                 (c.detector)(&c.sys),
@@ -429,8 +430,8 @@ pub fn run_backends(
                 c.pair_skin,
             )?;
             if round == 0 {
-                let cd = sim.candidates();
                 let (kept, filters) = sim.kept_pairs();
+                let cd = sim.candidates();
                 eprintln!(
                     "bench: {} {}: {} candidate pairs ({:.2} per particle), {} wall, {} cruiser candidates, {} detections in {} steps; the kernel's last pass {} pairs, {} filters",
                     c.backend,
@@ -998,7 +999,7 @@ pub fn run(o: &BenchOptions) -> anyhow::Result<()> {
             s.is_finite() && (0.0..=10.0).contains(&s),
             "--pair-skin {s}: allowed 0 <= pair_skin <= 10"
         );
-        let _ = PAIR_SKIN.set(Simulation::pair_skin_for(Some(s)));
+        let _ = PAIR_SKIN.set((s > 0.0).then_some(s));
     }
     if o.scaling {
         let rows = scaling(o.scaling_max, &model)?;
@@ -1107,11 +1108,15 @@ pub fn run(o: &BenchOptions) -> anyhow::Result<()> {
             if let Some(r) = l.median_round_speedup(&lines[0]) {
                 extra.push(("ratio_to_native_median_round", r));
             }
-            // The kept pairs' gain: the same backend on every candidate pair.
+            // The kept pairs' gain, on the line that has them: against the same
+            // backend on every candidate pair (`-all-pairs`), or the line itself
+            // against its base (`-kept`).
             let all_pairs = format!("{}-all-pairs", l.detection);
-            let whole = lines
-                .iter()
-                .find(|w| w.backend == l.backend && w.detection == all_pairs);
+            let base = l.detection.strip_suffix("-kept");
+            let whole = lines.iter().find(|w| {
+                w.backend == l.backend
+                    && (w.detection == all_pairs || Some(w.detection.as_str()) == base)
+            });
             if let Some(r) = whole.and_then(|w| l.median_round_speedup(w)) {
                 extra.push(("speedup_kept_pairs_median_round", r));
             }

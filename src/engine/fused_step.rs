@@ -312,8 +312,8 @@ impl Simulation {
         let moved = self.kept_moved.take();
         // (Tilted gravity takes the portable kernel, which runs the whole list.)
         if let (Some(skin), None) = (self.pair_skin, self.ctx.tilt) {
-            let p = &self.sys.particles;
-            self.table.arm_kept(&self.cand, &p.x, &p.y, skin, moved);
+            let n = self.sys.particles.len();
+            self.table.arm_kept(&self.cand, n, skin, moved);
         }
         let p = &mut self.sys.particles;
         let mut fx = std::mem::take(&mut p.fx);
@@ -429,12 +429,16 @@ mod tests {
             friction: FrictionModel::uniform(0.3),
             ..ModelParams::default()
         };
-        for model in [ModelParams::default(), frictional] {
+        // The kept pairs too (refiltered every few steps in this scene).
+        let cases = [(ModelParams::default(), None), (frictional, None)];
+        let kept = cases.clone().map(|(m, _)| (m, Some(0.02)));
+        for (model, pair_skin) in cases.into_iter().chain(kept) {
             let mk = || {
                 let mut s = Simulation::new(scene(), model.clone(), Box::new(VerletList::new(0.3)));
                 // Observed steps inside the run, and a run length that is not a
                 // multiple of the observation interval.
                 s.check_every = 37;
+                s.pair_skin = pair_skin;
                 s
             };
             let (mut fused, mut reference) = (mk(), mk());

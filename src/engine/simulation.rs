@@ -164,7 +164,7 @@ pub struct Simulation {
     /// [`Simulation::run`]'s pair kernel computes only the pairs within this
     /// distance of touching, refiltered when the particles have moved it
     /// (`PairTable::arm_kept`; the same bits at any value). `None`: the whole
-    /// candidate list.
+    /// candidate list. Default: the detector's ([`Detector::kept_pair_skin`]).
     pub pair_skin: Option<f64>,
     /// The drift pass's displacement summary against the kept pairs' reference,
     /// for the force pass of the same step.
@@ -203,9 +203,10 @@ impl Simulation {
             tally: None,
             tally_region: Vec::new(),
             split: SplitOrder::default(),
-            pair_skin: Self::pair_skin_for(None),
+            pair_skin: None,
             kept_moved: None,
         };
+        s.pair_skin = s.detector.kept_pair_skin();
         if s.model.friction.is_on() {
             s.friction = Some(FrictionState::new(s.model.friction, &s.sys));
         }
@@ -297,20 +298,21 @@ impl Simulation {
         self.detector.detections()
     }
 
-    /// [`Simulation::pair_skin`] from a scene's `[detection] pair_skin`:
-    /// omitted, the tuned [`PairTable::KEPT_SKIN`]; `0`, the whole list.
-    pub fn pair_skin_for(pair_skin: Option<f64>) -> Option<f64> {
-        match pair_skin {
-            None => Some(PairTable::KEPT_SKIN),
+    /// Set [`Simulation::pair_skin`] from a scene's `[detection] pair_skin`:
+    /// omitted, the detector's default ([`Detector::kept_pair_skin`]); `0`,
+    /// the whole list.
+    pub fn set_pair_skin(&mut self, pair_skin: Option<f64>) {
+        self.pair_skin = match pair_skin {
+            None => self.detector.kept_pair_skin(),
             Some(s) if s > 0.0 => Some(s),
             Some(_) => None,
-        }
+        };
     }
 
     /// The pairs the pair kernel computed at its last pass (the kept ones, see
     /// [`Simulation::pair_skin`], or the whole list), and the kept pairs'
     /// filters so far.
-    pub fn kept_pairs(&self) -> (usize, u64) {
+    pub fn kept_pairs(&mut self) -> (usize, u64) {
         self.table.kept_stats()
     }
 

@@ -78,7 +78,7 @@ pub fn simulation(sc: &Scenario, sys: System) -> Result<Simulation, ProtocolErro
     let mut sim = Simulation::new(sys, model, det);
     sim.check_every = sc.run.check_every;
     sim.max_overlap = sc.run.max_overlap;
-    sim.pair_skin = Simulation::pair_skin_for(sc.detection.pair_skin);
+    sim.set_pair_skin(sc.detection.pair_skin);
     if let Some(t) = JOB_THREADS.with(|t| t.borrow().last().cloned()) {
         sim.threads = t;
     }

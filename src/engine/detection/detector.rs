@@ -6,6 +6,13 @@ use crate::engine::candidates::Candidates;
 use crate::engine::team::Team;
 use crate::model::system::System;
 
+/// The pair kernel's skin where a detector's list is loose
+/// ([`Detector::kept_pair_skin`]). From `cruiser bench --pair-skin` runs on the
+/// bench packing: 0.05 and 0.1 within the host's noise of each other. A smaller
+/// skin computes fewer pairs near rest, a larger one refilters less often after
+/// an ejection.
+pub const KEPT_PAIR_SKIN: f64 = 0.05;
+
 /// A contact-detection backend.
 pub trait Detector: Send {
     /// Make `cand` cover every contact at the current positions of `sys`.
@@ -59,6 +66,14 @@ pub trait Detector: Send {
     /// built (a checkpoint stores both to rebuild the same candidates,
     /// `protocol::checkpoint`).
     fn cruiser_reference(&self) -> Option<[f64; 2]> {
+        None
+    }
+    /// The pair kernel's default skin with this detector's candidates
+    /// ([`Simulation::pair_skin`](crate::engine::simulation::Simulation::pair_skin)):
+    /// `Some` where the list holds enough pairs that cannot touch for the kept
+    /// pairs to pay (`cruiser bench`'s `speedup_kept_pairs_median_round`),
+    /// `None` (the default: the whole list) where it is tight.
+    fn kept_pair_skin(&self) -> Option<f64> {
         None
     }
 }

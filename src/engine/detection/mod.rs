@@ -52,8 +52,9 @@ pub struct DetectionSpec {
     pub mode: DetectionMode,
     /// The pair kernel computes only the candidate pairs within this distance
     /// of touching, filtered again when the particles have moved it (length;
-    /// `0`: every candidate pair). Omitted: the tuned default
-    /// (`Simulation::pair_skin_for`). Like the skin, it never changes a result
+    /// `0`: every candidate pair). Omitted: the backend's default (rapier
+    /// amortised 0.05, native none: its list is tight enough;
+    /// `Detector::kept_pair_skin`). Like the skin, it never changes a result
     /// (the same bits), only the cost.
     pub pair_skin: Option<f64>,
 }

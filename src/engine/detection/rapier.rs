@@ -1091,6 +1091,17 @@ impl Detector for RapierDetector {
         (amortised && self.valid).then_some(self.ref_c)
     }
 
+    fn kept_pair_skin(&self) -> Option<f64> {
+        // Amortised, the list holds every pair within the prediction distance
+        // (0.6 relaxing: 12 352 pairs on the bench packing, 9 883 touching, 10 164
+        // within 0.05 of touching); the kept pairs gain 3-8 % a step (issue 17).
+        // Every step, it holds the touching pairs only.
+        match self.mode {
+            RapierMode::Amortised { .. } => Some(super::detector::KEPT_PAIR_SKIN),
+            RapierMode::EveryStep => None,
+        }
+    }
+
     fn name(&self) -> String {
         match self.mode {
             RapierMode::EveryStep => "rapier-every-step".into(),

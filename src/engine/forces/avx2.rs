@@ -70,7 +70,11 @@ pub(super) fn pair_forces(
     }
     t.kept_armed = false;
     t.split_forces = false;
-    t.last_pass = if kept { t.kept.at.len() } else { pairs.len() };
+    t.last_pass_kept = kept;
+    if kept && team.is_none() {
+        // The one-thread kernel runs the list (a two-thread filter left it in parts).
+        t.settle_kept();
+    }
     if let (Some(team), Some(split)) = (team, t.two.as_mut()) {
         t.acc1.resize(n, F2::default());
         let (rows, acc0, acc1) = (&t.rows[..], &mut t.acc[..], &mut t.acc1[..]);

@@ -50,8 +50,8 @@ pub struct PairTable {
     /// The next AVX2 pass may compute only [`PairTable::kept`]'s pairs (set by
     /// [`PairTable::arm_kept`], which checked them; every pass clears it).
     pub(super) kept_armed: bool,
-    /// Pairs the last AVX2 pass computed.
-    pub(super) last_pass: usize,
+    /// The last AVX2 pass computed only the kept pairs.
+    pub(super) last_pass_kept: bool,
     /// The next AVX2 pass filters the kept pairs with this skin (set by
     /// [`PairTable::arm_kept`]; the pass computes the whole list).
     pub(super) kept_filter: Option<f64>,
@@ -65,7 +65,7 @@ pub struct PairTable {
 /// give `+0.0` terms, which change no sum (every accumulator starts at `+0.0`
 /// or gravity, so never holds `-0.0`), so the kernel computes these alone with
 /// the same bits. Near rest the list keeps the pairs within the detector's
-/// skin for hundreds of steps, and most of them never touch (issue 17: 12 352
+/// skin for hundreds of steps, and a fifth of them never touch (issue 17: 12 352
 /// pairs in rapier's list at skin 0.6 on the bench packing, 9 883 touching).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub(super) struct Kept {
@@ -90,6 +90,10 @@ pub(super) struct Kept {
     pub(super) version: u64,
     /// Filters so far (for reports and tests).
     pub refreshes: u64,
+    /// A two-thread pass filtered: the kept pairs are its threads' parts, not
+    /// yet merged into this list ([`PairTable::settle_kept`]; a two-thread
+    /// step never needs the merged list).
+    merge_pending: bool,
 }
 
 /// One particle's `[x, y, vx, vy]`, 32-byte aligned.
@@ -184,6 +188,7 @@ impl PairTable {
         self.split_forces = false;
         self.kept_armed = false;
         self.kept_filter = None;
+        self.kept.merge_pending = false;
         self.generation += 1;
     }
 
@@ -193,31 +198,26 @@ impl PairTable {
         self.generation
     }
 
-    /// Default skin of [`Kept`] (`cruiser bench`; a larger one refilters less
-    /// often after an ejection, a smaller one computes fewer pairs near rest).
-    pub const KEPT_SKIN: f64 = 0.05;
     /// Refilter when the two largest displacements since the filter add up to
     /// this fraction of its skin (a margin far above rounding).
     const KEPT_MARGIN: f64 = 0.999;
 
     /// Let the next AVX2 pass compute only the pairs within `skin` of touching
-    /// ([`Kept`]), filtering the list `cand` afresh at the positions `x`, `y` if
-    /// the last filter is not of this build and skin or `moved` (the drift
-    /// pass's summary against [`PairTable::kept_reference`]) says the particles
-    /// moved too far since. Returns whether it filters. The filter runs in the
-    /// next pass, which then computes the whole list (its distances are
-    /// computed anyway). Only the AVX2 kernel knows the kept pairs: elsewhere
-    /// this does nothing.
+    /// ([`Kept`]) if the last filter still holds: it is of this build and skin,
+    /// and `moved` (the drift pass's summary against
+    /// [`PairTable::kept_reference`]) says no two particles have closed `skin`
+    /// since. Else the next pass filters them afresh: it computes the whole list,
+    /// whose distances it has anyway, and marks the near pairs. Returns whether
+    /// it filters. Only the AVX2 kernel knows the kept pairs: elsewhere this
+    /// does nothing. `n`: the particle count (checked).
     pub(crate) fn arm_kept(
         &mut self,
         cand: &Candidates,
-        x: &[f64],
-        y: &[f64],
+        n: usize,
         skin: f64,
         moved: Option<Moved>,
     ) -> bool {
-        let n = x.len();
-        assert!(self.n == n && y.len() == n && self.dij.len() == cand.pairs.len());
+        assert!(self.n == n && self.dij.len() == cand.pairs.len());
         #[cfg(target_arch = "x86_64")]
         let avx2 = std::arch::is_x86_feature_detected!("avx2");
         #[cfg(not(target_arch = "x86_64"))]
@@ -269,6 +269,7 @@ impl PairTable {
     pub(crate) fn kept_mut(
         &mut self,
     ) -> Option<(&mut Vec<f64>, &mut Vec<f64>, &mut Vec<[u32; 2]>)> {
+        self.settle_kept();
         let k = &mut self.kept;
         (k.generation == Some(self.generation) && k.ref_x.len() == self.n).then_some((
             &mut k.ref_x,
@@ -278,8 +279,14 @@ impl PairTable {
     }
 
     /// Pairs the last pass computed, and filters so far.
-    pub fn kept_stats(&self) -> (usize, u64) {
-        (self.last_pass, self.kept.refreshes)
+    pub fn kept_stats(&mut self) -> (usize, u64) {
+        self.settle_kept();
+        let m = if self.last_pass_kept {
+            self.kept.at.len()
+        } else {
+            self.dij.len()
+        };
+        (m, self.kept.refreshes)
     }
 
     /// Split the pair loop over two threads ([`TwoThreads`]) at the positions
@@ -304,6 +311,8 @@ impl PairTable {
     ) {
         let n = x.len();
         assert!(self.n == n && y.len() == n && self.dij.len() == cand.pairs.len());
+        // The kept pairs may still be in the old split's parts.
+        self.settle_kept();
         let mut two = self.two.take().unwrap_or_default();
         two.owner.clear();
         match owners {
@@ -348,6 +357,7 @@ impl PairTable {
 
     /// The parts of the split (its owners set) from the kernel's current list.
     fn fill_parts(&mut self, cand: &Candidates) {
+        self.settle_kept();
         let list = self.kernel_list();
         let mut two = self.two.take().expect("a split to fill");
         if list.is_some() {
@@ -382,10 +392,28 @@ impl PairTable {
     }
 
     /// [`Kept`] from the parts a filtering two-thread pass kept (each thread's
-    /// near pairs of its whole part, [`keep_near`]): the two merged in list
-    /// order, a pair on both sides once, at the positions `x`, `y`.
+    /// near pairs of its whole part, [`keep_near`]), filtered at `x`, `y`: the
+    /// list itself is merged from them when it is needed
+    /// ([`PairTable::settle_kept`]).
     pub(super) fn kept_from_parts(&mut self, x: &[f64], y: &[f64], skin: f64) {
-        let mut two = self.two.take().expect("a split pass");
+        set_reference(&mut self.kept, self.generation, x, y, skin);
+        self.kept.merge_pending = true;
+        let two = self.two.as_mut().expect("a split pass");
+        two.list = Some(self.kept.version);
+    }
+
+    /// The kept pairs' list, if the last filter left it in the threads' parts:
+    /// the two merged in list order, a pair on both sides once.
+    pub(crate) fn settle_kept(&mut self) {
+        if !self.kept.merge_pending {
+            return;
+        }
+        self.kept.merge_pending = false;
+        let Some(two) = self.two.as_mut() else {
+            // The parts are gone (never so far): filter afresh.
+            self.kept.generation = None;
+            return;
+        };
         let kept = &mut self.kept;
         let [a, b] = &two.part;
         let m = a.at.len() + b.at.len();
@@ -425,10 +453,7 @@ impl PairTable {
             kept.dij.push(p.dij[c]);
             kept.k.push(p.kij[c]);
         }
-        set_reference(kept, self.generation, x, y, skin);
-        two.list = Some(kept.version);
         two.listed = kept.at.len();
-        self.two = Some(two);
     }
 
     /// [`Owners::Space`]: `-1` (thread 1) above the median along the packing's
@@ -449,6 +474,8 @@ impl PairTable {
     /// the next two-thread pass splits afresh, unless the storage order comes
     /// back and [`PairTable::resume_split`] brings it back first.
     pub(crate) fn park_split(&mut self) {
+        // The kept pairs may still be in its parts.
+        self.settle_kept();
         self.parked = self.two.take();
         self.split_forces = false;
     }
@@ -456,6 +483,8 @@ impl PairTable {
     /// Bring back the split [`PairTable::park_split`] set aside, if the table
     /// was not rebuilt since. Returns whether there was one.
     pub(crate) fn resume_split(&mut self) -> bool {
+        // The kept pairs may still be in the current split's parts.
+        self.settle_kept();
         self.split_forces = false;
         match self.parked.take() {
             Some(t) => {
@@ -531,6 +560,7 @@ fn compact_kept(
     kept.at.truncate(q);
     kept.dij.truncate(q);
     kept.k.truncate(q);
+    kept.merge_pending = false;
     set_reference(kept, generation, x, y, skin);
 }
 

@@ -352,7 +352,7 @@ fn a_filtering_pass_keeps_what_the_scalar_filter_keeps() {
             }
             let mut t = PairTable::default();
             t.build(&cand, &sys.particles.d, ctx.eps);
-            assert!(t.arm_kept(&cand, x, y, skin, None), "a first filter");
+            assert!(t.arm_kept(&cand, x.len(), skin, None), "a first filter");
             let n = sys.particles.len();
             let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
             let team_ = (threads > 1).then_some(&team);
@@ -362,6 +362,9 @@ fn a_filtering_pass_keeps_what_the_scalar_filter_keeps() {
             team.finish();
             t
         });
+        let mut t = t;
+        // Two threads leave the list in their parts until it is needed.
+        t.settle_kept();
         let k = &t.kept;
         assert_eq!(k.at, kept.at, "{threads} thread(s)");
         assert_eq!(k.pairs, kept.pairs);
