@@ -262,33 +262,11 @@ pub fn settling_state(path: &Path, scenario: &Path) -> anyhow::Result<System> {
     Ok(sys)
 }
 
-/// Time `steps` steps of `sys` with `det` after `warmup` untimed steps, on one
-/// thread (the CPU time of the calling thread is then the whole cost).
-pub fn time_steps(
-    sys: &System,
-    model: &ModelParams,
-    det: Box<dyn Detector>,
-    warmup: u64,
-    steps: u64,
-) -> anyhow::Result<(Timing, Simulation)> {
-    time_steps_on(sys, model, det, warmup, steps, StepThreads::One)
-}
-
-/// [`time_steps`] with the steps' `threads`.
+/// Time `steps` steps of `sys` with `det` after `warmup` untimed steps, with the
+/// steps' `threads` (on one, the CPU time of the calling thread is the whole
+/// cost) and the pair kernel's skin `pair_skin` (`None`: the detector's
+/// default).
 pub fn time_steps_on(
-    sys: &System,
-    model: &ModelParams,
-    det: Box<dyn Detector>,
-    warmup: u64,
-    steps: u64,
-    threads: StepThreads,
-) -> anyhow::Result<(Timing, Simulation)> {
-    time_steps_with(sys, model, det, warmup, steps, threads, None)
-}
-
-/// [`time_steps_on`] with the pair kernel's skin `pair_skin` (`None`: the
-/// run's, `bench --pair-skin` or the default).
-fn time_steps_with(
     sys: &System,
     model: &ModelParams,
     det: Box<dyn Detector>,
@@ -297,11 +275,8 @@ fn time_steps_with(
     threads: StepThreads,
     pair_skin: Option<Option<f64>>,
 ) -> anyhow::Result<(Timing, Simulation)> {
-    let mut sim = bench_simulation(sys, model, det);
+    let mut sim = bench_simulation(sys, model, det, pair_skin);
     sim.threads = threads;
-    if let Some(s) = pair_skin {
-        sim.pair_skin = s;
-    }
     sim.run(warmup)?;
     let (t, r) = timed(|| sim.run(steps));
     r?;
@@ -321,6 +296,9 @@ pub struct BackendOptions {
     pub native_only: bool,
     /// Timings per backend (interleaved); the least CPU time is kept.
     pub rounds: u32,
+    /// The pair kernel's skin of every timed run (`bench --pair-skin`; `None`:
+    /// each detector's default, `Some(None)`: every candidate pair).
+    pub pair_skin: Option<Option<f64>>,
 }
 
 /// Builds a backend's detector for a state.
@@ -334,7 +312,7 @@ struct Case {
     steps: u64,
     warm: u64,
     detector: MakeDetector,
-    /// The pair kernel's skin, if not the run's ([`PAIR_SKIN`] or the default).
+    /// The pair kernel's skin, if not the run's ([`BackendOptions::pair_skin`]).
     pair_skin: Option<Option<f64>>,
 }
 
@@ -420,14 +398,14 @@ pub fn run_backends(
     let mut rounds: Vec<Vec<f64>> = vec![Vec::new(); cases.len()];
     for round in 0..o.rounds.max(1) {
         for ((c, b), r) in cases.iter().zip(&mut best).zip(&mut rounds) {
-            let (t, mut sim) = time_steps_with(
+            let (t, mut sim) = time_steps_on(
                 &c.sys,
                 model,
                 (c.detector)(&c.sys),
                 c.warm,
                 c.steps,
                 StepThreads::One,
-                c.pair_skin,
+                c.pair_skin.or(o.pair_skin),
             )?;
             if round == 0 {
                 let (kept, filters) = sim.kept_pairs();
@@ -582,8 +560,9 @@ pub fn thread_lines(
                 |u: &[f64], v: &[f64]| u.iter().zip(v).all(|(u, v)| u.to_bits() == v.to_bits());
             eq(&p.x, &q.x) && eq(&p.y, &q.y) && eq(&p.vx, &q.vx) && eq(&p.vy, &q.vy)
         };
-        let on =
-            |t: StepThreads| pool.install(|| time_steps_on(sys, model, det(sys), warm, o.steps, t));
+        let on = |t: StepThreads| {
+            pool.install(|| time_steps_on(sys, model, det(sys), warm, o.steps, t, o.pair_skin))
+        };
         for _ in 0..o.rounds.max(1) {
             let (a, sa) = on(StepThreads::One)?;
             let (b, sb) = on(StepThreads::Two)?;
@@ -593,7 +572,7 @@ pub fn thread_lines(
             let start = std::sync::Barrier::new(2);
             let copy = || {
                 pool.install(|| -> anyhow::Result<_> {
-                    let mut sim = bench_simulation(sys, model, det(sys));
+                    let mut sim = bench_simulation(sys, model, det(sys), o.pair_skin);
                     sim.threads = StepThreads::One;
                     sim.run(warm)?;
                     start.wait();
@@ -979,19 +958,22 @@ pub fn scaling(max: usize, model: &ModelParams) -> anyhow::Result<Vec<ScalingRow
     Ok(rows)
 }
 
-/// The `bench` command.
-/// The pair kernel's skin of the timed runs, when `bench --pair-skin` sets it.
-static PAIR_SKIN: std::sync::OnceLock<Option<f64>> = std::sync::OnceLock::new();
-
-/// A bench simulation: `sys`, `det`, and the pair kernel's skin of `--pair-skin`.
-fn bench_simulation(sys: &System, model: &ModelParams, det: Box<dyn Detector>) -> Simulation {
+/// A bench simulation of `sys` with `det`; `pair_skin`: the pair kernel's skin
+/// (`None`: the detector's default).
+fn bench_simulation(
+    sys: &System,
+    model: &ModelParams,
+    det: Box<dyn Detector>,
+    pair_skin: Option<Option<f64>>,
+) -> Simulation {
     let mut sim = Simulation::new(sys.clone(), model.clone(), det);
-    if let Some(&s) = PAIR_SKIN.get() {
+    if let Some(s) = pair_skin {
         sim.pair_skin = s;
     }
     sim
 }
 
+/// The `bench` command.
 pub fn run(o: &BenchOptions) -> anyhow::Result<()> {
     let model = ModelParams::default();
     if let Some(s) = o.pair_skin {
@@ -999,8 +981,9 @@ pub fn run(o: &BenchOptions) -> anyhow::Result<()> {
             s.is_finite() && (0.0..=10.0).contains(&s),
             "--pair-skin {s}: allowed 0 <= pair_skin <= 10"
         );
-        let _ = PAIR_SKIN.set((s > 0.0).then_some(s));
     }
+    // `--pair-skin 0`: every candidate pair.
+    let pair_skin = o.pair_skin.map(|s| (s > 0.0).then_some(s));
     if o.scaling {
         let rows = scaling(o.scaling_max, &model)?;
         let base = rows
@@ -1060,6 +1043,7 @@ pub fn run(o: &BenchOptions) -> anyhow::Result<()> {
         skin: o.skin,
         native_only: o.native_only,
         rounds: o.rounds,
+        pair_skin,
     };
     // Three workloads: the relaxed packing (the long tail of every relaxation, few
     // rebuilds), the first steps after an ejection (delta = 0.5, the strongest
@@ -1204,6 +1188,7 @@ mod tests {
             skin: 0.3,
             native_only: false,
             rounds: 2,
+            pair_skin: None,
         };
         let lines = thread_lines(
             "test",

@@ -388,22 +388,23 @@ pub(super) fn kick_drift<const PENDING: bool, const FROM_ACC: bool>(
             let yn = _mm256_add_pd(_mm256_loadu_pd(y.as_ptr().add(i)), _mm256_mul_pd(dtv, w));
             _mm256_storeu_pd(x.as_mut_ptr().add(i), xn);
             _mm256_storeu_pd(y.as_mut_ptr().add(i), yn);
+            // The two largest squared displacements per lane from a reference.
+            macro_rules! top_two {
+                ($rx:expr, $ry:expr, $m1:ident, $m2:ident) => {{
+                    let dx = _mm256_sub_pd(xn, _mm256_loadu_pd($rx.as_ptr().add(i)));
+                    let dy = _mm256_sub_pd(yn, _mm256_loadu_pd($ry.as_ptr().add(i)));
+                    let d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+                    // maxpd returns its second operand for NaN: NaN -> 0, ignored.
+                    let d2 = _mm256_max_pd(d2, zero);
+                    $m2 = _mm256_max_pd($m2, _mm256_min_pd($m1, d2));
+                    $m1 = _mm256_max_pd($m1, d2);
+                }};
+            }
             if with_refs {
-                let dx = _mm256_sub_pd(xn, _mm256_loadu_pd(rx.as_ptr().add(i)));
-                let dy = _mm256_sub_pd(yn, _mm256_loadu_pd(ry.as_ptr().add(i)));
-                let d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
-                // maxpd returns its second operand for NaN: NaN -> 0, ignored.
-                let d2 = _mm256_max_pd(d2, zero);
-                m2 = _mm256_max_pd(m2, _mm256_min_pd(m1, d2));
-                m1 = _mm256_max_pd(m1, d2);
+                top_two!(rx, ry, m1, m2);
             }
             if with_kept {
-                let dx = _mm256_sub_pd(xn, _mm256_loadu_pd(kx.as_ptr().add(i)));
-                let dy = _mm256_sub_pd(yn, _mm256_loadu_pd(ky.as_ptr().add(i)));
-                let d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
-                let d2 = _mm256_max_pd(d2, zero);
-                k2 = _mm256_max_pd(k2, _mm256_min_pd(k1, d2));
-                k1 = _mm256_max_pd(k1, d2);
+                top_two!(kx, ky, k1, k2);
             }
             let t0 = _mm256_unpacklo_pd(xn, yn);
             let t1 = _mm256_unpackhi_pd(xn, yn);

@@ -88,8 +88,6 @@ pub(super) struct Kept {
     generation: Option<u64>,
     /// Filters so far (a two-thread split made from an older one is stale).
     pub(super) version: u64,
-    /// Filters so far (for reports and tests).
-    pub refreshes: u64,
     /// A two-thread pass filtered: the kept pairs are its threads' parts, not
     /// yet merged into this list ([`PairTable::settle_kept`]; a two-thread
     /// step never needs the merged list).
@@ -259,8 +257,13 @@ impl PairTable {
     /// The positions of the last [`Kept`] filter, if it is of this build (the
     /// drift pass then summarises the displacements from them).
     pub(crate) fn kept_reference(&self) -> Option<(&[f64], &[f64])> {
-        (self.kept.generation == Some(self.generation) && self.kept.ref_x.len() == self.n)
+        self.kept_valid()
             .then_some((&self.kept.ref_x[..], &self.kept.ref_y[..]))
+    }
+
+    /// The last [`Kept`] filter is of this build and particle count.
+    fn kept_valid(&self) -> bool {
+        self.kept.generation == Some(self.generation) && self.kept.ref_x.len() == self.n
     }
 
     /// [`PairTable::kept_reference`] and the kept pairs, to carry into another
@@ -270,12 +273,9 @@ impl PairTable {
         &mut self,
     ) -> Option<(&mut Vec<f64>, &mut Vec<f64>, &mut Vec<[u32; 2]>)> {
         self.settle_kept();
+        let valid = self.kept_valid();
         let k = &mut self.kept;
-        (k.generation == Some(self.generation) && k.ref_x.len() == self.n).then_some((
-            &mut k.ref_x,
-            &mut k.ref_y,
-            &mut k.pairs,
-        ))
+        valid.then_some((&mut k.ref_x, &mut k.ref_y, &mut k.pairs))
     }
 
     /// Pairs the last pass computed, and filters so far.
@@ -286,7 +286,7 @@ impl PairTable {
         } else {
             self.dij.len()
         };
-        (m, self.kept.refreshes)
+        (m, self.kept.version)
     }
 
     /// Split the pair loop over two threads ([`TwoThreads`]) at the positions
@@ -573,7 +573,6 @@ fn set_reference(kept: &mut Kept, generation: u64, x: &[f64], y: &[f64], skin: f
     kept.skin = skin;
     kept.generation = Some(generation);
     kept.version += 1;
-    kept.refreshes += 1;
 }
 
 /// The near pairs of `whole` (bit `c % 4` of `near[c / 4]`) into `out`, in order.
