@@ -603,7 +603,9 @@ unsafe fn kernel_part(
     let m = part.pairs.len();
     assert!(part.dij.len() == m && part.kij.len() == m && part.at.len() == m);
     // Every place was taken from the whole list, which `power` is as long as.
-    assert!(part.at.iter().all(|&k| (k as usize) < power.len()));
+    // Only the tally writes there; a max reduction, not a short-circuit `all`,
+    // so that it vectorises (the scalar loop cost 12 % of the pass, `perf`).
+    assert!(!tally || part.at.iter().map(|&k| k as usize + 1).max().unwrap_or(0) <= power.len());
     let k = Kernel {
         pairs: &part.pairs,
         sel: &[],
@@ -698,13 +700,15 @@ unsafe fn core<const SPLIT: bool, const KEPT: bool, const TALLY: bool, const FIL
             _mm256_load_pd(sp.add($q as usize * 4))
         };
     }
+    // With `SPLIT` too, every particle of a pair is added to, the other
+    // thread's as well: those slots of this thread's accumulators are never
+    // read (the drift pass and the unpacking take a particle's force from its
+    // owner's), and an owner check per particle cost a third of the split
+    // pass's time (`perf`, issue 17).
     macro_rules! add_to {
         ($q:expr, $f:expr, $op:ident) => {{
-            let q = $q as usize;
-            if !SPLIT || *owner.get_unchecked(q) == me {
-                let a = ap.add(2 * q);
-                _mm_store_pd(a, $op(_mm_load_pd(a), $f));
-            }
+            let a = ap.add(2 * $q as usize);
+            _mm_store_pd(a, $op(_mm_load_pd(a), $f));
         }};
     }
     let mine = |q: u32| !SPLIT || unsafe { *owner.get_unchecked(q as usize) } == me;
