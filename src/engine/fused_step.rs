@@ -39,7 +39,7 @@ impl Simulation {
             // ends the segment (the summary is a maximum, the same in any order).
             let moved = moved.expect("a segment's drift pass summarises the displacements");
             if self.detector.needs_update(&self.sys, moved) {
-                self.leave_split_order();
+                self.leave_split_order(team);
                 self.split.detections += 1;
                 rows_ready = false;
                 self.detect_moved(Some(moved), team);
@@ -47,7 +47,7 @@ impl Simulation {
                 // recomputes every force, so the stale ones moved along do not
                 // matter); if it cannot, the step ends the segment.
                 if self.split_order_possible() {
-                    self.enter_split_order();
+                    self.enter_split_order(team);
                 } else {
                     defer = false;
                 }
@@ -149,7 +149,7 @@ impl Simulation {
     }
 
     /// Start a [`SplitOrder`] segment (see [`Simulation::split_order_possible`]).
-    fn enter_split_order(&mut self) {
+    fn enter_split_order(&mut self, team: Option<&Team>) {
         debug_assert!(!self.forces_in_acc);
         let n = self.sys.particles.len();
         self.ensure_table();
@@ -157,14 +157,14 @@ impl Simulation {
         let reference = detector
             .reference(n)
             .expect("a segment needs the detector's reference");
-        split.enter(st, reference);
+        split.enter(st, reference, team);
     }
 
     /// End the [`SplitOrder`] segment.
-    fn leave_split_order(&mut self) {
+    fn leave_split_order(&mut self, team: Option<&Team>) {
         debug_assert!(!self.forces_in_acc);
         let (split, st, _) = self.stored();
-        split.leave(st);
+        split.leave(st, team);
     }
 
     /// Most steps [`Simulation::run`] takes in one block (one choice of threads).
@@ -186,7 +186,7 @@ impl Simulation {
                 // Steps before the next checked one, within the block.
                 let room = (n - k).min(step.div_ceil(ce) * ce - step);
                 if room >= SplitOrder::MIN_STEPS && self.split_order_possible() {
-                    self.enter_split_order();
+                    self.enter_split_order(team);
                 }
             }
             // The last step of a segment closes with the particles' half kick.
@@ -196,7 +196,7 @@ impl Simulation {
             if !defer {
                 self.particle_half_kick(self.model.dt, team);
                 if self.split.active && last {
-                    self.leave_split_order();
+                    self.leave_split_order(team);
                 }
             }
             pending = defer;

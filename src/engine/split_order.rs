@@ -24,6 +24,7 @@
 use crate::engine::candidates::Candidates;
 use crate::engine::forces::pair_table::{along_longer_side, Owners};
 use crate::engine::forces::PairTable;
+use crate::engine::team::Team;
 use crate::model::particles::Particles;
 
 /// The permutation of a two-thread segment and the original-order state it
@@ -155,7 +156,8 @@ impl SplitOrder {
     /// detector's reference positions (original order). The forces must be in
     /// the particles (`p.fx`, `p.fy`), as after a step's closing half kick, or
     /// about to be recomputed (right after a detection).
-    pub(super) fn enter(&mut self, st: Stored, reference: (&[f64], &[f64])) {
+    /// With a `team`, the copies and the split run on two threads.
+    pub(super) fn enter(&mut self, st: Stored, reference: (&[f64], &[f64]), team: Option<&Team>) {
         debug_assert!(!self.active);
         let n = st.particles.len();
         // The same list as the last segment's: its order, renamed list,
@@ -171,36 +173,59 @@ impl SplitOrder {
             self.sort(st.particles, st.side);
             self.sorts += 1;
         }
-        let (p, o) = (&*st.particles, &self.order[..]);
-        let q = &mut self.particles;
-        gather(&mut q.id, &p.id, o);
-        gather(&mut q.d, &p.d, o);
-        gather(&mut q.m, &p.m, o);
-        gather(&mut q.inv_m, &p.inv_m, o);
-        gather(&mut q.x, &p.x, o);
-        gather(&mut q.y, &p.y, o);
-        gather(&mut q.vx, &p.vx, o);
-        gather(&mut q.vy, &p.vy, o);
-        gather(&mut q.fx, &p.fx, o);
-        gather(&mut q.fy, &p.fy, o);
-        std::mem::swap(st.particles, &mut self.particles);
-        if !reuse {
-            // The candidates renamed, in their order.
-            let (c, inv) = (&*st.cand, &self.inv[..]);
-            let r = |i: u32| inv[i as usize];
-            self.cand.pairs.clear();
-            self.cand
-                .pairs
-                .extend(c.pairs.iter().map(|&[i, j]| [r(i), r(j)]));
-            self.cand.walls.clear();
-            self.cand
-                .walls
-                .extend(c.walls.iter().map(|&(i, w)| (r(i), w)));
-            self.cand.cruiser.clear();
-            self.cand.cruiser.extend(c.cruiser.iter().map(|&i| r(i)));
-            gather(&mut self.ref_x, reference.0, o);
-            gather(&mut self.ref_y, reference.1, o);
+        let (p, o, inv) = (&*st.particles, &self.order[..], &self.inv[..]);
+        let Particles {
+            id,
+            d,
+            m,
+            inv_m,
+            x,
+            y,
+            vx,
+            vy,
+            fx,
+            fy,
+        } = &mut self.particles;
+        let (cand, c) = (&mut self.cand, &*st.cand);
+        let (ref_x, ref_y) = (&mut self.ref_x, &mut self.ref_y);
+        // Plain copies: any split of them over threads gives the same arrays.
+        let mut first = || {
+            gather(id, &p.id, o);
+            gather(d, &p.d, o);
+            gather(m, &p.m, o);
+            gather(inv_m, &p.inv_m, o);
+            gather(x, &p.x, o);
+            gather(y, &p.y, o);
+        };
+        let mut second = || {
+            gather(vx, &p.vx, o);
+            gather(vy, &p.vy, o);
+            gather(fx, &p.fx, o);
+            gather(fy, &p.fy, o);
+            if !reuse {
+                // The candidates renamed, in their order.
+                let r = |i: u32| inv[i as usize];
+                cand.pairs.clear();
+                cand.pairs
+                    .extend(c.pairs.iter().map(|&[i, j]| [r(i), r(j)]));
+                cand.walls.clear();
+                cand.walls.extend(c.walls.iter().map(|&(i, w)| (r(i), w)));
+                cand.cruiser.clear();
+                cand.cruiser.extend(c.cruiser.iter().map(|&i| r(i)));
+                gather(ref_x, reference.0, o);
+                gather(ref_y, reference.1, o);
+            }
+        };
+        match team {
+            Some(team) => {
+                team.join(first, second);
+            }
+            None => {
+                first();
+                second();
+            }
         }
+        std::mem::swap(st.particles, &mut self.particles);
         std::mem::swap(st.cand, &mut self.cand);
         // The kept pairs and their reference, if any, into the segment's order.
         if let Some((kx, ky, pairs)) = st.table.kept_mut() {
@@ -233,6 +258,7 @@ impl SplitOrder {
                 },
                 &p.x,
                 &p.y,
+                team,
             );
             self.generation = Some(st.table.generation());
             let cross = st.table.cross_pairs();
@@ -247,15 +273,39 @@ impl SplitOrder {
 
     /// End a segment: back to the original order. The forces must be in the
     /// particles, or about to be recomputed (a detection).
-    pub(super) fn leave(&mut self, st: Stored) {
+    /// With a `team`, on two threads.
+    pub(super) fn leave(&mut self, st: Stored, team: Option<&Team>) {
         debug_assert!(self.active);
         let (p, q, o) = (&*st.particles, &mut self.particles, &self.order[..]);
-        scatter(&mut q.x, &p.x, o);
-        scatter(&mut q.y, &p.y, o);
-        scatter(&mut q.vx, &p.vx, o);
-        scatter(&mut q.vy, &p.vy, o);
-        scatter(&mut q.fx, &p.fx, o);
-        scatter(&mut q.fy, &p.fy, o);
+        let Particles {
+            x,
+            y,
+            vx,
+            vy,
+            fx,
+            fy,
+            ..
+        } = q;
+        // Plain copies, as in `enter`.
+        let mut first = || {
+            scatter(x, &p.x, o);
+            scatter(y, &p.y, o);
+            scatter(vx, &p.vx, o);
+        };
+        let mut second = || {
+            scatter(vy, &p.vy, o);
+            scatter(fx, &p.fx, o);
+            scatter(fy, &p.fy, o);
+        };
+        match team {
+            Some(team) => {
+                team.join(first, second);
+            }
+            None => {
+                first();
+                second();
+            }
+        }
         std::mem::swap(st.particles, &mut self.particles);
         std::mem::swap(st.cand, &mut self.cand);
         // The kept pairs and their reference, if any, are in the segment's

@@ -6,7 +6,7 @@
 //! component sees exactly the operations of the scalar scatter, in order.
 
 use super::law_loop::LawContext;
-use super::pair_table::{keep_near, pair_force, PairTable, Part, Row, F2};
+use super::pair_table::{keep_near, pair_force, PairTable, Part, Row, TwoThreads, F2};
 use crate::engine::candidates::Candidates;
 use crate::engine::detection::detector::Moved;
 use crate::engine::team::Team;
@@ -66,7 +66,7 @@ pub(super) fn pair_forces(
     // Only the kept pairs, if the step checked them for this pass.
     let kept = filter.is_none() && t.kept_armed && t.kept_reference().is_some();
     if team.is_some() && filter.is_none() {
-        t.refill_parts(cand);
+        t.refill_parts(cand, team);
     }
     t.kept_armed = false;
     t.split_forces = false;
@@ -95,7 +95,10 @@ pub(super) fn pair_forces(
                     [Some((skin, n0, k0)), Some((skin, n1, k1))],
                 )
             }
-            None => ([&split.part[0], &split.part[1]], [None, None]),
+            None => (
+                TwoThreads::kernel_parts_of(split.list, &split.part, &split.whole),
+                [None, None],
+            ),
         };
         let [f0, f1] = &mut filtering;
         let [part0, part1] = parts;

@@ -94,7 +94,7 @@ pub(crate) fn forces_only_prepared(
         // option for tests and inclines) takes the portable path.
         if ctx.tilt.is_none() && std::arch::is_x86_feature_detected!("avx2") {
             if team.is_some() && table.two.is_none() {
-                table.split_for_two(cand, &p.x, &p.y);
+                table.split_for_two(cand, &p.x, &p.y, team);
             }
             // The walls and the cruiser into the accumulators, after the pairs:
             // each component sees the operations of `SumSink`, in the same

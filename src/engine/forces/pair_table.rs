@@ -9,6 +9,7 @@
 
 use crate::engine::candidates::Candidates;
 use crate::engine::detection::detector::Moved;
+use crate::engine::team::Team;
 use crate::model::particles::Particles;
 
 /// Per-pair constants of the candidate pairs, for the integrator's fast kernel
@@ -117,8 +118,9 @@ pub(super) struct F2(pub(super) [f64; 2]);
 pub(super) struct TwoThreads {
     /// Per particle: `-1` (every bit set) if thread 1 owns it, `0` if thread 0.
     pub(super) owner: Vec<i64>,
-    /// Per thread: its pairs of the kernel's list (the whole list or the kept
-    /// pairs, [`TwoThreads::list`]), in list order.
+    /// Per thread, when the kernel runs the kept pairs ([`TwoThreads::list`]
+    /// is some): its kept pairs, in list order. On the whole list the kernel
+    /// runs [`TwoThreads::whole`] ([`TwoThreads::kernel_parts`]): no copy.
     pub(super) part: [Part; 2],
     /// Per thread: its pairs of the whole list (a pass that filters the kept
     /// pairs runs these, and each thread keeps its near ones).
@@ -139,6 +141,24 @@ pub(super) struct TwoThreads {
     pub(super) list: Option<u64>,
     /// Pairs in that list.
     listed: usize,
+}
+
+impl TwoThreads {
+    /// Per thread: its pairs of the kernel's list, in list order.
+    pub(super) fn kernel_parts(&self) -> [&Part; 2] {
+        Self::kernel_parts_of(self.list, &self.part, &self.whole)
+    }
+
+    /// [`TwoThreads::kernel_parts`] from the fields (for a caller that
+    /// borrows others mutably).
+    pub(super) fn kernel_parts_of<'a>(
+        list: Option<u64>,
+        part: &'a [Part; 2],
+        whole: &'a [Part; 2],
+    ) -> [&'a Part; 2] {
+        let p = if list.is_some() { part } else { whole };
+        [&p[0], &p[1]]
+    }
 }
 
 /// One thread's pairs of a [`TwoThreads`] split.
@@ -292,22 +312,30 @@ impl PairTable {
     /// Split the pair loop over two threads ([`TwoThreads`]) at the positions
     /// `x`, `y` (any positions give the same forces; these only decide how evenly
     /// the work is shared). The table must be built for `cand`.
-    pub(crate) fn split_for_two(&mut self, cand: &Candidates, x: &[f64], y: &[f64]) {
+    pub(crate) fn split_for_two(
+        &mut self,
+        cand: &Candidates,
+        x: &[f64],
+        y: &[f64],
+        team: Option<&Team>,
+    ) {
         let n = x.len();
         assert!(self.n == n && y.len() == n && self.dij.len() == cand.pairs.len());
-        self.split_owned_by(cand, Owners::Space, x, y);
+        self.split_owned_by(cand, Owners::Space, x, y, team);
     }
 
     /// Split the pair loop over two threads ([`TwoThreads`]) with the owners
     /// `owners` (positions `x`, `y` for [`Owners::Space`]). Any owners give the
     /// same forces; they decide how evenly the work is shared and which rows
     /// each thread touches.
+    /// With a `team`, each thread makes its own part.
     pub(crate) fn split_owned_by(
         &mut self,
         cand: &Candidates,
         owners: Owners,
         x: &[f64],
         y: &[f64],
+        team: Option<&Team>,
     ) {
         let n = x.len();
         assert!(self.n == n && y.len() == n && self.dij.len() == cand.pairs.len());
@@ -335,9 +363,10 @@ impl PairTable {
             &self.dij,
             &self.k,
             &mut two.whole,
+            team,
         );
         self.two = Some(two);
-        self.fill_parts(cand);
+        self.fill_parts(cand, team);
     }
 
     /// The kernel's list in a split pass: [`PairTable::kept`]'s pairs if armed,
@@ -348,15 +377,16 @@ impl PairTable {
 
     /// Make the split's parts from the kernel's current list, if they were made
     /// from another (the owners stay).
-    pub(super) fn refill_parts(&mut self, cand: &Candidates) {
+    pub(super) fn refill_parts(&mut self, cand: &Candidates, team: Option<&Team>) {
         let want = self.kernel_list();
         if self.two.as_ref().is_some_and(|t| t.list != want) {
-            self.fill_parts(cand);
+            self.fill_parts(cand, team);
         }
     }
 
-    /// The parts of the split (its owners set) from the kernel's current list.
-    fn fill_parts(&mut self, cand: &Candidates) {
+    /// The parts of the split (its owners set) from the kernel's current list
+    /// (with a `team`, each thread makes its own).
+    fn fill_parts(&mut self, cand: &Candidates, team: Option<&Team>) {
         self.settle_kept();
         let list = self.kernel_list();
         let mut two = self.two.take().expect("a split to fill");
@@ -371,11 +401,10 @@ impl PairTable {
                 &k.dij,
                 &k.k,
                 &mut two.part,
+                team,
             );
-        } else {
-            // The whole list's parts are made with the split.
-            two.part.clone_from(&two.whole);
         }
+        // (On the whole list the kernel runs the split's own parts.)
         two.list = list;
         two.listed = if list.is_some() {
             self.kept.at.len()
@@ -498,7 +527,8 @@ impl PairTable {
     /// Pairs the two threads of the split both compute (a particle on each side).
     pub(crate) fn cross_pairs(&self) -> usize {
         self.two.as_ref().map_or(0, |t| {
-            (t.part[0].pairs.len() + t.part[1].pairs.len()).saturating_sub(t.listed)
+            let [a, b] = t.kernel_parts();
+            (a.pairs.len() + b.pairs.len()).saturating_sub(t.listed)
         })
     }
 
@@ -598,7 +628,9 @@ pub(super) fn keep_near(whole: &Part, near: &[u8], out: &mut Part) {
 
 /// Split a list (`pairs` with their constants, at the whole-list positions
 /// `at`, or their own) between the two threads by the owners: each thread's
-/// part holds the pairs with a particle it owns, in list order.
+/// part holds the pairs with a particle it owns, in list order. With a
+/// `team`, each thread makes its own part (the same parts).
+#[allow(clippy::too_many_arguments)]
 fn split_list(
     owner: &[i64],
     first1: Option<usize>,
@@ -607,43 +639,70 @@ fn split_list(
     dij: &[f64],
     kij: &[f64],
     out: &mut [Part; 2],
+    team: Option<&Team>,
 ) {
-    let m = dij.len();
-    let pos = |c: usize| at.map_or(c, |a| a[c] as usize);
-    // Per pair: whether thread 0, thread 1 owns a particle of it (the owners
-    // from the indices where they follow them: no table lookups).
-    let has = |i: u32, j: u32| -> [bool; 2] {
-        let (oi, oj) = match first1 {
-            Some(f) => (i as usize >= f, j as usize >= f),
-            None => (owner[i as usize] != 0, owner[j as usize] != 0),
-        };
-        [!(oi && oj), oi || oj]
+    let [p0, p1] = out;
+    let list = List {
+        owner,
+        first1,
+        pairs,
+        at,
+        dij,
+        kij,
     };
-    // Two passes: count, then fill the exact lengths.
-    let mut len = [0usize; 2];
-    for &[i, j] in &pairs[..m] {
-        let h = has(i, j);
-        len[0] += h[0] as usize;
-        len[1] += h[1] as usize;
+    match team {
+        Some(team) => {
+            team.join(|| list.part_of(0, p0), || list.part_of(1, p1));
+        }
+        None => {
+            list.part_of(0, p0);
+            list.part_of(1, p1);
+        }
     }
-    for (part, &l) in out.iter_mut().zip(&len) {
-        part.pairs.resize(l, [0; 2]);
-        part.dij.resize(l, 0.0);
-        part.kij.resize(l, 0.0);
-        part.at.resize(l, 0);
-    }
-    let mut next = [0usize; 2];
-    for (c, &[i, j]) in pairs[..m].iter().enumerate() {
-        let k = pos(c);
-        let h = has(i, j);
-        for (t, part) in out.iter_mut().enumerate() {
-            if h[t] {
-                let q = next[t];
+}
+
+/// The arguments of [`split_list`].
+struct List<'a> {
+    owner: &'a [i64],
+    first1: Option<usize>,
+    pairs: &'a [[u32; 2]],
+    at: Option<&'a [u32]>,
+    dij: &'a [f64],
+    kij: &'a [f64],
+}
+
+impl List<'_> {
+    /// Thread `t`'s part: the pairs with a particle it owns, in list order.
+    fn part_of(&self, t: usize, part: &mut Part) {
+        let m = self.dij.len();
+        let (pairs, owner) = (&self.pairs[..m], self.owner);
+        // Whether thread `t` owns a particle of the pair (the owners from the
+        // indices where they follow them: no table lookups).
+        let has = |i: u32, j: u32| -> bool {
+            let (oi, oj) = match self.first1 {
+                Some(f) => (i as usize >= f, j as usize >= f),
+                None => (owner[i as usize] != 0, owner[j as usize] != 0),
+            };
+            if t == 0 {
+                !(oi && oj)
+            } else {
+                oi || oj
+            }
+        };
+        // Two passes: count, then fill the exact length.
+        let len = pairs.iter().filter(|&&[i, j]| has(i, j)).count();
+        part.pairs.resize(len, [0; 2]);
+        part.dij.resize(len, 0.0);
+        part.kij.resize(len, 0.0);
+        part.at.resize(len, 0);
+        let mut q = 0;
+        for (c, &[i, j]) in pairs.iter().enumerate() {
+            if has(i, j) {
                 part.pairs[q] = [i, j];
-                part.dij[q] = dij[c];
-                part.kij[q] = kij[c];
-                part.at[q] = k as u32;
-                next[t] = q + 1;
+                part.dij[q] = self.dij[c];
+                part.kij[q] = self.kij[c];
+                part.at[q] = self.at.map_or(c, |a| a[c] as usize) as u32;
+                q += 1;
             }
         }
     }

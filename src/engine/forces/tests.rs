@@ -382,17 +382,18 @@ fn split_owners_balance_the_pairs() {
     VerletList::new(0.3).update(&sys, &mut cand);
     let mut t = PairTable::default();
     t.build(&cand, &sys.particles.d, 1.0);
-    t.split_for_two(&cand, &sys.particles.x, &sys.particles.y);
+    t.split_for_two(&cand, &sys.particles.x, &sys.particles.y, None);
     let two = t.two.as_ref().unwrap();
     let n = sys.particles.len();
     let ones = two.owner.iter().filter(|&&o| o != 0).count();
     assert!(ones.abs_diff(n - ones) <= 2, "{ones} of {n}");
-    let (p0, p1) = (two.part[0].pairs.len(), two.part[1].pairs.len());
+    let [k0, k1] = two.kernel_parts();
+    let (p0, p1) = (k0.pairs.len(), k1.pairs.len());
     let m = cand.pairs.len();
     // Every pair in the part of each thread owning one of its particles, in
     // list order; few in both.
     assert!(p0 + p1 >= m && p0 + p1 < m + m / 10, "{p0} + {p1} of {m}");
-    for (t_, part) in two.part.iter().enumerate() {
+    for (t_, part) in two.kernel_parts().into_iter().enumerate() {
         assert!(part.at.windows(2).all(|w| w[0] < w[1]));
         for (k, &[i, j]) in part.at.iter().zip(&part.pairs) {
             assert_eq!(cand.pairs[*k as usize], [i, j]);
@@ -400,6 +401,19 @@ fn split_owners_balance_the_pairs() {
             assert!(two.owner[i as usize] == me || two.owner[j as usize] == me);
         }
     }
+    // Made on two threads, each its own part: the same parts.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let mut u = PairTable::default();
+    u.build(&cand, &sys.particles.d, 1.0);
+    pool.install(|| {
+        crate::engine::team::Team::with_helper(|team| {
+            u.split_for_two(&cand, &sys.particles.x, &sys.particles.y, Some(team))
+        })
+    });
+    assert_eq!(u.two, t.two, "the parts made on two threads differ");
 }
 
 /// The dissipated power the law loop sums, by brute force over every pair and
