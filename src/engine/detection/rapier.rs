@@ -104,6 +104,7 @@ use rapier2d_f64::pipeline::{
 
 use super::detector::{Detector, Moved};
 use crate::engine::candidates::Candidates;
+use crate::engine::team::Team;
 use crate::model::contact_laws;
 use crate::model::cruiser::Notch;
 use crate::model::indentation::Indentation;
@@ -276,6 +277,9 @@ struct BroadPairs {
     added: Vec<[u32; 2]>,
     removed: Vec<[u32; 2]>,
     merged: Vec<[u32; 2]>,
+    /// Scratch: the candidates the second thread emits from the second half
+    /// of `pairs`.
+    tail: Vec<[u32; 2]>,
     /// Per particle: bit `w` set while it forms a pair with box wall `w`.
     walls: Vec<u8>,
     /// Per particle: it forms a pair with the cruiser's compound collider.
@@ -398,8 +402,9 @@ impl BroadPairs {
     }
 
     /// The candidates from the pairs at the current positions of `sys` for the
-    /// skin `skin` (see the type's documentation), sorted.
-    fn emit(&self, sys: &System, skin: f64, cand: &mut Candidates) {
+    /// skin `skin` (see the type's documentation), sorted. With a `team`, the
+    /// second thread filters the second half of the pairs (the same list).
+    fn emit(&mut self, sys: &System, skin: f64, cand: &mut Candidates, team: Option<&Team>) {
         cand.clear();
         let p = &sys.particles;
         let (x, y, d) = (&p.x[..], &p.y[..], &p.d[..]);
@@ -410,11 +415,23 @@ impl BroadPairs {
             let reach = reach + 1e-9 * reach;
             dx * dx + dy * dy < reach * reach
         };
-        for &[i, j] in &self.pairs {
-            let (i_, j_) = (i as usize, j as usize);
-            if near(x[i_] - x[j_], y[i_] - y[j_], 0.5 * d[i_] + 0.5 * d[j_]) {
-                cand.pairs.push([i, j]);
+        let keep = |pairs: &[[u32; 2]], out: &mut Vec<[u32; 2]>| {
+            for &[i, j] in pairs {
+                let (i_, j_) = (i as usize, j as usize);
+                if near(x[i_] - x[j_], y[i_] - y[j_], 0.5 * d[i_] + 0.5 * d[j_]) {
+                    out.push([i, j]);
+                }
             }
+        };
+        match team {
+            Some(team) => {
+                let (a, b) = self.pairs.split_at(self.pairs.len() / 2);
+                let tail = &mut self.tail;
+                tail.clear();
+                team.join(|| keep(a, &mut cand.pairs), || keep(b, tail));
+                cand.pairs.extend_from_slice(tail);
+            }
+            None => keep(&self.pairs, &mut cand.pairs),
         }
         for (i, &m) in self.walls.iter().enumerate() {
             if m == 0 {
@@ -908,7 +925,13 @@ impl RapierDetector {
     /// [`BroadPairs`] keeps them. Rapier's narrow phase would only have passed
     /// each pair through a hook (this mode computes no manifold), at several
     /// times the cost of the broad phase (issue 17's profile).
-    fn detect_broad_phase(&mut self, sys: &System, skin: f64, cand: &mut Candidates) {
+    fn detect_broad_phase(
+        &mut self,
+        sys: &System,
+        skin: f64,
+        cand: &mut Candidates,
+        team: Option<&Team>,
+    ) {
         let reach = Self::BROAD_PHASE_REACH * skin;
         let w = &mut self.world;
         let b = &mut self.broad;
@@ -979,7 +1002,7 @@ impl RapierDetector {
             b.merge();
             self.broad_phase_runs += 1;
         }
-        b.emit(sys, skin, cand);
+        b.emit(sys, skin, cand, team);
         self.raw.clear();
     }
 
@@ -1010,14 +1033,15 @@ impl RapierDetector {
         }
     }
 
-    fn detect(&mut self, sys: &System, cand: &mut Candidates) {
+    /// With a `team`, the candidates' filter runs on two threads.
+    fn detect(&mut self, sys: &System, cand: &mut Candidates, team: Option<&Team>) {
         if !self.world.key.matches(sys) {
             self.world = World::build(sys, self.cruiser_rotates);
             self.world_builds += 1;
             self.broad = BroadPairs::new(sys.particles.len());
         }
         match self.mode {
-            RapierMode::Amortised { skin } => self.detect_broad_phase(sys, skin, cand),
+            RapierMode::Amortised { skin } => self.detect_broad_phase(sys, skin, cand, team),
             RapierMode::EveryStep => self.detect_manifolds(sys, cand),
         }
 
@@ -1037,7 +1061,7 @@ impl RapierDetector {
 impl Detector for RapierDetector {
     fn update(&mut self, sys: &System, cand: &mut Candidates) -> bool {
         let rebuilt = if self.needs_detection(sys) {
-            self.detect(sys, cand);
+            self.detect(sys, cand, None);
             true
         } else {
             false
@@ -1067,6 +1091,16 @@ impl Detector for RapierDetector {
     }
 
     fn update_moved(&mut self, sys: &System, cand: &mut Candidates, moved: Moved) -> bool {
+        self.update_moved_on(sys, cand, moved, None)
+    }
+
+    fn update_moved_on(
+        &mut self,
+        sys: &System,
+        cand: &mut Candidates,
+        moved: Moved,
+        team: Option<&Team>,
+    ) -> bool {
         let again = match self.mode {
             RapierMode::Amortised { skin }
                 if self.valid && self.ref_x.len() == sys.particles.len() =>
@@ -1076,7 +1110,7 @@ impl Detector for RapierDetector {
             _ => return self.update(sys, cand),
         };
         if again {
-            self.detect(sys, cand);
+            self.detect(sys, cand, team);
         }
         self.verify(sys, cand);
         again
@@ -1196,6 +1230,16 @@ mod tests {
 
     #[test]
     fn amortised_candidates_are_the_skin_rule() {
+        skin_rule_holds(None);
+        // Refreshed through the integrator's call, the filter on two threads.
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        pool.install(|| Team::with_helper(|team| skin_rule_holds(Some(team))));
+    }
+
+    fn skin_rule_holds(team: Option<&Team>) {
         // A packing that flows (every body moves, as in the settling), a few
         // fast particles (as after an ejection), a moving cruiser, and particles
         // moved by hand: every refresh, whether rapier's broad phase ran or only
@@ -1231,7 +1275,15 @@ mod tests {
                 }
                 det.invalidate();
             }
-            if det.update(&sys, &mut cand) {
+            let p = &sys.particles;
+            let moved = det
+                .reference(n)
+                .map(|(rx, ry)| Moved::of(&p.x, &p.y, rx, ry));
+            let refreshed = match (team, moved) {
+                (Some(team), Some(m)) => det.update_moved_on(&sys, &mut cand, m, Some(team)),
+                _ => det.update(&sys, &mut cand),
+            };
+            if refreshed {
                 refreshes += 1;
                 assert_eq!(cand, rule(&sys, skin), "step {step}");
             }
