@@ -706,8 +706,8 @@ unsafe fn core<const SPLIT: bool, const KEPT: bool, const TALLY: bool, const FIL
     // With `SPLIT` too, every particle of a pair is added to, the other
     // thread's as well: those slots of this thread's accumulators are never
     // read (the drift pass and the unpacking take a particle's force from its
-    // owner's), and an owner check per particle cost a third of the split
-    // pass's time (`perf`, issue 17).
+    // owner's), and the owner check before each update was most of what the
+    // split pass cost beyond half the one-thread pass (`perf`, issue 17).
     macro_rules! add_to {
         ($q:expr, $f:expr, $op:ident) => {{
             let a = ap.add(2 * $q as usize);

@@ -109,8 +109,9 @@ pub(super) struct F2(pub(super) [f64; 2]);
 /// summed by one thread, its owner (the two halves of the packing, split at the
 /// median along its longer side, so that few pairs have a particle on each
 /// side). Each thread walks, in list order, the pairs that have a particle it
-/// owns, computes them and adds only to its own particles, in its own
-/// accumulators: every particle receives its terms in exactly the serial order,
+/// owns, computes them and adds them to both particles in its own
+/// accumulators, where only its own particles' slots are ever read (no owner
+/// check in the scatter): every particle receives its terms in exactly the serial order,
 /// so the forces are bit-identical to one thread's, whatever the storage order
 /// and the order of the list. The pairs with a particle on each side are
 /// computed by both (a few percent of the list on the paper's packing).
