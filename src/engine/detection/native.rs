@@ -26,6 +26,10 @@ pub struct VerletList {
     cell_start: Vec<u32>,
     cell_items: Vec<u32>,
     cell_fill: Vec<u32>,
+    /// `[x, y, d]` of the particles in `cell_items`' order: the pair search
+    /// reads a cell's particles from one contiguous run, not from all over the
+    /// storage.
+    cell_xyd: Vec<[f64; 3]>,
     /// The second thread's pairs of a two-thread rebuild.
     tail: Vec<[u32; 2]>,
 }
@@ -44,6 +48,7 @@ impl VerletList {
             cell_start: Vec::new(),
             cell_items: Vec::new(),
             cell_fill: Vec::new(),
+            cell_xyd: Vec::new(),
             tail: Vec::new(),
         }
     }
@@ -121,13 +126,19 @@ impl VerletList {
         }
 
         let (x, y, d) = (&p.x[..], &p.y[..], &p.d[..]);
+        self.cell_xyd.clear();
+        self.cell_xyd.extend(self.cell_items.iter().map(|&i| {
+            let i = i as usize;
+            [x[i], y[i], d[i]]
+        }));
         let cells = Cells {
             nc,
             start: &self.cell_start,
             items: &self.cell_items,
+            xyd: &self.cell_xyd,
         };
         let search = |rows: std::ops::Range<usize>, out: &mut Vec<[u32; 2]>| {
-            cells.pairs_in_rows(rows, x, y, d, skin, out)
+            cells.pairs_in_rows(rows, skin, out)
         };
         match team {
             Some(team) if nc >= 2 => {
@@ -189,31 +200,25 @@ struct Cells<'a> {
     nc: usize,
     start: &'a [u32],
     items: &'a [u32],
+    /// `[x, y, d]` of `items[k]` at `k`.
+    xyd: &'a [[f64; 3]],
 }
 
 impl Cells<'_> {
     /// The candidate pairs of the cells in rows `rows`, in the order of the
     /// one-thread search, appended to `out`.
-    fn pairs_in_rows(
-        &self,
-        rows: std::ops::Range<usize>,
-        x: &[f64],
-        y: &[f64],
-        d: &[f64],
-        skin: f64,
-        out: &mut Vec<[u32; 2]>,
-    ) {
-        let (nc, start, items) = (self.nc, self.start, self.items);
+    fn pairs_in_rows(&self, rows: std::ops::Range<usize>, skin: f64, out: &mut Vec<[u32; 2]>) {
+        let (nc, start, items, xyd) = (self.nc, self.start, self.items, self.xyd);
         // Half shell: the same cell plus E, NE, N, NW, so each pair is seen once.
         const SHELL: [(isize, isize); 4] = [(1, 0), (1, 1), (0, 1), (-1, 1)];
         for cy in rows {
             for cx in 0..nc {
                 let c = cy * nc + cx;
-                let a = &items[start[c] as usize..start[c + 1] as usize];
-                for (k, &i) in a.iter().enumerate() {
-                    let iu = i as usize;
-                    for &j in &a[k + 1..] {
-                        push_if_near(out, iu, j as usize, x, y, d, skin);
+                let (s, e) = (start[c] as usize, start[c + 1] as usize);
+                for k in s..e {
+                    let (i, a) = (items[k], xyd[k]);
+                    for q in k + 1..e {
+                        push_if_near(out, i, a, items[q], xyd[q], skin);
                     }
                     for (ox, oy) in SHELL {
                         let (nx, ny) = (cx as isize + ox, cy as isize + oy);
@@ -221,8 +226,8 @@ impl Cells<'_> {
                             continue;
                         }
                         let nb = ny as usize * nc + nx as usize;
-                        for &j in &items[start[nb] as usize..start[nb + 1] as usize] {
-                            push_if_near(out, iu, j as usize, x, y, d, skin);
+                        for q in start[nb] as usize..start[nb + 1] as usize {
+                            push_if_near(out, i, a, items[q], xyd[q], skin);
                         }
                     }
                 }
@@ -231,22 +236,14 @@ impl Cells<'_> {
     }
 }
 
+/// The pair `i`, `j` (with `[x, y, d]` `a`, `b`) if within `d_ij + skin`.
 #[inline(always)]
-fn push_if_near(
-    out: &mut Vec<[u32; 2]>,
-    i: usize,
-    j: usize,
-    x: &[f64],
-    y: &[f64],
-    d: &[f64],
-    skin: f64,
-) {
-    let dx = x[i] - x[j];
-    let dy = y[i] - y[j];
-    let reach = 0.5 * (d[i] + d[j]) + skin;
+fn push_if_near(out: &mut Vec<[u32; 2]>, i: u32, a: [f64; 3], j: u32, b: [f64; 3], skin: f64) {
+    let dx = a[0] - b[0];
+    let dy = a[1] - b[1];
+    let reach = 0.5 * (a[2] + b[2]) + skin;
     if dx * dx + dy * dy < reach * reach {
-        let (a, b) = if i < j { (i, j) } else { (j, i) };
-        out.push([a as u32, b as u32]);
+        out.push(if i < j { [i, j] } else { [j, i] });
     }
 }
 
