@@ -189,7 +189,7 @@ impl SplitOrder {
         let (cand, c) = (&mut self.cand, &*st.cand);
         let (ref_x, ref_y) = (&mut self.ref_x, &mut self.ref_y);
         // Plain copies: any split of them over threads gives the same arrays.
-        let mut first = || {
+        let first = || {
             gather(id, &p.id, o);
             gather(d, &p.d, o);
             gather(m, &p.m, o);
@@ -197,7 +197,7 @@ impl SplitOrder {
             gather(x, &p.x, o);
             gather(y, &p.y, o);
         };
-        let mut second = || {
+        let second = || {
             gather(vx, &p.vx, o);
             gather(vy, &p.vy, o);
             gather(fx, &p.fx, o);
@@ -216,15 +216,7 @@ impl SplitOrder {
                 gather(ref_y, reference.1, o);
             }
         };
-        match team {
-            Some(team) => {
-                team.join(first, second);
-            }
-            None => {
-                first();
-                second();
-            }
-        }
+        Team::both(team, first, second);
         std::mem::swap(st.particles, &mut self.particles);
         std::mem::swap(st.cand, &mut self.cand);
         // The kept pairs and their reference, if any, into the segment's order.
@@ -287,25 +279,17 @@ impl SplitOrder {
             ..
         } = q;
         // Plain copies, as in `enter`.
-        let mut first = || {
+        let first = || {
             scatter(x, &p.x, o);
             scatter(y, &p.y, o);
             scatter(vx, &p.vx, o);
         };
-        let mut second = || {
+        let second = || {
             scatter(vy, &p.vy, o);
             scatter(fx, &p.fx, o);
             scatter(fy, &p.fy, o);
         };
-        match team {
-            Some(team) => {
-                team.join(first, second);
-            }
-            None => {
-                first();
-                second();
-            }
-        }
+        Team::both(team, first, second);
         std::mem::swap(st.particles, &mut self.particles);
         std::mem::swap(st.cand, &mut self.cand);
         // The kept pairs and their reference, if any, are in the segment's

@@ -135,6 +135,20 @@ impl Team {
         r
     }
 
+    /// `a` and `b`: on the two threads of `team` if there is one, else one
+    /// after the other on this thread.
+    pub fn both<A: FnOnce(), B: FnOnce() + Send>(team: Option<&Team>, a: A, b: B) {
+        match team {
+            Some(team) => {
+                team.join(a, b);
+            }
+            None => {
+                a();
+                b();
+            }
+        }
+    }
+
     /// Run `a` on this thread and `b` on the helper if it takes it first, else
     /// here after `a`; both have finished on return. Only the thread that calls
     /// [`Team::finish`] may call it.

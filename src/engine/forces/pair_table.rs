@@ -651,15 +651,7 @@ fn split_list(
         dij,
         kij,
     };
-    match team {
-        Some(team) => {
-            team.join(|| list.part_of(0, p0), || list.part_of(1, p1));
-        }
-        None => {
-            list.part_of(0, p0);
-            list.part_of(1, p1);
-        }
-    }
+    Team::both(team, || list.part_of(0, p0), || list.part_of(1, p1));
 }
 
 /// The arguments of [`split_list`].
