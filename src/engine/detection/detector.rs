@@ -27,21 +27,16 @@ pub trait Detector: Send {
     fn detections(&self) -> u64;
     /// The reference positions `(x, y)` of the detector's displacement check, if
     /// it has a valid one for `n` particles. The integrator then computes the
-    /// [`Moved`] summary in its drift pass and calls [`Detector::update_moved`],
+    /// [`Moved`] summary in its drift pass and calls [`Detector::update_moved_on`],
     /// which saves the detector a pass over the particles.
     fn reference(&self, n: usize) -> Option<(&[f64], &[f64])> {
         let _ = n;
         None
     }
     /// [`Detector::update`], given the squared displacements from
-    /// [`Detector::reference`] (computed at the current positions). Must decide
-    /// exactly as `update` would.
-    fn update_moved(&mut self, sys: &System, cand: &mut Candidates, moved: Moved) -> bool {
-        let _ = moved;
-        self.update(sys, cand)
-    }
-    /// [`Detector::update_moved`], with a `team` of two threads it may use (the
-    /// same candidates, in the same order, as without).
+    /// [`Detector::reference`] (computed at the current positions), with a
+    /// `team` of two threads it may use. Must decide exactly as `update` would,
+    /// and give the same candidates, in the same order, with or without a team.
     fn update_moved_on(
         &mut self,
         sys: &System,
@@ -49,10 +44,10 @@ pub trait Detector: Send {
         moved: Moved,
         team: Option<&Team>,
     ) -> bool {
-        let _ = team;
-        self.update_moved(sys, cand, moved)
+        let _ = (moved, team);
+        self.update(sys, cand)
     }
-    /// Whether [`Detector::update_moved`] with this summary would do anything but
+    /// Whether [`Detector::update_moved_on`] with this summary would do anything but
     /// return `false`: rebuild, or look at the particles (a check). `false` lets
     /// the integrator skip the call (a two-thread segment, whose storage order is
     /// not the detector's, [`crate::engine::split_order`]); `true`, the default,

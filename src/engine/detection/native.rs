@@ -267,9 +267,6 @@ impl Detector for VerletList {
         // displacement; both ignore NaN).
         !self.valid || self.ref_x.len() != sys.particles.len() || self.moved_too_far(sys, moved.m1)
     }
-    fn update_moved(&mut self, sys: &System, cand: &mut Candidates, moved: Moved) -> bool {
-        self.update_moved_on(sys, cand, moved, None)
-    }
     fn update_moved_on(
         &mut self,
         sys: &System,

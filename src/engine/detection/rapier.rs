@@ -1090,10 +1090,6 @@ impl Detector for RapierDetector {
         }
     }
 
-    fn update_moved(&mut self, sys: &System, cand: &mut Candidates, moved: Moved) -> bool {
-        self.update_moved_on(sys, cand, moved, None)
-    }
-
     fn update_moved_on(
         &mut self,
         sys: &System,

@@ -16,7 +16,7 @@ use crate::model::particles::Particles;
 /// with what the step needs next from the particles:
 /// - with `refs` (a detector's [`Detector::reference`](crate::engine::detection::detector::Detector::reference)),
 ///   the [`Moved`] summary of the new positions, for
-///   [`Detector::update_moved`](crate::engine::detection::detector::Detector::update_moved);
+///   [`Detector::update_moved_on`](crate::engine::detection::detector::Detector::update_moved_on);
 /// - on AVX2 CPUs, the pair kernel's rows and gravity-initialised accumulators in
 ///   `table`: the returned flag says they are ready for
 ///   [`forces_only_prepared`] (as long as the particles are not touched again);
