@@ -100,24 +100,71 @@ impl Simulation {
         let mut left = n;
         while left > 0 {
             let block = left.min(Self::BLOCK);
-            // A block too short to time (a caller stepping one at a time, a
-            // trajectory stride) stays on one thread: the probe could never
-            // learn whether two pay, and a fork-join per few steps does not.
-            let allowed = block >= Probe::MIN_STEPS && self.threads.two(self.sys.particles.len());
-            let two = self.threads.forced() || (allowed && self.probe.choose());
-            let t0 = std::time::Instant::now();
-            let r = if two {
-                Team::with_helper(|team| self.run_block(block, Some(team)))
-            } else {
-                self.run_block(block, None)
-            };
-            if allowed {
-                self.probe.record(two, t0.elapsed().as_secs_f64(), block);
-            }
-            r?;
+            self.on_threads(block, |s, team| (s.run_block(block, team), block))?;
             left -= block;
         }
         Ok(())
+    }
+
+    /// Run `work`, a block of at most `block` steps that returns how many it
+    /// took, on one thread or on two (with a [`Team`]) as
+    /// [`Simulation::threads`] allows and the probe finds faster (see
+    /// [`Simulation::run`]); `work` must give the same bits either way.
+    pub fn on_threads<R: Send>(
+        &mut self,
+        block: u64,
+        work: impl FnOnce(&mut Self, Option<&Team>) -> (R, u64) + Send,
+    ) -> R {
+        // A block too short to time (a caller stepping one at a time, a
+        // trajectory stride) stays on one thread: the probe could never
+        // learn whether two pay, and a fork-join per few steps does not.
+        let allowed = block >= Probe::MIN_STEPS && self.threads.two(self.sys.particles.len());
+        let two = self.threads.forced() || (allowed && self.probe.choose());
+        let t0 = std::time::Instant::now();
+        let (r, steps) = if two {
+            Team::with_helper(|team| work(self, Some(team)))
+        } else {
+            work(self, None)
+        };
+        if allowed {
+            self.probe.record(two, t0.elapsed().as_secs_f64(), steps);
+        }
+        r
+    }
+
+    /// [`Simulation::refresh_forces`] for a minimiser, on the fast pass: the
+    /// same detection and the same forces, bit for bit, and the largest relative
+    /// overlap of any kind (pairs, walls, cruiser), which the law loop would put
+    /// in [`Simulation::stats`] (`max(max_overlap, max_cruiser_overlap)`, to the
+    /// bit). The energies are not summed: `stats` is left as it was. With a
+    /// `team`: on two threads. Not inside [`Simulation::run`].
+    pub fn refresh_forces_watched(&mut self, team: Option<&Team>) -> f64 {
+        debug_assert!(!self.forces_in_acc && !self.split.active);
+        self.detect_moved(None, None);
+        self.ensure_table();
+        let p = &mut self.sys.particles;
+        let mut fx = std::mem::take(&mut p.fx);
+        let mut fy = std::mem::take(&mut p.fy);
+        let out = forces_only_prepared(
+            &self.sys,
+            &self.cand,
+            &mut self.table,
+            &self.ctx,
+            &mut fx,
+            &mut fy,
+            false,
+            false,
+            false,
+            true,
+            team,
+        );
+        self.sys.particles.fx = fx;
+        self.sys.particles.fy = fy;
+        if let Some(c) = &mut self.sys.cruiser {
+            c.force = out.fc;
+        }
+        self.add_friction(false);
+        out.worst[0].max(out.worst[1])
     }
 
     /// Whether this simulation's two-thread blocks run in [`SplitOrder`]
@@ -328,6 +375,7 @@ impl Simulation {
             rows_ready,
             keep_in_acc,
             self.tally.is_some(),
+            false,
             team,
         );
         self.forces_in_acc = out.in_acc;

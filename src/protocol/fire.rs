@@ -6,6 +6,7 @@
 //! on `P <= 0` the velocities are zeroed, `dt` shrinks and `alpha` resets.
 
 use crate::engine::simulation::Simulation;
+use crate::engine::team::Team;
 use crate::io::scenario::FireSpec;
 
 /// What a minimisation did.
@@ -24,7 +25,160 @@ pub struct FireReport {
 /// Minimise the elastic energy of `sim` (whose model should have g = 0 and no
 /// damping) until no overlap exceeds `spec.overlap_tolerance`. Velocities are
 /// zero on return.
+///
+/// Each step's forces come from the fast pass with the overlap watch
+/// ([`Simulation::refresh_forces_watched`]: the law loop's forces and largest
+/// overlap, bit for bit), in blocks on one thread or two as the simulation's
+/// probe chooses ([`Simulation::on_threads`]); the power and norms are summed
+/// in particle order on one thread, the rest is element-wise. So the steps are
+/// those of [`reference`], the law-loop minimiser, bit for bit
+/// (`tests::minimise_is_the_reference_bit_for_bit`).
 pub fn minimise(sim: &mut Simulation, spec: &FireSpec) -> FireReport {
+    let mut st = Fire::new(sim, spec);
+    let mut worst = sim.refresh_forces_watched(None);
+    while st.steps < spec.max_steps && worst > spec.overlap_tolerance {
+        let block = (spec.max_steps - st.steps).min(Simulation::BLOCK);
+        worst = sim.on_threads(block, |sim, team| {
+            let before = st.steps;
+            let w = st.block(sim, spec, block, worst, team);
+            (w, st.steps - before)
+        });
+    }
+    finish(sim, spec, st.steps)
+}
+
+/// The energies summed (one law-loop pass), the velocities zeroed and the report.
+fn finish(sim: &mut Simulation, spec: &FireSpec, steps: u64) -> FireReport {
+    // The same forces again (nothing moved), now with the energies; before the
+    // velocities are zeroed, so the forces left are the last step's.
+    sim.refresh_forces();
+    let p = &mut sim.sys.particles;
+    p.vx.iter_mut().for_each(|v| *v = 0.0);
+    p.vy.iter_mut().for_each(|v| *v = 0.0);
+    FireReport {
+        steps,
+        max_overlap: worst_overlap(sim),
+        energy: sim.stats.energies.elastic(),
+        converged: worst_overlap(sim) <= spec.overlap_tolerance,
+    }
+}
+
+/// FIRE's adaptive state between two steps.
+struct Fire {
+    dt: f64,
+    dt_max: f64,
+    alpha: f64,
+    n_pos: u32,
+    steps: u64,
+}
+
+impl Fire {
+    /// The start: `dt` the model's, the velocities zeroed.
+    fn new(sim: &mut Simulation, spec: &FireSpec) -> Self {
+        let dt0 = sim.model.dt;
+        let p = &mut sim.sys.particles;
+        p.vx.iter_mut().for_each(|v| *v = 0.0);
+        p.vy.iter_mut().for_each(|v| *v = 0.0);
+        Self {
+            dt: dt0,
+            dt_max: spec.dt_max_factor * dt0,
+            alpha: spec.alpha0,
+            n_pos: 0,
+            steps: 0,
+        }
+    }
+
+    /// At most `n` steps from forces whose largest overlap is `worst`, stopping
+    /// at the tolerance; returns the largest overlap after the last.
+    fn block(
+        &mut self,
+        sim: &mut Simulation,
+        spec: &FireSpec,
+        n: u64,
+        mut worst: f64,
+        team: Option<&Team>,
+    ) -> f64 {
+        for _ in 0..n {
+            if worst <= spec.overlap_tolerance {
+                break;
+            }
+            self.step(sim, spec, team);
+            worst = sim.refresh_forces_watched(team);
+        }
+        worst
+    }
+
+    /// The FIRE update of the velocities and the positions, with the current
+    /// forces (the forces at the new positions are the caller's).
+    fn step(&mut self, sim: &mut Simulation, spec: &FireSpec, team: Option<&Team>) {
+        let p = &mut sim.sys.particles;
+        let n = p.len();
+        let (x, y, vx, vy) = (&mut p.x[..n], &mut p.y[..n], &mut p.vx[..n], &mut p.vy[..n]);
+        let (fx, fy, inv_m) = (&p.fx[..n], &p.fy[..n], &p.inv_m[..n]);
+        // Power and norms with the current forces, summed in particle order.
+        let (mut pw, mut vn, mut fnorm) = (0.0, 0.0, 0.0);
+        for i in 0..n {
+            pw += fx[i] * vx[i] + fy[i] * vy[i];
+            vn += vx[i] * vx[i] + vy[i] * vy[i];
+            fnorm += fx[i] * fx[i] + fy[i] * fy[i];
+        }
+        // `None`: the velocities restart from zero.
+        let mix = if pw > 0.0 {
+            let mix = if fnorm > 0.0 {
+                self.alpha * (vn / fnorm).sqrt()
+            } else {
+                0.0
+            };
+            let keep = 1.0 - self.alpha;
+            self.n_pos += 1;
+            if self.n_pos > spec.n_delay {
+                self.dt = (self.dt * spec.f_inc).min(self.dt_max);
+                self.alpha *= spec.f_alpha;
+            }
+            Some((keep, mix))
+        } else {
+            self.n_pos = 0;
+            self.dt *= spec.f_dec;
+            self.alpha = spec.alpha0;
+            None
+        };
+        let dt = self.dt;
+        // Element-wise (the same bits on one thread or two): the mix (or the
+        // restart), the kick and the drift.
+        let update = |x: &mut [f64], y: &mut [f64], vx: &mut [f64], vy: &mut [f64], off: usize| {
+            let m = x.len();
+            let (y, vx, vy) = (&mut y[..m], &mut vx[..m], &mut vy[..m]);
+            let (fx, fy, inv_m) = (&fx[off..off + m], &fy[off..off + m], &inv_m[off..off + m]);
+            for i in 0..m {
+                let (mut u, mut w) = match mix {
+                    Some((keep, mix)) => (keep * vx[i] + mix * fx[i], keep * vy[i] + mix * fy[i]),
+                    None => (0.0, 0.0),
+                };
+                u += dt * fx[i] * inv_m[i];
+                w += dt * fy[i] * inv_m[i];
+                vx[i] = u;
+                vy[i] = w;
+                x[i] += dt * u;
+                y[i] += dt * w;
+            }
+        };
+        let k = n / 2;
+        let (x0, x1) = x.split_at_mut(k);
+        let (y0, y1) = y.split_at_mut(k);
+        let (vx0, vx1) = vx.split_at_mut(k);
+        let (vy0, vy1) = vy.split_at_mut(k);
+        Team::both(
+            team,
+            || update(x0, y0, vx0, vy0, 0),
+            || update(x1, y1, vx1, vy1, k),
+        );
+        self.steps += 1;
+    }
+}
+
+/// The minimiser as first written, on the law loop at every step: the
+/// reference [`minimise`] is tested against.
+pub fn reference(sim: &mut Simulation, spec: &FireSpec) -> FireReport {
     let dt0 = sim.model.dt;
     let dt_max = spec.dt_max_factor * dt0;
     let mut dt = dt0;
@@ -81,18 +235,88 @@ pub fn minimise(sim: &mut Simulation, spec: &FireSpec) -> FireReport {
         sim.refresh_forces();
         steps += 1;
     }
-    let p = &mut sim.sys.particles;
-    p.vx.iter_mut().for_each(|v| *v = 0.0);
-    p.vy.iter_mut().for_each(|v| *v = 0.0);
-    FireReport {
-        steps,
-        max_overlap: worst_overlap(sim),
-        energy: sim.stats.energies.elastic(),
-        converged: worst_overlap(sim) <= spec.overlap_tolerance,
-    }
+    finish(sim, spec, steps)
 }
 
 /// Largest overlap of any kind: particle pairs, walls and the cruiser.
 fn worst_overlap(sim: &Simulation) -> f64 {
     sim.stats.max_overlap.max(sim.stats.max_cruiser_overlap)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::detection::Backend;
+    use crate::engine::step_threads::StepThreads;
+    use crate::io::scenario::Scenario;
+    use crate::model::friction::FrictionModel;
+    use crate::protocol::{config_rng, placement, simulation};
+    use std::path::Path;
+
+    /// The preparation's FIRE simulation of configuration 0 (random packing,
+    /// cruiser held, g = 0, no damping), stepping on `threads`.
+    fn fire_sim(sc: &Scenario, threads: StepThreads) -> Simulation {
+        let mut rng = config_rng(sc.seed, 0);
+        let mut sys = placement::random_packing(&sc.packing, &mut rng);
+        let mut c = sc.cruiser.build(sys.sim_box.side);
+        c.fixed = true;
+        placement::insert_cruiser(&mut sys, c);
+        let mut fs = sc.clone();
+        fs.model.gravity = 0.0;
+        fs.model.damping = 0.0;
+        let mut sim = simulation(&fs, sys).unwrap();
+        sim.threads = threads;
+        sim
+    }
+
+    fn bits(s: &Simulation) -> Vec<u64> {
+        let p = &s.sys.particles;
+        let c = s.sys.cruiser.as_ref().unwrap();
+        [&p.x, &p.y, &p.vx, &p.vy, &p.fx, &p.fy]
+            .iter()
+            .flat_map(|a| a.iter())
+            .chain(&c.force)
+            .map(|x| x.to_bits())
+            .collect()
+    }
+
+    #[test]
+    fn minimise_is_the_reference_bit_for_bit() {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let base = Scenario::load(Path::new("scenarios/small-horizontal.toml")).unwrap();
+            let mut frictional = base.clone();
+            frictional.model.friction = FrictionModel::uniform(0.3);
+            let mut native = base.clone();
+            native.backend = Backend::Native;
+            for (name, mut sc) in [
+                ("rapier", base),
+                ("native", native),
+                ("friction", frictional),
+            ] {
+                // To convergence, then cut short (unconverged, as a jammed
+                // packing would leave it).
+                for cap in [None, Some(777)] {
+                    if let Some(cap) = cap {
+                        sc.fire.max_steps = cap;
+                    }
+                    let mut r = fire_sim(&sc, StepThreads::One);
+                    let want = reference(&mut r, &sc.fire);
+                    assert_eq!(want.converged, cap.is_none(), "{name}: {want:?}");
+                    assert!(want.steps > 500, "{name}: FIRE should take many steps");
+                    for threads in [StepThreads::One, StepThreads::Two, StepThreads::Pool] {
+                        let label = format!("{name}, {threads:?}, cap {cap:?}");
+                        let mut s = fire_sim(&sc, threads);
+                        let got = minimise(&mut s, &sc.fire);
+                        assert_eq!(got, want, "{label}");
+                        assert!(bits(&s) == bits(&r), "{label}: the states differ");
+                        assert_eq!(s.stats, r.stats, "{label}");
+                    }
+                }
+            }
+        });
+    }
 }

@@ -31,11 +31,25 @@ struct Kernel<'a> {
 /// The rest of a force pass after the pairs, on one thread's accumulators
 /// (with `(me, owner)` on a split pass, else every particle's): returns the
 /// cruiser's force and the notch's power (thread 0's are the pass's).
-pub(super) type Tail<'t> = dyn Fn(Option<(i64, &[i64])>, &mut [F2]) -> ([f64; 2], f64) + Sync + 't;
+pub(super) type Tail<'t> = dyn Fn(Option<(i64, &[i64])>, &mut [F2]) -> TailOut + Sync + 't;
+
+/// What a [`Tail`] returns (and, with the pairs' part, [`pair_forces`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct TailOut {
+    /// The cruiser's force (thread 0's is the pass's).
+    pub fc: [f64; 2],
+    /// The notch dashpots' power (thread 0's is the pass's).
+    pub power_notch: f64,
+    /// With the watch: the largest relative overlaps, `[pairs and walls,
+    /// cruiser]`, of the terms this thread computed (else zeros).
+    pub worst: [f64; 2],
+}
 
 /// Gravity plus pair forces into the accumulators `t.acc` (overwritten), then
 /// `tail`; returns the power dissipated by the pair dashpots (with `tally`, else
-/// 0) and the tail's result. With a `team` (and the table split by
+/// 0) and the tail's result. With `watch` (a minimiser's pass: not with `tally`,
+/// the kept pairs or their filter) the pair overlaps go into the result's
+/// `worst[0]`, and on two threads both threads' results are merged. With a `team` (and the table split by
 /// [`PairTable::split_for_two`]) on two threads: the forces of the particles
 /// thread 1 owns then land in `t.acc1` (`t.split_forces`), and each thread runs
 /// the tail on its own. The caller checked AVX2 support, the table and the
@@ -48,9 +62,10 @@ pub(super) fn pair_forces(
     ctx: &LawContext,
     rows_ready: bool,
     tally: bool,
+    watch: bool,
     team: Option<&Team>,
     tail: &Tail,
-) -> (f64, ([f64; 2], f64)) {
+) -> (f64, TailOut) {
     let n = p.len();
     if !(rows_ready && t.rows.len() == n && t.acc.len() == n) {
         t.rows.resize(n, Row::default());
@@ -65,6 +80,10 @@ pub(super) fn pair_forces(
     let filter = t.kept_filter.take();
     // Only the kept pairs, if the step checked them for this pass.
     let kept = filter.is_none() && t.kept_armed && t.kept_reference().is_some();
+    assert!(
+        !watch || !(tally || kept || filter.is_some()),
+        "the overlap watch runs the whole list, without the tally"
+    );
     if team.is_some() && filter.is_none() {
         t.refill_parts(cand, team);
     }
@@ -103,20 +122,27 @@ pub(super) fn pair_forces(
         let [f0, f1] = &mut filtering;
         let [part0, part1] = parts;
         // SAFETY (every call): the caller checked AVX2 support.
-        let (out, _) = team.join(
+        let ((w0, mut out), (w1, out1)) = team.join(
             || {
-                unsafe { kernel_part(part0, rows, acc0, owner, 0, power0, b, tally, f0) };
-                tail(Some((0, owner)), acc0)
+                let w = unsafe {
+                    kernel_part(part0, rows, acc0, owner, 0, power0, b, tally, f0, watch)
+                };
+                (w, tail(Some((0, owner)), acc0))
             },
             || {
                 // Thread 1's accumulators start from gravity, as `acc` does.
-                unsafe {
+                let w = unsafe {
                     gravity(&m[from..], g, &mut acc1[from..]);
-                    kernel_part(part1, rows, acc1, owner, -1, power1, b, tally, f1)
+                    kernel_part(part1, rows, acc1, owner, -1, power1, b, tally, f1, watch)
                 };
-                tail(Some((-1, owner)), acc1)
+                (w, tail(Some((-1, owner)), acc1))
             },
         );
+        if watch {
+            // Maxima: the same in any grouping.
+            out.worst[0] = out.worst[0].max(out1.worst[0]).max(w0).max(w1);
+            out.worst[1] = out.worst[1].max(out1.worst[1]);
+        }
         t.split_forces = true;
         if let Some(skin) = filter {
             // Each thread kept its near pairs: together, the kept pairs.
@@ -159,15 +185,23 @@ pub(super) fn pair_forces(
         near.resize(pairs.len() / 4 + 1, 0);
     }
     // SAFETY (all): the caller checked AVX2 support.
-    let power = match (kept, tally, filter.is_some()) {
-        (false, true, false) => unsafe { kernel::<false, true, false>(&k, acc, near) },
-        (false, false, false) => unsafe { kernel::<false, false, false>(&k, acc, near) },
-        (false, true, true) => unsafe { kernel::<false, true, true>(&k, acc, near) },
-        (false, false, true) => unsafe { kernel::<false, false, true>(&k, acc, near) },
-        (true, true, _) => unsafe { kernel::<true, true, false>(&k, acc, near) },
-        (true, false, _) => unsafe { kernel::<true, false, false>(&k, acc, near) },
+    let mut worst = 0.0;
+    let w = &mut worst;
+    let power = match (kept, tally, filter.is_some(), watch) {
+        (false, false, false, true) => unsafe {
+            kernel::<false, false, false, true>(&k, acc, near, w)
+        },
+        (false, true, false, _) => unsafe { kernel::<false, true, false, false>(&k, acc, near, w) },
+        (false, false, false, false) => unsafe {
+            kernel::<false, false, false, false>(&k, acc, near, w)
+        },
+        (false, true, true, _) => unsafe { kernel::<false, true, true, false>(&k, acc, near, w) },
+        (false, false, true, _) => unsafe { kernel::<false, false, true, false>(&k, acc, near, w) },
+        (true, true, _, _) => unsafe { kernel::<true, true, false, false>(&k, acc, near, w) },
+        (true, false, _, _) => unsafe { kernel::<true, false, false, false>(&k, acc, near, w) },
     };
-    let out = tail(None, acc);
+    let mut out = tail(None, acc);
+    out.worst[0] = out.worst[0].max(worst);
     if let Some(skin) = filter {
         // The pass marked the pairs near enough: they are the kept ones from now.
         t.kept_from_near(cand, &p.x, &p.y, skin);
@@ -571,23 +605,27 @@ fn lane_sums(power0: &[f64], power1: &[f64]) -> f64 {
 /// The pair kernel on the whole list (with `KEPT`, on the kept pairs), into
 /// `acc` (all particles). With `TALLY` it returns the power dissipated by the
 /// dashpots, else 0. With `FILTER`, bit `c % 4` of `near[c / 4]` says whether
-/// pair `c` is within `k.skin` of touching.
+/// pair `c` is within `k.skin` of touching. With `WATCH`, `worst` becomes the
+/// largest of itself and the touching pairs' relative overlaps `delta / d_ij`.
 #[target_feature(enable = "avx2")]
-unsafe fn kernel<const KEPT: bool, const TALLY: bool, const FILTER: bool>(
+unsafe fn kernel<const KEPT: bool, const TALLY: bool, const FILTER: bool, const WATCH: bool>(
     k: &Kernel,
     acc: &mut [F2],
     near: &mut [u8],
+    worst: &mut f64,
 ) -> f64 {
     assert!(acc.len() == k.rows.len());
     assert!(!FILTER || near.len() > k.pairs.len() / 4);
     // SAFETY: forwarded (the caller checked AVX2 support).
-    unsafe { core::<false, KEPT, TALLY, FILTER>(k, acc, &[], 0, &[], &mut [], near) }
+    unsafe { core::<false, KEPT, TALLY, FILTER, WATCH>(k, acc, &[], 0, &[], &mut [], near, worst) }
 }
 
 /// One thread's part of a split pass ([`TwoThreads`](super::pair_table::TwoThreads)):
 /// its pairs, added only to the particles it owns (`owner[q] == me`), in `acc`;
 /// with `tally`, the power of each pair whose first particle it owns written at
-/// the pair's place in the whole list (`power`), `+0.0` for the others.
+/// the pair's place in the whole list (`power`), `+0.0` for the others. With
+/// `watch` (not with `tally` or a `filter`) it returns the part's largest
+/// relative overlap (`0.0` if none touch), else `0.0`.
 #[target_feature(enable = "avx2")]
 #[allow(clippy::too_many_arguments)]
 unsafe fn kernel_part(
@@ -600,7 +638,8 @@ unsafe fn kernel_part(
     b: f64,
     tally: bool,
     filter: &mut Option<(f64, &mut Vec<u8>, &mut Part)>,
-) {
+    watch: bool,
+) -> f64 {
     let n = rows.len();
     assert!(acc.len() == n && owner.len() == n);
     let m = part.pairs.len();
@@ -629,16 +668,29 @@ unsafe fn kernel_part(
         }
         None => &mut none,
     };
+    assert!(
+        !watch || !(tally || filtering),
+        "the overlap watch is for minimisers"
+    );
+    let mut worst = 0.0;
+    let w = &mut worst;
     // SAFETY: forwarded (the caller checked AVX2 support); the checks above.
     unsafe {
-        match (tally, filtering) {
-            (true, false) => core::<true, false, true, false>(&k, acc, owner, me, at, power, near),
-            (false, false) => {
-                core::<true, false, false, false>(&k, acc, owner, me, &[], &mut [], near)
+        match (tally, filtering, watch) {
+            (true, false, _) => {
+                core::<true, false, true, false, false>(&k, acc, owner, me, at, power, near, w)
             }
-            (true, true) => core::<true, false, true, true>(&k, acc, owner, me, at, power, near),
-            (false, true) => {
-                core::<true, false, false, true>(&k, acc, owner, me, &[], &mut [], near)
+            (false, false, false) => {
+                core::<true, false, false, false, false>(&k, acc, owner, me, &[], &mut [], near, w)
+            }
+            (false, false, true) => {
+                core::<true, false, false, false, true>(&k, acc, owner, me, &[], &mut [], near, w)
+            }
+            (true, true, _) => {
+                core::<true, false, true, true, false>(&k, acc, owner, me, at, power, near, w)
+            }
+            (false, true, _) => {
+                core::<true, false, false, true, false>(&k, acc, owner, me, &[], &mut [], near, w)
             }
         };
     }
@@ -646,6 +698,7 @@ unsafe fn kernel_part(
         // This thread's near pairs, in order: its part of the kept pairs.
         keep_near(part, near, kept);
     }
+    worst
 }
 
 /// The kernel's body: the arithmetic of [`pair_force`], four pairs at a time, and
@@ -659,7 +712,13 @@ unsafe fn kernel_part(
 /// `k.skin` of touching.
 #[target_feature(enable = "avx2")]
 #[allow(clippy::too_many_arguments)]
-unsafe fn core<const SPLIT: bool, const KEPT: bool, const TALLY: bool, const FILTER: bool>(
+unsafe fn core<
+    const SPLIT: bool,
+    const KEPT: bool,
+    const TALLY: bool,
+    const FILTER: bool,
+    const WATCH: bool,
+>(
     k: &Kernel,
     acc: &mut [F2],
     owner: &[i64],
@@ -667,6 +726,7 @@ unsafe fn core<const SPLIT: bool, const KEPT: bool, const TALLY: bool, const FIL
     at: &[u32],
     power_out: &mut [f64],
     near: &mut [u8],
+    worst: &mut f64,
 ) -> f64 {
     let n = k.rows.len();
     // Every index was checked against the particle count when the table was
@@ -716,6 +776,7 @@ unsafe fn core<const SPLIT: bool, const KEPT: bool, const TALLY: bool, const FIL
     }
     let mine = |q: u32| !SPLIT || unsafe { *owner.get_unchecked(q as usize) } == me;
     let mut power = zero;
+    let mut worst_v = zero;
     let full = m / 4 * 4;
     let mut c = 0;
     while c < full {
@@ -751,6 +812,12 @@ unsafe fn core<const SPLIT: bool, const KEPT: bool, const TALLY: bool, const FIL
         );
         let f0 = _mm256_and_pd(_mm256_mul_pd(fmag, n0), touch);
         let f1 = _mm256_and_pd(_mm256_mul_pd(fmag, n1), touch);
+        if WATCH {
+            // The law loop's `delta / d_ij` where touching (`+0.0` elsewhere,
+            // which a maximum from `0.0` ignores, as it ignores the law's NaN).
+            let rel = _mm256_and_pd(_mm256_div_pd(delta, d), touch);
+            worst_v = _mm256_max_pd(worst_v, rel);
+        }
         if FILTER {
             // `r2 < (d + skin)^2`, as `PairTable::filter_kept`.
             let reach = _mm256_add_pd(d, sv);
@@ -812,6 +879,13 @@ unsafe fn core<const SPLIT: bool, const KEPT: bool, const TALLY: bool, const FIL
         let l = _mm_set_pd(f1, f0);
         add_to!(i, l, _mm_add_pd);
         add_to!(j, l, _mm_sub_pd);
+        if WATCH {
+            let (dx, dy) = (a[0] - b[0], a[1] - b[1]);
+            let (r2, d) = (dx * dx + dy * dy, dij[c]);
+            if r2 < d * d {
+                *worst = worst.max((d - r2.sqrt()) / d);
+            }
+        }
         if FILTER {
             let (dx, dy) = (a[0] - b[0], a[1] - b[1]);
             let reach = dij[c] + k.skin;
@@ -826,6 +900,12 @@ unsafe fn core<const SPLIT: bool, const KEPT: bool, const TALLY: bool, const FIL
                 tail += pw;
             }
         }
+    }
+    if WATCH {
+        let mut lanes = [0.0; 4];
+        // SAFETY: a store into a local array of four f64.
+        unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), worst_v) };
+        *worst = lanes.iter().fold(*worst, |w, &x| w.max(x));
     }
     if !TALLY || SPLIT {
         return 0.0;

@@ -4,9 +4,7 @@
 
 #[cfg(target_arch = "x86_64")]
 use super::avx2;
-#[cfg(doc)]
-use super::law_loop::accumulate;
-use super::law_loop::{walls_and_cruiser, ForceSink, LawContext};
+use super::law_loop::{accumulate, walls_and_cruiser, ForceSink, LawContext};
 use super::pair_table::{pair_forces, PairTable, F2};
 use super::sinks::SumSink;
 use crate::engine::candidates::Candidates;
@@ -30,7 +28,10 @@ pub fn forces_only(
     fx: &mut [f64],
     fy: &mut [f64],
 ) -> [f64; 2] {
-    forces_only_prepared(sys, cand, table, ctx, fx, fy, false, false, false, None).fc
+    forces_only_prepared(
+        sys, cand, table, ctx, fx, fy, false, false, false, false, None,
+    )
+    .fc
 }
 
 /// What the fast pass returns besides the particle forces.
@@ -45,6 +46,10 @@ pub struct FastOut {
     pub power_pair: f64,
     /// Power dissipated by the notch dashpots (always summed: few contacts).
     pub power_notch: f64,
+    /// With the watch: the largest relative overlaps, the law loop's
+    /// [`SumSink::max_overlap`] (pairs and walls) and
+    /// [`SumSink::max_cruiser_overlap`], to the bit (else zeros).
+    pub worst: [f64; 2],
 }
 
 /// [`forces_only`]; `rows_ready`: the kernel's rows and accumulators were filled
@@ -55,7 +60,9 @@ pub struct FastOut {
 /// dissipate (the energy budget; a separate kernel instantiation, so without it
 /// the pass computes nothing extra). With a `team` the pair loop and the
 /// unpacking run on two threads (AVX2 path; [`PairTable::split_for_two`],
-/// bit-identical to one thread, the tally too).
+/// bit-identical to one thread, the tally too). `watch` (a minimiser's pass,
+/// without `tally` and the kept pairs: the whole list): also the largest
+/// relative overlaps ([`FastOut::worst`]), which a minimiser stops on.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn forces_only_prepared(
     sys: &System,
@@ -67,6 +74,7 @@ pub(crate) fn forces_only_prepared(
     rows_ready: bool,
     keep_in_acc: bool,
     tally: bool,
+    watch: bool,
     team: Option<&Team>,
 ) -> FastOut {
     let p = &sys.particles;
@@ -103,28 +111,41 @@ pub(crate) fn forces_only_prepared(
             // thread 0 also sums the cruiser's force over the whole list, in
             // its order.
             let tail = |mine: Option<(i64, &[i64])>, acc: &mut [F2]| {
-                let mut sink = AccSink {
-                    acc,
-                    mine,
-                    cruiser: !matches!(mine, Some((me, _)) if me != 0),
-                    fc,
-                    power_notch: 0.0,
-                };
-                walls_and_cruiser(sys, cand, ctx, &mut sink);
-                (sink.fc, sink.power_notch)
+                let cruiser = !matches!(mine, Some((me, _)) if me != 0);
+                if watch {
+                    AccSink::<true>::new(acc, mine, cruiser, fc).tail(sys, cand, ctx)
+                } else {
+                    AccSink::<false>::new(acc, mine, cruiser, fc).tail(sys, cand, ctx)
+                }
             };
-            let (power_pair, (fc, power_notch)) =
-                avx2::pair_forces(cand, table, p, ctx, rows_ready, tally, team, &tail);
+            let (power_pair, out) =
+                avx2::pair_forces(cand, table, p, ctx, rows_ready, tally, watch, team, &tail);
             if !keep_in_acc {
                 avx2::unpack_all(table, fx, fy, team);
             }
             return FastOut {
-                fc,
+                fc: out.fc,
                 in_acc: keep_in_acc,
                 power_pair,
-                power_notch,
+                power_notch: out.power_notch,
+                worst: out.worst,
             };
         }
+    }
+    if watch {
+        // The portable kernel has no watch: the law loop, whose sink measures
+        // the overlaps (the same forces, bit for bit).
+        fx.fill(0.0);
+        fy.fill(0.0);
+        let mut sink = SumSink::<true>::new(fx, fy);
+        accumulate(sys, cand, ctx, &mut sink);
+        return FastOut {
+            fc: sink.fc,
+            in_acc: false,
+            power_pair: if tally { sink.power_pair } else { 0.0 },
+            power_notch: sink.power_notch,
+            worst: [sink.max_overlap, sink.max_cruiser_overlap],
+        };
     }
     fx.fill(0.0);
     if let (true, Some([s, c])) = (g != 0.0, ctx.tilt) {
@@ -154,22 +175,48 @@ pub(crate) fn forces_only_prepared(
         in_acc: false,
         power_pair,
         power_notch: sink.power_notch,
+        worst: [0.0; 2],
     }
 }
 
 /// [`SumSink<false>`] on the AVX2 kernel's `[fx, fy]` accumulators, for the
 /// walls and the cruiser. With `mine = (me, owner)` (a thread of a split pass)
 /// only the particles with `owner[i] == me`; `cruiser`: also sum the cruiser's
-/// force and the notch's power over every cruiser candidate.
-struct AccSink<'a> {
+/// force and the notch's power over every cruiser candidate. With `W` (the
+/// watch) also the largest relative overlaps, as [`SumSink`] takes them.
+struct AccSink<'a, const W: bool> {
     acc: &'a mut [F2],
     mine: Option<(i64, &'a [i64])>,
     cruiser: bool,
     fc: [f64; 2],
     power_notch: f64,
+    worst: [f64; 2],
 }
 
-impl AccSink<'_> {
+impl<'a, const W: bool> AccSink<'a, W> {
+    fn new(acc: &'a mut [F2], mine: Option<(i64, &'a [i64])>, cruiser: bool, fc: [f64; 2]) -> Self {
+        Self {
+            acc,
+            mine,
+            cruiser,
+            fc,
+            power_notch: 0.0,
+            worst: [0.0; 2],
+        }
+    }
+
+    /// The walls and the cruiser into the accumulators.
+    fn tail(mut self, sys: &System, cand: &Candidates, ctx: &LawContext) -> avx2::TailOut {
+        walls_and_cruiser(sys, cand, ctx, &mut self);
+        avx2::TailOut {
+            fc: self.fc,
+            power_notch: self.power_notch,
+            worst: self.worst,
+        }
+    }
+}
+
+impl<const W: bool> AccSink<'_, W> {
     /// Whether particle `i`'s terms go into these accumulators.
     #[inline(always)]
     fn owns(&self, i: usize) -> bool {
@@ -189,7 +236,7 @@ impl AccSink<'_> {
     }
 }
 
-impl ForceSink for AccSink<'_> {
+impl<const W: bool> ForceSink for AccSink<'_, W> {
     const ENERGY: bool = false;
     #[inline(always)]
     fn pair(&mut self, i: usize, j: usize, o: &LawOut) {
@@ -207,10 +254,16 @@ impl ForceSink for AccSink<'_> {
     #[inline(always)]
     fn wall(&mut self, i: usize, o: &LawOut) {
         self.add(i, o);
+        if W {
+            self.worst[0] = self.worst[0].max(o.overlap / o.scale);
+        }
     }
     #[inline(always)]
     fn body(&mut self, i: usize, o: &LawOut) {
         self.add(i, o);
+        if W {
+            self.worst[1] = self.worst[1].max(o.overlap / o.scale);
+        }
         if self.cruiser {
             self.fc[0] -= o.f[0];
             self.fc[1] -= o.f[1];

@@ -255,6 +255,7 @@ fn fast_pass_on(
             false,
             keep_in_acc,
             true,
+            false,
             team_,
         );
         if keep_in_acc {
@@ -357,7 +358,7 @@ fn a_filtering_pass_keeps_what_the_scalar_filter_keeps() {
             let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
             let team_ = (threads > 1).then_some(&team);
             forces_only_prepared(
-                &sys, &cand, &mut t, &ctx, &mut fx, &mut fy, false, false, true, team_,
+                &sys, &cand, &mut t, &ctx, &mut fx, &mut fy, false, false, true, false, team_,
             );
             team.finish();
             t
@@ -482,7 +483,7 @@ fn dissipation_tally_of_every_path_matches_the_dashpot_law() {
         t.build(&cand, &sys.particles.d, ctx.eps);
         let (mut bx, mut by) = (vec![0.0; n], vec![0.0; n]);
         let fast = forces_only_prepared(
-            &sys, &cand, &mut t, &ctx, &mut bx, &mut by, false, false, true, None,
+            &sys, &cand, &mut t, &ctx, &mut bx, &mut by, false, false, true, false, None,
         );
         // The tally never changes the forces.
         assert!(ax.iter().zip(&bx).all(|(a, b)| a.to_bits() == b.to_bits()));
@@ -504,7 +505,7 @@ fn dissipation_tally_of_every_path_matches_the_dashpot_law() {
         let mut u = PairTable::default();
         u.build(&cand, &sys.particles.d, ctx.eps);
         let off = forces_only_prepared(
-            &sys, &cand, &mut u, &ctx, &mut bx, &mut by, false, false, false, None,
+            &sys, &cand, &mut u, &ctx, &mut bx, &mut by, false, false, false, false, None,
         );
         assert_eq!(off.power_pair, 0.0);
         // The portable kernel's tally too.
@@ -575,5 +576,121 @@ fn cruiser_force_on_one_disc_is_the_law_loops() {
         }
         // Enough of the discs touch the cruiser for the comparison to mean something.
         assert!(touching > 300, "{rule:?}: {touching} touching discs");
+    }
+}
+
+/// Nine disc pairs (one at list place `deep_at` overlapping 0.3 d, the rest
+/// at most 0.009 d), a disc against the right wall and one against the
+/// cruiser's rear, each shallow unless `deep` names it.
+fn watch_scene(deep_at: Option<usize>, deep: &str) -> (System, Candidates) {
+    let mut p = Particles::default();
+    for k in 0..9 {
+        let o = if deep_at == Some(k) {
+            0.3
+        } else {
+            0.001 * (k + 1) as f64
+        };
+        let x = -16.0 + 3.5 * k as f64;
+        p.push(2 * k as u64, 1.0, 1.0, [x, 10.0], [0.01, 0.0]);
+        p.push(
+            2 * k as u64 + 1,
+            1.0,
+            1.0,
+            [x + 1.0 - o, 10.0],
+            [-0.01, 0.0],
+        );
+    }
+    let c = Cruiser::new([0.0, -10.0], 5.0, [0.0, 1.0], Notch::default());
+    let wall_h = if deep == "wall" { 0.2 } else { 0.498 };
+    p.push(18, 1.0, 1.0, [20.0 - wall_h, 0.0], [0.0, 0.0]);
+    let into = if deep == "cruiser" { 1.0 } else { 0.002 };
+    p.push(19, 1.0, 1.0, [0.0, -10.0 - 5.5 + into], [0.0, 0.0]);
+    let sys = System {
+        sim_box: SimBox::new(40.0),
+        particles: p,
+        cruiser: Some(c),
+        time: 0.0,
+    };
+    let mut cand = Candidates::default();
+    VerletList::new(0.3).update(&sys, &mut cand);
+    assert_eq!(cand.pairs.len(), 9, "only the nine pairs are near");
+    if let Some(at) = deep_at {
+        let q = at as u32;
+        let c = cand
+            .pairs
+            .iter()
+            .position(|&pr| pr == [2 * q, 2 * q + 1])
+            .unwrap();
+        cand.pairs.swap(c, at);
+    }
+    (sys, cand)
+}
+
+#[test]
+fn overlap_watch_is_the_law_loops_largest_overlap() {
+    // The deepest overlap in the kernel's vector body, in its scalar tail (the
+    // ninth pair), at a wall and at the cruiser: the watch must see each.
+    let cases = [
+        (Some(2), "pair", 0.3),
+        (Some(8), "pair", 0.3),
+        (None, "wall", 0.6),
+        (None, "cruiser", 0.0),
+    ];
+    for (deep_at, deep, want) in cases {
+        let (sys, cand) = watch_scene(deep_at, deep);
+        let n = sys.particles.len();
+        // Tilted gravity takes the portable path (which watches on the law loop).
+        for tilt in [0.0, 20.0] {
+            let model = ModelParams {
+                gravity_tilt: tilt,
+                ..ModelParams::default()
+            };
+            let ctx = LawContext::new(&model);
+            let (mut ax, mut ay) = (vec![0.0; n], vec![0.0; n]);
+            let mut sink = SumSink::<true>::new(&mut ax, &mut ay);
+            accumulate(&sys, &cand, &ctx, &mut sink);
+            let law = [sink.max_overlap, sink.max_cruiser_overlap];
+            let law_fc = sink.fc;
+            match deep {
+                "cruiser" => assert!(law[1] > 0.05 && law[1] > law[0], "{law:?}"),
+                _ => assert!((law[0] - want).abs() < 1e-12 && law[0] > law[1], "{law:?}"),
+            }
+            for threads in [1, 2] {
+                if threads == 2 && !avx2() {
+                    continue;
+                }
+                let team = Team::new();
+                let (fx, fy, out) = std::thread::scope(|s| {
+                    if threads > 1 {
+                        s.spawn(|| team.help());
+                    }
+                    let team_ = (threads > 1).then_some(&team);
+                    let mut t = PairTable::default();
+                    t.build(&cand, &sys.particles.d, ctx.eps);
+                    let (mut fx, mut fy) = (vec![7.0; n], vec![-3.0; n]);
+                    let out = forces_only_prepared(
+                        &sys, &cand, &mut t, &ctx, &mut fx, &mut fy, false, false, false, true,
+                        team_,
+                    );
+                    team.finish();
+                    (fx, fy, out)
+                });
+                let label = format!("deep {deep} at {deep_at:?}, tilt {tilt}, {threads} thread(s)");
+                assert_eq!(
+                    out.worst.map(f64::to_bits),
+                    law.map(f64::to_bits),
+                    "{label}"
+                );
+                assert_eq!(
+                    out.fc.map(f64::to_bits),
+                    law_fc.map(f64::to_bits),
+                    "{label}"
+                );
+                for i in 0..n {
+                    assert_eq!(fx[i].to_bits(), ax[i].to_bits(), "{label}: fx {i}");
+                    assert_eq!(fy[i].to_bits(), ay[i].to_bits(), "{label}: fy {i}");
+                }
+            }
+        }
     }
 }
