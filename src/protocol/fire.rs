@@ -32,7 +32,7 @@ pub struct FireReport {
 /// probe chooses ([`Simulation::on_threads`]); the power and norms are summed
 /// in particle order on one thread, the rest is element-wise. So the steps are
 /// those of [`reference`], the law-loop minimiser, bit for bit
-/// (`tests::minimise_is_the_reference_bit_for_bit`).
+/// (`tests/fire.rs`: `minimise_is_the_reference_bit_for_bit`).
 pub fn minimise(sim: &mut Simulation, spec: &FireSpec) -> FireReport {
     let mut st = Fire::new(sim, spec);
     let mut worst = sim.refresh_forces_watched(None);
@@ -241,82 +241,4 @@ pub fn reference(sim: &mut Simulation, spec: &FireSpec) -> FireReport {
 /// Largest overlap of any kind: particle pairs, walls and the cruiser.
 fn worst_overlap(sim: &Simulation) -> f64 {
     sim.stats.max_overlap.max(sim.stats.max_cruiser_overlap)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::engine::detection::Backend;
-    use crate::engine::step_threads::StepThreads;
-    use crate::io::scenario::Scenario;
-    use crate::model::friction::FrictionModel;
-    use crate::protocol::{config_rng, placement, simulation};
-    use std::path::Path;
-
-    /// The preparation's FIRE simulation of configuration 0 (random packing,
-    /// cruiser held, g = 0, no damping), stepping on `threads`.
-    fn fire_sim(sc: &Scenario, threads: StepThreads) -> Simulation {
-        let mut rng = config_rng(sc.seed, 0);
-        let mut sys = placement::random_packing(&sc.packing, &mut rng);
-        let mut c = sc.cruiser.build(sys.sim_box.side);
-        c.fixed = true;
-        placement::insert_cruiser(&mut sys, c);
-        let mut fs = sc.clone();
-        fs.model.gravity = 0.0;
-        fs.model.damping = 0.0;
-        let mut sim = simulation(&fs, sys).unwrap();
-        sim.threads = threads;
-        sim
-    }
-
-    fn bits(s: &Simulation) -> Vec<u64> {
-        let p = &s.sys.particles;
-        let c = s.sys.cruiser.as_ref().unwrap();
-        [&p.x, &p.y, &p.vx, &p.vy, &p.fx, &p.fy]
-            .iter()
-            .flat_map(|a| a.iter())
-            .chain(&c.force)
-            .map(|x| x.to_bits())
-            .collect()
-    }
-
-    #[test]
-    fn minimise_is_the_reference_bit_for_bit() {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(2)
-            .build()
-            .unwrap();
-        pool.install(|| {
-            let base = Scenario::load(Path::new("scenarios/small-horizontal.toml")).unwrap();
-            let mut frictional = base.clone();
-            frictional.model.friction = FrictionModel::uniform(0.3);
-            let mut native = base.clone();
-            native.backend = Backend::Native;
-            for (name, mut sc) in [
-                ("rapier", base),
-                ("native", native),
-                ("friction", frictional),
-            ] {
-                // To convergence, then cut short (unconverged, as a jammed
-                // packing would leave it).
-                for cap in [None, Some(777)] {
-                    if let Some(cap) = cap {
-                        sc.fire.max_steps = cap;
-                    }
-                    let mut r = fire_sim(&sc, StepThreads::One);
-                    let want = reference(&mut r, &sc.fire);
-                    assert_eq!(want.converged, cap.is_none(), "{name}: {want:?}");
-                    assert!(want.steps > 500, "{name}: FIRE should take many steps");
-                    for threads in [StepThreads::One, StepThreads::Two, StepThreads::Pool] {
-                        let label = format!("{name}, {threads:?}, cap {cap:?}");
-                        let mut s = fire_sim(&sc, threads);
-                        let got = minimise(&mut s, &sc.fire);
-                        assert_eq!(got, want, "{label}");
-                        assert!(bits(&s) == bits(&r), "{label}: the states differ");
-                        assert_eq!(s.stats, r.stats, "{label}");
-                    }
-                }
-            }
-        });
-    }
 }
