@@ -53,14 +53,26 @@ impl StepThreads {
 pub struct JobShare {
     waiting: AtomicUsize,
     running: AtomicUsize,
+    /// Cores the jobs share (the pool may hold more threads than that).
+    cores: usize,
 }
 
 impl JobShare {
-    /// A share of `jobs` jobs, none started.
+    /// A share of `jobs` jobs, none started, on as many cores as the pool has
+    /// threads.
     pub fn new(jobs: usize) -> Arc<Self> {
+        Self::on_cores(jobs, usize::MAX)
+    }
+
+    /// A share of `jobs` jobs on `cores` cores, whatever the pool's threads: a
+    /// campaign starts the jobs of its last round together, more than it has
+    /// cores ([`crate::protocol::campaign`]), and a job may take a second
+    /// thread only while fewer than `cores` run.
+    pub fn on_cores(jobs: usize, cores: usize) -> Arc<Self> {
         Arc::new(Self {
             waiting: AtomicUsize::new(jobs),
             running: AtomicUsize::new(0),
+            cores,
         })
     }
 
@@ -74,12 +86,13 @@ impl JobShare {
         JobGuard(self.clone())
     }
 
-    /// Whether the pool (the current one) has a thread no job uses: no job
-    /// waits (a waiting job would take it, and a thread waiting in a step's
-    /// fork must not start one) and fewer run than the pool's threads.
+    /// Whether the pool (the current one) has a thread no job uses, on a core
+    /// no job uses: no job waits (a waiting job would take it, and a thread
+    /// waiting in a step's fork must not start one) and fewer run than the
+    /// pool's threads and the share's cores.
     pub fn spare_thread(&self) -> bool {
         self.waiting.load(Ordering::SeqCst) == 0
-            && self.running.load(Ordering::SeqCst) < rayon::current_num_threads()
+            && self.running.load(Ordering::SeqCst) < rayon::current_num_threads().min(self.cores)
     }
 }
 
@@ -224,6 +237,27 @@ mod tests {
             drop(c);
             assert!(StepThreads::Pool.two(n) && !StepThreads::One.two(n));
             assert!(StepThreads::Two.two(1) && StepThreads::Two.forced());
+        });
+        // More threads than cores (a campaign's last round): a second thread
+        // only once fewer jobs run than there are cores.
+        let three = rayon::ThreadPoolBuilder::new()
+            .num_threads(3)
+            .build()
+            .unwrap();
+        three.install(|| {
+            let n = PairTable::PARALLEL_MIN;
+            let share = JobShare::on_cores(3, 2);
+            let t = StepThreads::Shared(share.clone());
+            let jobs: Vec<_> = (0..3).map(|_| share.start()).collect();
+            assert!(!t.two(n));
+            let mut jobs = jobs.into_iter();
+            drop(jobs.next());
+            assert!(
+                !t.two(n),
+                "two jobs on two cores: none spare, though a thread is"
+            );
+            drop(jobs.next());
+            assert!(t.two(n), "alone on two cores");
         });
         // A one-thread pool never splits.
         let one = rayon::ThreadPoolBuilder::new()

@@ -371,7 +371,11 @@ pub fn run_campaign(sc: &Scenario, opt: &CampaignOptions) -> Result<Outcome, Pro
     };
     // A lone job (one configuration to prepare, the last run) takes the spare
     // threads of the pool for its steps (`super::job`).
-    let (prep_share, run_share) = (JobShare::new(configs.len()), JobShare::new(runs.len()));
+    let cores = pool.current_num_threads();
+    let (prep_share, run_share) = (
+        JobShare::on_cores(configs.len(), cores),
+        JobShare::on_cores(runs.len(), cores),
+    );
     let prepared_states: Vec<(u32, System)> = pool.install(|| {
         // One job per configuration and per run (`with_max_len(1)`): rayon's
         // default splitting hands each thread a block of runs done in sequence,
@@ -420,74 +424,71 @@ pub fn run_campaign(sc: &Scenario, opt: &CampaignOptions) -> Result<Outcome, Pro
     })?;
 
     let results = Mutex::new(Vec::new());
-    pool.install(|| {
-        runs.par_iter()
-            .with_max_len(1)
-            .try_for_each(|r| -> Result<(), ProtocolError> {
-                let _job = super::job(&run_share);
-                let Some((_, prep)) = prepared_states.iter().find(|(c, _)| *c == r.configuration)
-                else {
-                    // Its preparation failed (already reported).
-                    total.inc(1);
-                    return Ok(());
-                };
-                let fp = run_failure_path(&opt.out, r.configuration, r.delta);
-                // A failed run keeps the ejections it finished before failing.
-                let finished = || run::completed(&run_dir(&opt.out, r.configuration, r.delta));
-                // Claimed by another process (an overlapping shard, a second
-                // invocation): left to it, never written over.
-                let lp = run_lock_path(&opt.out, r.configuration, r.delta);
-                let claim = lock::try_claim(&lp).map_err(|e| ProtocolError::Io(format!("{}: {e}", lp.display())))?;
-                let rows = if claim.is_none() {
-                    say(
-                        &total,
-                        format!(
-                            "skipping config {} delta {}: claimed by {} ({}); summarize once it is done",
-                            r.configuration,
-                            r.delta,
-                            lock::holder(&lp),
-                            lp.display()
-                        ),
-                    );
-                    finished()
-                } else if skip_recorded(r.configuration, Some(r.delta), &fp) {
-                    finished()
-                } else if let Err(why) = super::integrity::check_run(
-                    &run_dir(&opt.out, r.configuration, r.delta),
+    let run_one = |r: &RunId| -> Result<(), ProtocolError> {
+        let _job = super::job(&run_share);
+        let Some((_, prep)) = prepared_states.iter().find(|(c, _)| *c == r.configuration) else {
+            // Its preparation failed (already reported).
+            total.inc(1);
+            return Ok(());
+        };
+        let fp = run_failure_path(&opt.out, r.configuration, r.delta);
+        // A failed run keeps the ejections it finished before failing.
+        let finished = || run::completed(&run_dir(&opt.out, r.configuration, r.delta));
+        // Claimed by another process (an overlapping shard, a second
+        // invocation): left to it, never written over.
+        let lp = run_lock_path(&opt.out, r.configuration, r.delta);
+        let claim = lock::try_claim(&lp)
+            .map_err(|e| ProtocolError::Io(format!("{}: {e}", lp.display())))?;
+        let rows = if claim.is_none() {
+            say(
+                &total,
+                format!(
+                    "skipping config {} delta {}: claimed by {} ({}); summarize once it is done",
                     r.configuration,
                     r.delta,
-                    prep,
-                )
-                .map(|warnings| warnings.into_iter().for_each(|w| say(&total, w)))
-                {
-                    // Not recorded as a failure: once the damaged files are
-                    // deleted, a rerun goes on by itself.
-                    let f = Failure {
-                        configuration: r.configuration,
-                        delta: Some(r.delta),
-                        reason: format!("damaged run directory: {why}"),
-                    };
-                    say(&total, format!("NOT RESUMED {f}"));
-                    failures.lock().expect("failures lock").push(f);
-                    finished()
-                } else {
-                    let before = finished().len();
-                    let bar = mp.add(ProgressBar::new(sc.protocol.ejections as u64));
-                    bar.set_style(style.clone());
-                    bar.set_prefix(format!("c{} d{}", r.configuration, r.delta));
-                    let max_steps = super::relax_settings(sc).max_steps;
-                    let res = run::run(sc, prep, r.configuration, r.delta, &opt.out, &mut |n, k| {
-                        bar.set_position(n as u64 - 1);
-                        bar.set_message(format!(
-                            "ejection {n}/{}, relaxation step {k} (limit {max_steps})",
-                            sc.protocol.ejections
-                        ));
-                    });
-                    bar.finish_and_clear();
-                    match res {
-                        Ok(rows) => {
-                            if let Some(last) = rows.last() {
-                                say(
+                    lock::holder(&lp),
+                    lp.display()
+                ),
+            );
+            finished()
+        } else if skip_recorded(r.configuration, Some(r.delta), &fp) {
+            finished()
+        } else if let Err(why) = super::integrity::check_run(
+            &run_dir(&opt.out, r.configuration, r.delta),
+            r.configuration,
+            r.delta,
+            prep,
+        )
+        .map(|warnings| warnings.into_iter().for_each(|w| say(&total, w)))
+        {
+            // Not recorded as a failure: once the damaged files are
+            // deleted, a rerun goes on by itself.
+            let f = Failure {
+                configuration: r.configuration,
+                delta: Some(r.delta),
+                reason: format!("damaged run directory: {why}"),
+            };
+            say(&total, format!("NOT RESUMED {f}"));
+            failures.lock().expect("failures lock").push(f);
+            finished()
+        } else {
+            let before = finished().len();
+            let bar = mp.add(ProgressBar::new(sc.protocol.ejections as u64));
+            bar.set_style(style.clone());
+            bar.set_prefix(format!("c{} d{}", r.configuration, r.delta));
+            let max_steps = super::relax_settings(sc).max_steps;
+            let res = run::run(sc, prep, r.configuration, r.delta, &opt.out, &mut |n, k| {
+                bar.set_position(n as u64 - 1);
+                bar.set_message(format!(
+                    "ejection {n}/{}, relaxation step {k} (limit {max_steps})",
+                    sc.protocol.ejections
+                ));
+            });
+            bar.finish_and_clear();
+            match res {
+                Ok(rows) => {
+                    if let Some(last) = rows.last() {
+                        say(
                                     &total,
                                     format!(
                                         "config {} delta {}: {} ejections ({} new), displacement {:.3} d_s, {} not converged",
@@ -499,33 +500,60 @@ pub fn run_campaign(sc: &Scenario, opt: &CampaignOptions) -> Result<Outcome, Pro
                                         rows.iter().filter(|s| !s.converged).count()
                                     ),
                                 );
-                            }
-                            rows
-                        }
-                        Err(e) if isolated(&e) => {
-                            let f = Failure {
-                                configuration: r.configuration,
-                                delta: Some(r.delta),
-                                reason: e.to_string(),
-                            };
-                            fail(f, &fp)?;
-                            finished()
-                        }
-                        Err(e) => return Err(e),
                     }
-                };
-                drop(claim);
-                total.inc(1);
-                results.lock().expect("results lock").extend(rows);
-                Ok(())
-            })
-    })?;
+                    rows
+                }
+                Err(e) if isolated(&e) => {
+                    let f = Failure {
+                        configuration: r.configuration,
+                        delta: Some(r.delta),
+                        reason: e.to_string(),
+                    };
+                    fail(f, &fp)?;
+                    finished()
+                }
+                Err(e) => return Err(e),
+            }
+        };
+        drop(claim);
+        total.inc(1);
+        results.lock().expect("results lock").extend(rows);
+        Ok(())
+    };
+    // The runs, `cores` at a time, but those of the last round all at once
+    // (`last_round`): they share the cores and end together, where a last run
+    // alone would leave a core half idle (two threads on one system pay
+    // 1.4-1.7x, not 2x). Every run gives the same bytes either way.
+    let (head, tail) = runs.split_at(runs.len() - last_round(runs.len(), cores));
+    pool.install(|| head.par_iter().with_max_len(1).try_for_each(run_one))?;
+    if !tail.is_empty() {
+        let together = rayon::ThreadPoolBuilder::new()
+            .num_threads(tail.len())
+            .build()
+            .map_err(|e| ProtocolError::Setup(e.to_string()))?;
+        together.install(|| tail.par_iter().with_max_len(1).try_for_each(run_one))?;
+    }
     total.finish_and_clear();
     let mut rows = results.into_inner().expect("results lock");
     sort_rows(&mut rows);
     let mut failures = failures.into_inner().expect("failures lock");
     sort_failures(&mut failures);
     Ok(Outcome { rows, failures })
+}
+
+/// How many runs of `runs` on `cores` cores start together at the end. With
+/// `r = runs % cores` runs left over for a last round (`0 < r`, after at least
+/// one full round), the last `cores + r`: sharing the cores they take
+/// `(cores + r) / cores` of a run's time, against one run's time and then the
+/// `r` runs' on all the cores (three runs on two cores: 1.5 against about 1.7
+/// run times, with two threads on one system at 1.43x). Else none.
+fn last_round(runs: usize, cores: usize) -> usize {
+    let r = runs % cores.max(1);
+    if cores >= 2 && runs > cores && r > 0 {
+        cores + r
+    } else {
+        0
+    }
 }
 
 fn sort_failures(f: &mut [Failure]) {
@@ -666,4 +694,26 @@ pub fn summary_text(sc: &Scenario, agg: &Aggregate) -> String {
         }
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::last_round;
+
+    #[test]
+    fn the_last_round_starts_together_only_when_it_would_run_short() {
+        // The main job: three runs on two cores, all at once.
+        assert_eq!(last_round(3, 2), 3);
+        // Full rounds only (the paper's 30 runs): as before.
+        assert_eq!(last_round(30, 2), 0);
+        assert_eq!(last_round(2, 2), 0);
+        // Fewer runs than cores: the lone run takes the spare threads.
+        assert_eq!(last_round(1, 2), 0);
+        // Two full rounds then one run: the last round and the run together.
+        assert_eq!(last_round(5, 2), 3);
+        assert_eq!(last_round(7, 4), 7);
+        assert_eq!(last_round(9, 4), 5);
+        // One core: nothing to share.
+        assert_eq!(last_round(3, 1), 0);
+    }
 }
