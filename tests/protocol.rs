@@ -755,3 +755,42 @@ fn rapier_preparation_skin_changes_no_bit() {
         assert!(bits(&other) == bits(&default), "skin {skin}: states differ");
     }
 }
+
+#[test]
+fn a_short_last_round_runs_together_and_changes_no_byte() {
+    // Three configurations at one delta on two cores: the preparations and the
+    // runs each leave a last round of one, so all three start together
+    // (`campaign::last_round`). One thread must write the same files.
+    let mut sc = scene();
+    sc.protocol.configurations = 3;
+    sc.protocol.deltas = vec![3.5];
+    sc.protocol.ejections = 1;
+    sc.validate().unwrap();
+    let run = |threads: usize| {
+        let t = dir_with_cache();
+        let opt = campaign::CampaignOptions {
+            out: t.path().to_path_buf(),
+            threads,
+            shard: None,
+            progress: false,
+        };
+        let outcome = campaign::run_campaign(&sc, &opt).unwrap();
+        assert!(outcome.failures.is_empty(), "{:?}", outcome.failures);
+        assert_eq!(outcome.rows.len(), 3);
+        t
+    };
+    let (two, one) = (run(2), run(1));
+    assert_same_files(
+        &files(two.path(), "runs"),
+        &files(one.path(), "runs"),
+        "runs on two cores against one",
+    );
+    // The prepared states too (their reports differ in the wall-time column).
+    for c in 0..3 {
+        let state = format!("prepared/config_{c:03}.csv");
+        assert!(
+            text(two.path(), &state) == text(one.path(), &state),
+            "{state}"
+        );
+    }
+}

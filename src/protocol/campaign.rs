@@ -316,10 +316,7 @@ pub fn run_campaign(sc: &Scenario, opt: &CampaignOptions) -> Result<Outcome, Pro
         .filter(|(k, _)| opt.shard.is_none_or(|s| *k as u32 % s.count == s.index))
         .map(|(_, r)| r)
         .collect();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opt.threads)
-        .build()
-        .map_err(|e| ProtocolError::Setup(e.to_string()))?;
+    let pool = pool_of(opt.threads)?;
 
     let mp = MultiProgress::with_draw_target(if opt.progress {
         ProgressDrawTarget::stderr()
@@ -376,52 +373,60 @@ pub fn run_campaign(sc: &Scenario, opt: &CampaignOptions) -> Result<Outcome, Pro
         JobShare::on_cores(configs.len(), cores),
         JobShare::on_cores(runs.len(), cores),
     );
-    let prepared_states: Vec<(u32, System)> = pool.install(|| {
-        // One job per configuration and per run (`with_max_len(1)`): rayon's
-        // default splitting hands each thread a block of runs done in sequence,
-        // so the last block ran on one core while the other idled (measured:
-        // the paper's downward scene ended with 7 runs on one thread).
+    // One job per configuration and per run (`with_max_len(1)`): rayon's
+    // default splitting hands each thread a block of runs done in sequence,
+    // so the last block ran on one core while the other idled (measured:
+    // the paper's downward scene ended with 7 runs on one thread).
+    let prepare_one = |&c: &u32| -> Result<Option<(u32, System)>, ProtocolError> {
+        let _job = super::job(&prep_share);
+        let fp = prepared_failure_path(&opt.out, c);
+        if skip_recorded(c, None, &fp) {
+            return Ok(None);
+        }
+        let bar = mp.add(ProgressBar::new(1));
+        bar.set_style(style.clone());
+        bar.set_prefix(format!("prepare {c}"));
+        let s = prepared(sc, c, &opt.out, &bar);
+        bar.finish_and_clear();
+        match s {
+            Ok(s) => Ok(Some((c, s))),
+            Err(ProtocolError::Damaged(why)) => {
+                let f = Failure {
+                    configuration: c,
+                    delta: None,
+                    reason: why,
+                };
+                say(&total, format!("NOT RESUMED {f}"));
+                failures.lock().expect("failures lock").push(f);
+                Ok(None)
+            }
+            Err(e) if isolated(&e) => {
+                let f = Failure {
+                    configuration: c,
+                    delta: None,
+                    reason: e.to_string(),
+                };
+                fail(f, &fp)?;
+                Ok(None)
+            }
+            Err(e) => Err(e),
+        }
+    };
+    // The preparations, as the runs below: a short last round with the round
+    // before it.
+    let prepare = |configs: &[u32]| -> Result<Vec<(u32, System)>, ProtocolError> {
         configs
             .par_iter()
             .with_max_len(1)
-            .map(|&c| -> Result<Option<(u32, System)>, ProtocolError> {
-                let _job = super::job(&prep_share);
-                let fp = prepared_failure_path(&opt.out, c);
-                if skip_recorded(c, None, &fp) {
-                    return Ok(None);
-                }
-                let bar = mp.add(ProgressBar::new(1));
-                bar.set_style(style.clone());
-                bar.set_prefix(format!("prepare {c}"));
-                let s = prepared(sc, c, &opt.out, &bar);
-                bar.finish_and_clear();
-                match s {
-                    Ok(s) => Ok(Some((c, s))),
-                    Err(ProtocolError::Damaged(why)) => {
-                        let f = Failure {
-                            configuration: c,
-                            delta: None,
-                            reason: why,
-                        };
-                        say(&total, format!("NOT RESUMED {f}"));
-                        failures.lock().expect("failures lock").push(f);
-                        Ok(None)
-                    }
-                    Err(e) if isolated(&e) => {
-                        let f = Failure {
-                            configuration: c,
-                            delta: None,
-                            reason: e.to_string(),
-                        };
-                        fail(f, &fp)?;
-                        Ok(None)
-                    }
-                    Err(e) => Err(e),
-                }
-            })
+            .map(prepare_one)
             .filter_map(Result::transpose)
-            .collect::<Result<_, _>>()
-    })?;
+            .collect()
+    };
+    let (head, tail) = configs.split_at(configs.len() - last_round(configs.len(), cores));
+    let mut prepared_states = pool.install(|| prepare(head))?;
+    if !tail.is_empty() {
+        prepared_states.extend(pool_of(tail.len())?.install(|| prepare(tail))?);
+    }
 
     let results = Mutex::new(Vec::new());
     let run_one = |r: &RunId| -> Result<(), ProtocolError> {
@@ -527,11 +532,7 @@ pub fn run_campaign(sc: &Scenario, opt: &CampaignOptions) -> Result<Outcome, Pro
     let (head, tail) = runs.split_at(runs.len() - last_round(runs.len(), cores));
     pool.install(|| head.par_iter().with_max_len(1).try_for_each(run_one))?;
     if !tail.is_empty() {
-        let together = rayon::ThreadPoolBuilder::new()
-            .num_threads(tail.len())
-            .build()
-            .map_err(|e| ProtocolError::Setup(e.to_string()))?;
-        together.install(|| tail.par_iter().with_max_len(1).try_for_each(run_one))?;
+        pool_of(tail.len())?.install(|| tail.par_iter().with_max_len(1).try_for_each(run_one))?;
     }
     total.finish_and_clear();
     let mut rows = results.into_inner().expect("results lock");
@@ -541,7 +542,15 @@ pub fn run_campaign(sc: &Scenario, opt: &CampaignOptions) -> Result<Outcome, Pro
     Ok(Outcome { rows, failures })
 }
 
-/// How many runs of `runs` on `cores` cores start together at the end. With
+/// A rayon pool of `threads` threads (0: one per core).
+fn pool_of(threads: usize) -> Result<rayon::ThreadPool, ProtocolError> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| ProtocolError::Setup(e.to_string()))
+}
+
+/// How many jobs of `runs` on `cores` cores start together at the end. With
 /// `r = runs % cores` runs left over for a last round (`0 < r`, after at least
 /// one full round), the last `cores + r`: sharing the cores they take
 /// `(cores + r) / cores` of a run's time, against one run's time and then the
