@@ -9,7 +9,7 @@ use cruiser::engine::step_threads::StepThreads;
 use cruiser::io::scenario::Scenario;
 use cruiser::model::friction::FrictionModel;
 use cruiser::protocol::fire::{minimise, reference};
-use cruiser::protocol::{config_rng, placement, simulation};
+use cruiser::protocol::fire_simulation;
 use std::path::Path;
 
 fn scene(stop: bool) -> Scenario {
@@ -38,15 +38,7 @@ fn unconverged_fire_continues_and_is_reported_or_stops_when_asked() {
 /// The preparation's FIRE simulation of configuration 0 (random packing,
 /// cruiser held, g = 0, no damping), stepping on `threads`.
 fn fire_sim(sc: &Scenario, threads: StepThreads) -> Simulation {
-    let mut rng = config_rng(sc.seed, 0);
-    let mut sys = placement::random_packing(&sc.packing, &mut rng);
-    let mut c = sc.cruiser.build(sys.sim_box.side);
-    c.fixed = true;
-    placement::insert_cruiser(&mut sys, c);
-    let mut fs = sc.clone();
-    fs.model.gravity = 0.0;
-    fs.model.damping = 0.0;
-    let mut sim = simulation(&fs, sys).unwrap();
+    let (mut sim, _) = fire_simulation(sc, 0).unwrap();
     sim.threads = threads;
     sim
 }

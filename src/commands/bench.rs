@@ -223,18 +223,8 @@ fn save(sys: &System, path: &Path) -> anyhow::Result<()> {
 /// settling it with the scene's simulation gives `prepare`'s packing
 /// (`tests::fire_state_then_settling_is_prepare`).
 pub fn fire_state(sc: &Scenario, config: u32) -> anyhow::Result<System> {
-    use crate::protocol::{config_rng, fire, placement, simulation};
-    let mut rng = config_rng(sc.seed, config);
-    let mut sys = placement::random_packing(&sc.packing, &mut rng);
-    if sc.cruiser.enabled {
-        let mut c = sc.cruiser.build(sys.sim_box.side);
-        c.fixed = true;
-        placement::insert_cruiser(&mut sys, c);
-    }
-    let mut fire_scene = sc.clone();
-    fire_scene.model.gravity = 0.0;
-    fire_scene.model.damping = 0.0;
-    let mut sim = simulation(&fire_scene, sys)?;
+    use crate::protocol::{fire, fire_simulation};
+    let (mut sim, _) = fire_simulation(sc, config)?;
     fire::minimise(&mut sim, &sc.fire);
     let mut sys = sim.sys;
     sys.time = 0.0;

@@ -14,7 +14,7 @@
 //!   in the kernel's accumulators.
 
 use crate::engine::detection::detector::{Detector, Moved};
-use crate::engine::forces::fast_pass::forces_only_prepared;
+use crate::engine::forces::fast_pass::{forces_only_prepared, FastOut};
 use crate::engine::forces::kick_drift::kick_drift_pass;
 use crate::engine::simulation::{BlowUp, Simulation};
 use crate::engine::split_order::{SplitOrder, Stored};
@@ -142,27 +142,7 @@ impl Simulation {
         debug_assert!(!self.forces_in_acc && !self.split.active);
         self.detect_moved(None, None);
         self.ensure_table();
-        let p = &mut self.sys.particles;
-        let mut fx = std::mem::take(&mut p.fx);
-        let mut fy = std::mem::take(&mut p.fy);
-        let out = forces_only_prepared(
-            &self.sys,
-            &self.cand,
-            &mut self.table,
-            &self.ctx,
-            &mut fx,
-            &mut fy,
-            false,
-            false,
-            false,
-            true,
-            team,
-        );
-        self.sys.particles.fx = fx;
-        self.sys.particles.fy = fy;
-        if let Some(c) = &mut self.sys.cruiser {
-            c.force = out.fc;
-        }
+        let out = self.fast_pass(false, false, false, true, team);
         self.add_friction(false);
         out.worst[0].max(out.worst[1])
     }
@@ -362,6 +342,21 @@ impl Simulation {
             let n = self.sys.particles.len();
             self.table.arm_kept(&self.cand, n, skin, moved);
         }
+        let out = self.fast_pass(rows_ready, keep_in_acc, self.tally.is_some(), false, team);
+        self.forces_in_acc = out.in_acc;
+        [out.power_pair, out.power_notch]
+    }
+
+    /// [`forces_only_prepared`] on this simulation's table (built), into the
+    /// particles' force arrays and the cruiser's force.
+    fn fast_pass(
+        &mut self,
+        rows_ready: bool,
+        keep_in_acc: bool,
+        tally: bool,
+        watch: bool,
+        team: Option<&Team>,
+    ) -> FastOut {
         let p = &mut self.sys.particles;
         let mut fx = std::mem::take(&mut p.fx);
         let mut fy = std::mem::take(&mut p.fy);
@@ -374,17 +369,16 @@ impl Simulation {
             &mut fy,
             rows_ready,
             keep_in_acc,
-            self.tally.is_some(),
-            false,
+            tally,
+            watch,
             team,
         );
-        self.forces_in_acc = out.in_acc;
         self.sys.particles.fx = fx;
         self.sys.particles.fy = fy;
         if let Some(c) = &mut self.sys.cruiser {
             c.force = out.fc;
         }
-        [out.power_pair, out.power_notch]
+        out
     }
 }
 

@@ -58,13 +58,8 @@ pub struct JobShare {
 }
 
 impl JobShare {
-    /// A share of `jobs` jobs, none started, on as many cores as the pool has
-    /// threads.
-    pub fn new(jobs: usize) -> Arc<Self> {
-        Self::on_cores(jobs, usize::MAX)
-    }
-
-    /// A share of `jobs` jobs on `cores` cores, whatever the pool's threads: a
+    /// A share of `jobs` jobs, none started, on `cores` cores, whatever the
+    /// pool's threads: a
     /// campaign starts the jobs of its last round together, more than it has
     /// cores ([`crate::protocol::campaign`]), and a job may take a second
     /// thread only while fewer than `cores` run.
@@ -219,7 +214,7 @@ mod tests {
             .unwrap();
         pool.install(|| {
             let n = PairTable::PARALLEL_MIN;
-            let share = JobShare::new(3);
+            let share = JobShare::on_cores(3, 2);
             let t = StepThreads::Shared(share.clone());
             let a = share.start();
             let b = share.start();

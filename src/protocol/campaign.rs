@@ -550,15 +550,16 @@ fn pool_of(threads: usize) -> Result<rayon::ThreadPool, ProtocolError> {
         .map_err(|e| ProtocolError::Setup(e.to_string()))
 }
 
-/// How many jobs of `runs` on `cores` cores start together at the end. With
-/// `r = runs % cores` runs left over for a last round (`0 < r`, after at least
-/// one full round), the last `cores + r`: sharing the cores they take
-/// `(cores + r) / cores` of a run's time, against one run's time and then the
-/// `r` runs' on all the cores (three runs on two cores: 1.5 against about 1.7
-/// run times, with two threads on one system at 1.43x). Else none.
-fn last_round(runs: usize, cores: usize) -> usize {
-    let r = runs % cores.max(1);
-    if cores >= 2 && runs > cores && r > 0 {
+/// How many of `jobs` jobs (runs or preparations) on `cores` cores start
+/// together at the end. With `r = jobs % cores` jobs left over for a last
+/// round (`0 < r`, after at least one full round), the last `cores + r`:
+/// sharing the cores they take `(cores + r) / cores` of a job's time, against
+/// one job's time and then the `r` jobs' on all the cores (three runs on two
+/// cores: 1.5 against about 1.7 run times, with two threads on one system at
+/// 1.43x). Else none.
+fn last_round(jobs: usize, cores: usize) -> usize {
+    let r = jobs % cores.max(1);
+    if cores >= 2 && jobs > cores && r > 0 {
         cores + r
     } else {
         0

@@ -303,19 +303,7 @@ pub fn place_and_unjam(
     config: u32,
     progress: &mut dyn FnMut(&str, u64, u64),
 ) -> Result<(Simulation, usize, fire::FireReport), ProtocolError> {
-    let mut rng = config_rng(sc.seed, config);
-    let mut sys = placement::random_packing(&sc.packing, &mut rng);
-    let mut removed = 0;
-    if sc.cruiser.enabled {
-        let mut c = sc.cruiser.build(sys.sim_box.side);
-        c.fixed = true;
-        removed = placement::insert_cruiser(&mut sys, c);
-    }
-    // Step 3 at g = 0, no damping (a pure energy minimisation), cruiser held.
-    let mut fire_scene = preparation_scene(sc);
-    fire_scene.model.gravity = 0.0;
-    fire_scene.model.damping = 0.0;
-    let mut sim = simulation(&fire_scene, sys)?;
+    let (mut sim, removed) = fire_simulation(sc, config)?;
     progress("overlap removal", 0, sc.fire.max_steps);
     let fire = fire::minimise(&mut sim, &sc.fire);
     if !fire.converged && sc.fire.stop_if_unconverged {
@@ -332,6 +320,25 @@ pub fn place_and_unjam(
         c.fixed = hold;
     }
     Ok((simulation(&preparation_scene(sc), sys)?, removed, fire))
+}
+
+/// Steps 1-2 for configuration `config` of `sc` (placement, insertion) and the
+/// simulation step 3 minimises: at g = 0, no damping (a pure energy
+/// minimisation), the cruiser held. Returns it and the particles the insertion
+/// removed.
+pub fn fire_simulation(sc: &Scenario, config: u32) -> Result<(Simulation, usize), ProtocolError> {
+    let mut rng = config_rng(sc.seed, config);
+    let mut sys = placement::random_packing(&sc.packing, &mut rng);
+    let mut removed = 0;
+    if sc.cruiser.enabled {
+        let mut c = sc.cruiser.build(sys.sim_box.side);
+        c.fixed = true;
+        removed = placement::insert_cruiser(&mut sys, c);
+    }
+    let mut fire_scene = preparation_scene(sc);
+    fire_scene.model.gravity = 0.0;
+    fire_scene.model.damping = 0.0;
+    Ok((simulation(&fire_scene, sys)?, removed))
 }
 
 /// The scene the preparation's simulations run: `sc` with the preparation's

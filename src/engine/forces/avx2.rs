@@ -624,8 +624,8 @@ unsafe fn kernel<const KEPT: bool, const TALLY: bool, const FILTER: bool, const 
 /// its pairs, added only to the particles it owns (`owner[q] == me`), in `acc`;
 /// with `tally`, the power of each pair whose first particle it owns written at
 /// the pair's place in the whole list (`power`), `+0.0` for the others. With
-/// `watch` (not with `tally` or a `filter`) it returns the part's largest
-/// relative overlap (`0.0` if none touch), else `0.0`.
+/// `watch` (never with `tally` or a `filter`: [`pair_forces`] checks) it
+/// returns the part's largest relative overlap (`0.0` if none touch), else `0.0`.
 #[target_feature(enable = "avx2")]
 #[allow(clippy::too_many_arguments)]
 unsafe fn kernel_part(
@@ -668,10 +668,6 @@ unsafe fn kernel_part(
         }
         None => &mut none,
     };
-    assert!(
-        !watch || !(tally || filtering),
-        "the overlap watch is for minimisers"
-    );
     let mut worst = 0.0;
     let w = &mut worst;
     // SAFETY: forwarded (the caller checked AVX2 support); the checks above.
