@@ -184,7 +184,7 @@ impl Simulation {
         let reference = detector
             .reference(n)
             .expect("a segment needs the detector's reference");
-        split.enter(st, reference, team);
+        split.enter(st, reference, detector.list_in_space(), team);
     }
 
     /// End the [`SplitOrder`] segment.

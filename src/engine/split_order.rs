@@ -13,7 +13,10 @@
 //! The same bits as one thread in the original order: the candidate list keeps
 //! its order (only its indices are renamed), so every particle receives its
 //! force terms in exactly the one-thread order, and the per-particle passes are
-//! element-wise. What sums over the particles in storage order (an observed
+//! element-wise. Where the list's order is not one in space (rapier's, sorted
+//! by index), each thread runs its pairs in a sweep through the sorted storage
+//! that keeps every owned particle's pairs in list order
+//! (`PairTable`'s `sweep_order`): the same sums, with the rows in order. What sums over the particles in storage order (an observed
 //! step's energies, the health check) and the detector (its list order follows
 //! the storage order) run in the original order: a segment ends before a
 //! checked step, before a detection and at the end of a block. Nothing outside
@@ -155,9 +158,17 @@ impl SplitOrder {
     /// Start a segment: sort the storage for two threads. `reference`: the
     /// detector's reference positions (original order). The forces must be in
     /// the particles (`p.fx`, `p.fy`), as after a step's closing half kick, or
-    /// about to be recomputed (right after a detection).
+    /// about to be recomputed (right after a detection). `list_in_space`: the
+    /// pair list's order is one in space
+    /// ([`Detector::list_in_space`](crate::engine::detection::detector::Detector::list_in_space)).
     /// With a `team`, the copies and the split run on two threads.
-    pub(super) fn enter(&mut self, st: Stored, reference: (&[f64], &[f64]), team: Option<&Team>) {
+    pub(super) fn enter(
+        &mut self,
+        st: Stored,
+        reference: (&[f64], &[f64]),
+        list_in_space: bool,
+        team: Option<&Team>,
+    ) {
         debug_assert!(!self.active);
         let n = st.particles.len();
         // The same list as the last segment's: its order, renamed list,
@@ -247,6 +258,7 @@ impl SplitOrder {
                 st.cand,
                 Owners::Index {
                     first1: self.first1,
+                    sweep: !list_in_space,
                 },
                 &p.x,
                 &p.y,

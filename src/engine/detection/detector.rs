@@ -71,6 +71,14 @@ pub trait Detector: Send {
     fn kept_pair_skin(&self) -> Option<f64> {
         None
     }
+    /// Whether the pair list's order follows the particles' places in space
+    /// (native's, in cell order), so that a two-thread segment's parts keep it;
+    /// `false` (the default: rapier's list is sorted by index, random in
+    /// space) puts them in a sweep through the sorted storage
+    /// ([`crate::engine::split_order`]; the same bits either way).
+    fn list_in_space(&self) -> bool {
+        false
+    }
 }
 
 /// The two largest squared displacements `dx^2 + dy^2` of the particles from the

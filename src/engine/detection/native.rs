@@ -284,6 +284,10 @@ impl Detector for VerletList {
     fn name(&self) -> String {
         "native".into()
     }
+    fn list_in_space(&self) -> bool {
+        // The rebuild lists the pairs cell by cell.
+        true
+    }
     fn cruiser_reference(&self) -> Option<[f64; 2]> {
         self.valid.then_some(self.ref_c)
     }

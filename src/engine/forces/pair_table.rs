@@ -108,8 +108,9 @@ pub(super) struct F2(pub(super) [f64; 2]);
 /// The owner-computes split of the pair loop over two threads. Each particle is
 /// summed by one thread, its owner (the two halves of the packing, split at the
 /// median along its longer side, so that few pairs have a particle on each
-/// side). Each thread walks, in list order, the pairs that have a particle it
-/// owns, computes them and adds them to both particles in its own
+/// side). Each thread walks the pairs that have a particle it owns, in list
+/// order (or in a [`sweep_order`], which keeps each owned particle's pairs in
+/// list order), computes them and adds them to both particles in its own
 /// accumulators, where only its own particles' slots are ever read (no owner
 /// check in the scatter): every particle receives its terms in exactly the serial order,
 /// so the forces are bit-identical to one thread's, whatever the storage order
@@ -120,11 +121,12 @@ pub(super) struct TwoThreads {
     /// Per particle: `-1` (every bit set) if thread 1 owns it, `0` if thread 0.
     pub(super) owner: Vec<i64>,
     /// Per thread, when the kernel runs the kept pairs ([`TwoThreads::list`]
-    /// is some): its kept pairs, in list order. On the whole list the kernel
+    /// is some): its kept pairs, in the order of its whole part. On the whole list the kernel
     /// runs [`TwoThreads::whole`] ([`TwoThreads::kernel_parts`]): no copy.
     pub(super) part: [Part; 2],
-    /// Per thread: its pairs of the whole list (a pass that filters the kept
-    /// pairs runs these, and each thread keeps its near ones).
+    /// Per thread: its pairs of the whole list, in list order or in the sweep's
+    /// (a pass that filters the kept pairs runs these, and each thread keeps
+    /// its near ones).
     pub(super) whole: [Part; 2],
     /// Per thread, in a filtering pass: bit `c % 4` of `near[c / 4]` marks
     /// pair `c` of its whole part as near.
@@ -142,6 +144,13 @@ pub(super) struct TwoThreads {
     pub(super) list: Option<u64>,
     /// Pairs in that list.
     listed: usize,
+    /// The parts are in [`sweep_order`] (only with [`TwoThreads::first1`]).
+    sweep_parts: bool,
+    /// Per thread: the scratch of its part's [`sweep_order`].
+    sweep: [Sweep; 2],
+    /// Scratch of [`PairTable::settle_kept`]: per pair of the whole list,
+    /// where its kept copy is in the parts.
+    merge: Vec<u32>,
 }
 
 impl TwoThreads {
@@ -181,7 +190,9 @@ pub(crate) enum Owners {
     /// Its storage index: thread 1 owns `first1..`, thread 0 the rest (storage
     /// sorted in space by [`crate::engine::split_order`]). The per-particle passes
     /// then split at the same index, so each thread touches the rows it owns.
-    Index { first1: usize },
+    /// `sweep`: each thread's pairs in [`sweep_order`] (where the list's own
+    /// order is not one in space, [`Detector::list_in_space`](crate::engine::detection::detector::Detector::list_in_space)).
+    Index { first1: usize, sweep: bool },
 }
 
 impl PairTable {
@@ -345,25 +356,29 @@ impl PairTable {
         let mut two = self.two.take().unwrap_or_default();
         two.owner.clear();
         match owners {
-            Owners::Index { first1 } => {
+            Owners::Index { first1, sweep } => {
                 assert!(first1 <= n, "thread 1's first particle out of range");
                 two.owner.resize(first1, 0);
                 two.owner.resize(n, -1);
                 two.first1 = Some(first1);
+                two.sweep_parts = sweep;
             }
             Owners::Space => {
                 two.first1 = None;
+                two.sweep_parts = false;
                 Self::owners_in_space(&mut two.owner, x, y);
             }
         }
         split_list(
             &two.owner,
             two.first1,
+            two.sweep_parts,
             &cand.pairs,
             None,
             &self.dij,
             &self.k,
             &mut two.whole,
+            &mut two.sweep,
             team,
         );
         self.two = Some(two);
@@ -397,11 +412,13 @@ impl PairTable {
             split_list(
                 &two.owner,
                 two.first1,
+                two.sweep_parts,
                 &k.pairs,
                 at,
                 &k.dij,
                 &k.k,
                 &mut two.part,
+                &mut two.sweep,
                 team,
             );
         }
@@ -445,7 +462,23 @@ impl PairTable {
             return;
         };
         let kept = &mut self.kept;
+        // The parts need not be in list order (a segment's parts are in the
+        // sweep's, `sweep_order`): each kept pair is marked at its whole-list
+        // position, and the marks read in order (a pair on both sides once).
+        const NONE: u32 = u32::MAX;
+        const SECOND: u32 = 1 << 31;
         let [a, b] = &two.part;
+        let mark = &mut two.merge;
+        mark.clear();
+        mark.resize(self.dij.len(), NONE);
+        for (c, &at) in a.at.iter().enumerate() {
+            mark[at as usize] = c as u32;
+        }
+        for (c, &at) in b.at.iter().enumerate() {
+            if mark[at as usize] == NONE {
+                mark[at as usize] = c as u32 | SECOND;
+            }
+        }
         let m = a.at.len() + b.at.len();
         kept.pairs.clear();
         kept.at.clear();
@@ -455,28 +488,11 @@ impl PairTable {
         kept.at.reserve(m);
         kept.dij.reserve(m);
         kept.k.reserve(m);
-        let (mut u, mut v) = (0, 0);
-        while u < a.at.len() || v < b.at.len() {
-            let (pu, pv) = (a.at.get(u).copied(), b.at.get(v).copied());
-            // The part whose next pair comes first in the list (both: one pair).
-            let (p, c) = match (pu, pv) {
-                (Some(i), Some(j)) if i == j => {
-                    v += 1;
-                    u += 1;
-                    (a, u - 1)
-                }
-                (Some(i), Some(j)) if i < j => {
-                    u += 1;
-                    (a, u - 1)
-                }
-                (Some(_), None) => {
-                    u += 1;
-                    (a, u - 1)
-                }
-                _ => {
-                    v += 1;
-                    (b, v - 1)
-                }
+        for &w in mark.iter().filter(|&&w| w != NONE) {
+            let (p, c) = if w & SECOND == 0 {
+                (a, w as usize)
+            } else {
+                (b, (w & !SECOND) as usize)
             };
             kept.pairs.push(p.pairs[c]);
             kept.at.push(p.at[c]);
@@ -635,29 +651,35 @@ pub(super) fn keep_near(whole: &Part, near: &[u8], out: &mut Part) {
 fn split_list(
     owner: &[i64],
     first1: Option<usize>,
+    sweep_parts: bool,
     pairs: &[[u32; 2]],
     at: Option<&[u32]>,
     dij: &[f64],
     kij: &[f64],
     out: &mut [Part; 2],
+    sweep: &mut [Sweep; 2],
     team: Option<&Team>,
 ) {
     let [p0, p1] = out;
+    let [s0, s1] = sweep;
     let list = List {
         owner,
         first1,
+        sweep: sweep_parts,
         pairs,
         at,
         dij,
         kij,
     };
-    Team::both(team, || list.part_of(0, p0), || list.part_of(1, p1));
+    Team::both(team, || list.part_of(0, p0, s0), || list.part_of(1, p1, s1));
 }
 
 /// The arguments of [`split_list`].
 struct List<'a> {
     owner: &'a [i64],
     first1: Option<usize>,
+    /// Put the parts in [`sweep_order`] (with `first1` only).
+    sweep: bool,
     pairs: &'a [[u32; 2]],
     at: Option<&'a [u32]>,
     dij: &'a [f64],
@@ -666,7 +688,7 @@ struct List<'a> {
 
 impl List<'_> {
     /// Thread `t`'s part: the pairs with a particle it owns, in list order.
-    fn part_of(&self, t: usize, part: &mut Part) {
+    fn part_of(&self, t: usize, part: &mut Part, sweep: &mut Sweep) {
         let m = self.dij.len();
         let (pairs, owner) = (&self.pairs[..m], self.owner);
         // Whether thread `t` owns a particle of the pair (the owners from the
@@ -698,7 +720,89 @@ impl List<'_> {
                 q += 1;
             }
         }
+        // Storage sorted in space (a segment's) and a list that is not.
+        if let (Some(f), true) = (self.first1, self.sweep) {
+            let owned = |i: u32| (i as usize >= f) == (t == 1);
+            sweep_order(part, owner.len(), owned, sweep);
+        }
     }
+}
+
+/// Scratch of [`sweep_order`] (reused from build to build: no allocation once
+/// grown). Never part of a table's value: any two are equal.
+#[derive(Debug, Clone, Default)]
+pub(super) struct Sweep {
+    /// Per owned particle: the key of its last pair so far.
+    last: Vec<u32>,
+    /// Per pair: its key.
+    key: Vec<u32>,
+    /// The counting sort's counts.
+    count: Vec<u32>,
+    /// The part in the new order, swapped in.
+    out: Part,
+}
+
+impl PartialEq for Sweep {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+/// Put a thread's `part` (its pairs, in list order) in the order of a sweep
+/// through the storage: by the smaller index of each pair, raised to the key
+/// of the earlier pairs of each particle it `owns`, ties in list order. Along
+/// each owned particle's pairs the keys never fall, so it receives its terms
+/// in list order and its force has the same bits (the other particles' slots
+/// of the thread's accumulators are never read). On storage sorted in space
+/// the rows then come in order, as in native's cell-ordered list: rapier's
+/// list is sorted by index, which in a segment's storage is no order in space,
+/// and there its pairs cost 10 % more (issue 17). One pass for the keys, a
+/// counting sort: `O(pairs + particles)`.
+pub(super) fn sweep_order(part: &mut Part, n: usize, owns: impl Fn(u32) -> bool, s: &mut Sweep) {
+    let m = part.pairs.len();
+    s.last.clear();
+    s.last.resize(n, 0);
+    s.key.clear();
+    s.key.resize(m, 0);
+    s.count.clear();
+    s.count.resize(n + 1, 0);
+    for (q, &[i, j]) in part.pairs.iter().enumerate() {
+        let (oi, oj) = (owns(i), owns(j));
+        let (i, j) = (i as usize, j as usize);
+        let mut k = i.min(j) as u32;
+        if oi {
+            k = k.max(s.last[i]);
+        }
+        if oj {
+            k = k.max(s.last[j]);
+        }
+        if oi {
+            s.last[i] = k;
+        }
+        if oj {
+            s.last[j] = k;
+        }
+        s.key[q] = k;
+        s.count[k as usize + 1] += 1;
+    }
+    for k in 1..=n {
+        s.count[k] += s.count[k - 1];
+    }
+    let o = &mut s.out;
+    o.pairs.resize(m, [0; 2]);
+    o.dij.resize(m, 0.0);
+    o.kij.resize(m, 0.0);
+    o.at.resize(m, 0);
+    for q in 0..m {
+        let c = &mut s.count[s.key[q] as usize];
+        let r = *c as usize;
+        *c += 1;
+        o.pairs[r] = part.pairs[q];
+        o.dij[r] = part.dij[q];
+        o.kij[r] = part.kij[q];
+        o.at[r] = part.at[q];
+    }
+    std::mem::swap(part, o);
 }
 
 /// The coordinates `(along, across)` of the packing's longer side first: a

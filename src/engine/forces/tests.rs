@@ -694,3 +694,95 @@ fn overlap_watch_is_the_law_loops_largest_overlap() {
         }
     }
 }
+
+#[test]
+fn the_sweep_keeps_each_owned_particles_order_and_puts_the_pairs_in_space() {
+    use super::pair_table::{sweep_order, Part, Sweep};
+    // Discs on a line, stored in order along it (a segment's storage), each
+    // paired with its next three; the list sorted by another labelling, as
+    // rapier's is by the protocol's index (random in space).
+    let n = 400u32;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
+    let mut label: Vec<u32> = (0..n).collect();
+    for k in (1..n as usize).rev() {
+        label.swap(k, rng.random_range(0..=k));
+    }
+    let mut list: Vec<[u32; 2]> = (0..n)
+        .flat_map(|i| (1..4).map(move |d| [i, i + d]))
+        .filter(|&[_, j]| j < n)
+        .collect();
+    let lab = |[i, j]: [u32; 2]| {
+        let (a, b) = (label[i as usize], label[j as usize]);
+        (a.min(b), a.max(b))
+    };
+    list.sort_by_key(|&p| lab(p));
+    let jumps = |pairs: &[[u32; 2]]| -> u64 {
+        pairs
+            .windows(2)
+            .map(|w| (w[0][0].min(w[0][1]) as i64 - w[1][0].min(w[1][1]) as i64).unsigned_abs())
+            .sum()
+    };
+    let mut sweep = Sweep::default();
+    for cut in [0, 150, 400] {
+        for t in 0..2 {
+            let owns = |i: u32| (i >= cut) == (t == 1);
+            // The thread's part, as `part_of` makes it: its pairs in list order.
+            let mut part = Part::default();
+            for (c, &[i, j]) in list.iter().enumerate() {
+                if owns(i) || owns(j) {
+                    part.pairs.push([i, j]);
+                    part.at.push(c as u32);
+                    part.dij.push(c as f64);
+                    part.kij.push(-(c as f64));
+                }
+            }
+            let before = part.clone();
+            sweep_order(&mut part, n as usize, owns, &mut sweep);
+            // A permutation, each pair with its own constants.
+            let mut a = before.at.clone();
+            let mut b = part.at.clone();
+            a.sort_unstable();
+            b.sort_unstable();
+            assert_eq!(a, b, "cut {cut}, thread {t}: not a permutation");
+            for (q, &c) in part.at.iter().enumerate() {
+                assert_eq!(part.pairs[q], list[c as usize]);
+                assert_eq!((part.dij[q], part.kij[q]), (c as f64, -(c as f64)));
+            }
+            // Every owned particle meets its pairs in list order.
+            for e in (0..n).filter(|&e| owns(e)) {
+                let seq: Vec<u32> = part
+                    .at
+                    .iter()
+                    .zip(&part.pairs)
+                    .filter(|(_, p)| p.contains(&e))
+                    .map(|(&c, _)| c)
+                    .collect();
+                assert!(
+                    seq.windows(2).all(|w| w[0] < w[1]),
+                    "cut {cut}, thread {t}: particle {e} out of order: {seq:?}"
+                );
+            }
+            // And the rows come in order along the line: the jumps between
+            // consecutive pairs shrink more than fourfold.
+            if part.pairs.len() > 1 {
+                let (j0, j1) = (jumps(&before.pairs), jumps(&part.pairs));
+                assert!(j1 * 4 < j0, "cut {cut}, thread {t}: jumps {j0} -> {j1}");
+            }
+        }
+    }
+    // With no particle owned, nothing waits: a stable sort by the smaller index.
+    let mut part = Part {
+        pairs: list.clone(),
+        at: (0..list.len() as u32).collect(),
+        dij: vec![0.0; list.len()],
+        kij: vec![0.0; list.len()],
+    };
+    sweep_order(&mut part, n as usize, |_| false, &mut sweep);
+    let mut want: Vec<(u32, u32)> = list
+        .iter()
+        .enumerate()
+        .map(|(c, &[i, j])| (i.min(j), c as u32))
+        .collect();
+    want.sort();
+    assert_eq!(part.at, want.iter().map(|w| w.1).collect::<Vec<_>>());
+}
