@@ -16,9 +16,10 @@
 //! element-wise. Where the list's order is not one in space (rapier's, sorted
 //! by index), each thread runs its pairs in a sweep through the sorted storage
 //! that keeps every owned particle's pairs in list order
-//! (`PairTable`'s `sweep_order`): the same sums, with the rows in order. What sums over the particles in storage order (an observed
-//! step's energies, the health check) and the detector (its list order follows
-//! the storage order) run in the original order: a segment ends before a
+//! (`PairTable`'s `sweep_order`): the same sums, with the rows in order. What
+//! sums over the particles in storage order (an observed step's energies, the
+//! health check) and the detector (its list order follows the storage order)
+//! run in the original order: a segment ends before a
 //! checked step, before a detection and at the end of a block. Nothing outside
 //! [`Simulation::run`] ever sees the sorted order.
 //!

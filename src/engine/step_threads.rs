@@ -59,10 +59,9 @@ pub struct JobShare {
 
 impl JobShare {
     /// A share of `jobs` jobs, none started, on `cores` cores, whatever the
-    /// pool's threads: a
-    /// campaign starts the jobs of its last round together, more than it has
-    /// cores ([`crate::protocol::campaign`]), and a job may take a second
-    /// thread only while fewer than `cores` run.
+    /// pool's threads: a campaign starts the jobs of its last round together,
+    /// more than it has cores ([`crate::protocol::campaign`]), and a job may
+    /// take a second thread only while fewer than `cores` run.
     pub fn on_cores(jobs: usize, cores: usize) -> Arc<Self> {
         Arc::new(Self {
             waiting: AtomicUsize::new(jobs),

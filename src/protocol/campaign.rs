@@ -555,8 +555,9 @@ fn pool_of(threads: usize) -> Result<rayon::ThreadPool, ProtocolError> {
 /// round (`0 < r`, after at least one full round), the last `cores + r`:
 /// sharing the cores they take `(cores + r) / cores` of a job's time, against
 /// one job's time and then the `r` jobs' on all the cores (three runs on two
-/// cores: 1.5 against about 1.7 run times, with two threads on one system at
-/// 1.43x). Else none.
+/// cores: 1.5 against 1.7-1.8 run times, with two threads on one system at
+/// the 1.23-1.43x measured for the main job's last run, validation/PERFORMANCE.md).
+/// Else none.
 fn last_round(jobs: usize, cores: usize) -> usize {
     let r = jobs % cores.max(1);
     if cores >= 2 && jobs > cores && r > 0 {

@@ -121,8 +121,9 @@ pub(super) struct TwoThreads {
     /// Per particle: `-1` (every bit set) if thread 1 owns it, `0` if thread 0.
     pub(super) owner: Vec<i64>,
     /// Per thread, when the kernel runs the kept pairs ([`TwoThreads::list`]
-    /// is some): its kept pairs, in the order of its whole part. On the whole list the kernel
-    /// runs [`TwoThreads::whole`] ([`TwoThreads::kernel_parts`]): no copy.
+    /// is some): its kept pairs, in the order of its whole part. On the whole
+    /// list the kernel runs [`TwoThreads::whole`] ([`TwoThreads::kernel_parts`]):
+    /// no copy.
     pub(super) part: [Part; 2],
     /// Per thread: its pairs of the whole list, in list order or in the sweep's
     /// (a pass that filters the kept pairs runs these, and each thread keeps
