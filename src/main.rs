@@ -139,6 +139,10 @@ enum Command {
         /// candidate pair; default: the tuned one).
         #[arg(long)]
         pair_skin: Option<f64>,
+        /// Keep the energy budget in every timed run, as a campaign does by default
+        /// ([output] energy_budget).
+        #[arg(long)]
+        budget: bool,
     },
     /// Stress around the cruiser: per-particle stress, its surface load, coarse-grained
     /// fields (lab and cruiser frame) and force chains at the phase boundaries of one
@@ -349,6 +353,7 @@ fn real_main() -> Result<()> {
             rounds,
             threads,
             pair_skin,
+            budget,
         } => {
             cruiser::commands::bench::run(&cruiser::commands::bench::BenchOptions {
                 json,
@@ -366,6 +371,7 @@ fn real_main() -> Result<()> {
                 rounds,
                 threads,
                 pair_skin,
+                budget,
             })?;
         }
         Command::Stress {

@@ -255,7 +255,8 @@ pub fn settling_state(path: &Path, scenario: &Path) -> anyhow::Result<System> {
 /// Time `steps` steps of `sys` with `det` after `warmup` untimed steps, with the
 /// steps' `threads` (on one, the CPU time of the calling thread is the whole
 /// cost) and the pair kernel's skin `pair_skin` (`None`: the detector's
-/// default).
+/// default) and, with `budget`, the energy budget kept.
+#[allow(clippy::too_many_arguments)]
 pub fn time_steps_on(
     sys: &System,
     model: &ModelParams,
@@ -264,8 +265,9 @@ pub fn time_steps_on(
     steps: u64,
     threads: StepThreads,
     pair_skin: Option<Option<f64>>,
+    budget: bool,
 ) -> anyhow::Result<(Timing, Simulation)> {
-    let mut sim = bench_simulation(sys, model, det, pair_skin);
+    let mut sim = bench_simulation(sys, model, det, pair_skin, budget);
     sim.threads = threads;
     sim.run(warmup)?;
     let (t, r) = timed(|| sim.run(steps));
@@ -289,6 +291,9 @@ pub struct BackendOptions {
     /// The pair kernel's skin of every timed run (`bench --pair-skin`; `None`:
     /// each detector's default, `Some(None)`: every candidate pair).
     pub pair_skin: Option<Option<f64>>,
+    /// Keep the energy budget ([`Simulation::tally`]) in every timed run, as a
+    /// campaign does by default (`[output] energy_budget`).
+    pub budget: bool,
 }
 
 /// Builds a backend's detector for a state.
@@ -396,6 +401,7 @@ pub fn run_backends(
                 c.steps,
                 StepThreads::One,
                 c.pair_skin.or(o.pair_skin),
+                o.budget,
             )?;
             if round == 0 {
                 let (kept, filters) = sim.kept_pairs();
@@ -548,10 +554,30 @@ pub fn thread_lines(
             let (p, q) = (&a.sys.particles, &b.sys.particles);
             let eq =
                 |u: &[f64], v: &[f64]| u.iter().zip(v).all(|(u, v)| u.to_bits() == v.to_bits());
-            eq(&p.x, &q.x) && eq(&p.y, &q.y) && eq(&p.vx, &q.vx) && eq(&p.vy, &q.vy)
+            // With the budget, its sums too (the two-thread tally keeps one thread's bits).
+            let tally = |s: &Simulation| {
+                s.tally
+                    .map(|t| [t.pair, t.notch, t.cruiser_work, t.partition].map(f64::to_bits))
+            };
+            eq(&p.x, &q.x)
+                && eq(&p.y, &q.y)
+                && eq(&p.vx, &q.vx)
+                && eq(&p.vy, &q.vy)
+                && tally(a) == tally(b)
         };
         let on = |t: StepThreads| {
-            pool.install(|| time_steps_on(sys, model, det(sys), warm, o.steps, t, o.pair_skin))
+            pool.install(|| {
+                time_steps_on(
+                    sys,
+                    model,
+                    det(sys),
+                    warm,
+                    o.steps,
+                    t,
+                    o.pair_skin,
+                    o.budget,
+                )
+            })
         };
         for _ in 0..o.rounds.max(1) {
             let (a, sa) = on(StepThreads::One)?;
@@ -562,7 +588,7 @@ pub fn thread_lines(
             let start = std::sync::Barrier::new(2);
             let copy = || {
                 pool.install(|| -> anyhow::Result<_> {
-                    let mut sim = bench_simulation(sys, model, det(sys), o.pair_skin);
+                    let mut sim = bench_simulation(sys, model, det(sys), o.pair_skin, o.budget);
                     sim.threads = StepThreads::One;
                     sim.run(warm)?;
                     start.wait();
@@ -641,6 +667,8 @@ pub struct BenchOptions {
     pub threads: bool,
     /// `[detection] pair_skin` of every timed run (`None`: the default).
     pub pair_skin: Option<f64>,
+    /// Keep the energy budget in every timed run (a campaign's default).
+    pub budget: bool,
 }
 
 impl Default for BenchOptions {
@@ -661,6 +689,7 @@ impl Default for BenchOptions {
             rounds: 3,
             threads: false,
             pair_skin: None,
+            budget: false,
         }
     }
 }
@@ -949,16 +978,20 @@ pub fn scaling(max: usize, model: &ModelParams) -> anyhow::Result<Vec<ScalingRow
 }
 
 /// A bench simulation of `sys` with `det`; `pair_skin`: the pair kernel's skin
-/// (`None`: the detector's default).
+/// (`None`: the detector's default); `budget`: keep the energy budget.
 fn bench_simulation(
     sys: &System,
     model: &ModelParams,
     det: Box<dyn Detector>,
     pair_skin: Option<Option<f64>>,
+    budget: bool,
 ) -> Simulation {
     let mut sim = Simulation::new(sys.clone(), model.clone(), det);
     if let Some(s) = pair_skin {
         sim.pair_skin = s;
+    }
+    if budget {
+        sim.tally = Some(crate::engine::simulation::Tally::default());
     }
     sim
 }
@@ -1027,6 +1060,9 @@ pub fn run(o: &BenchOptions) -> anyhow::Result<()> {
             reference / fast
         );
     }
+    if o.budget {
+        eprintln!("bench: the energy budget is kept in every timed run");
+    }
     let bo = BackendOptions {
         steps: o.steps,
         every_step_steps: o.every_step_steps,
@@ -1034,6 +1070,7 @@ pub fn run(o: &BenchOptions) -> anyhow::Result<()> {
         native_only: o.native_only,
         rounds: o.rounds,
         pair_skin,
+        budget: o.budget,
     };
     // Three workloads: the relaxed packing (the long tail of every relaxation, few
     // rebuilds), the first steps after an ejection (delta = 0.5, the strongest
@@ -1142,6 +1179,7 @@ pub fn run(o: &BenchOptions) -> anyhow::Result<()> {
                             "wall_two_copies_at_once": l.wall_pair,
                             "speedup_two_copies": 2.0 * l.wall_1 / l.wall_pair,
                             "bit_identical": l.identical,
+                            "energy_budget": o.budget,
                         })
                     );
                 } else {
@@ -1179,6 +1217,7 @@ mod tests {
             native_only: false,
             rounds: 2,
             pair_skin: None,
+            budget: true,
         };
         let lines = thread_lines(
             "test",

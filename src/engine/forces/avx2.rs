@@ -6,7 +6,7 @@
 //! component sees exactly the operations of the scalar scatter, in order.
 
 use super::law_loop::LawContext;
-use super::pair_table::{keep_near, pair_force, PairTable, Part, Row, TwoThreads, F2};
+use super::pair_table::{keep_near, pair_force, PairTable, Part, Row, TallyIndex, TwoThreads, F2};
 use crate::engine::candidates::Candidates;
 use crate::engine::detection::detector::Moved;
 use crate::engine::team::Team;
@@ -98,7 +98,6 @@ pub(super) fn pair_forces(
         t.acc1.resize(n, F2::default());
         let (rows, acc0, acc1) = (&t.rows[..], &mut t.acc[..], &mut t.acc1[..]);
         let owner = &split.owner[..];
-        let [power0, power1] = &mut split.power;
         let (b, g, m) = (ctx.b, ctx.g, &p.m[..]);
         // Thread 1 reads its accumulators only for the particles it owns: with a
         // contiguous range, only that range needs its start (and stays in its cache).
@@ -121,19 +120,36 @@ pub(super) fn pair_forces(
         };
         let [f0, f1] = &mut filtering;
         let [part0, part1] = parts;
+        // With the tally: each thread's region of the power buffer, by the
+        // index of the parts it runs (the whole ones when filtering).
+        let which = usize::from(filter.is_none() && split.list.is_some());
+        let (power0, power1): (&mut [f64], &mut [f64]) = if tally {
+            let index = split.tally[which].get_or_insert_with(|| {
+                TallyIndex::new(parts, owner, pairs.len(), &mut split.merge)
+            });
+            // Each pass writes both regions whole: only the length (and the
+            // zero slot) to set.
+            if split.power.len() != index.len {
+                split.power.clear();
+                split.power.resize(index.len, 0.0);
+            }
+            let (r0, r1) = split.power.split_at_mut(index.from1);
+            (&mut r0[..part0.pairs.len()], &mut r1[..part1.pairs.len()])
+        } else {
+            (&mut [], &mut [])
+        };
         // SAFETY (every call): the caller checked AVX2 support.
         let ((w0, mut out), (w1, out1)) = team.join(
             || {
-                let w = unsafe {
-                    kernel_part(part0, rows, acc0, owner, 0, power0, b, tally, f0, watch)
-                };
+                let w =
+                    unsafe { kernel_part(part0, rows, acc0, owner, power0, b, tally, f0, watch) };
                 (w, tail(Some((0, owner)), acc0))
             },
             || {
                 // Thread 1's accumulators start from gravity, as `acc` does.
                 let w = unsafe {
                     gravity(&m[from..], g, &mut acc1[from..]);
-                    kernel_part(part1, rows, acc1, owner, -1, power1, b, tally, f1, watch)
+                    kernel_part(part1, rows, acc1, owner, power1, b, tally, f1, watch)
                 };
                 (w, tail(Some((-1, owner)), acc1))
             },
@@ -152,11 +168,10 @@ pub(super) fn pair_forces(
         if !tally {
             return (0.0, out);
         }
-        let [power0, power1] = &split.power;
-        // The one-thread kernel's lane sums over the whole list (each pair's
-        // power is in exactly one of the two arrays, `+0.0` in the other).
+        let index = split.tally[which].as_ref().expect("made above");
+        // The one-thread kernel's lane sums, from the parts' powers.
         // SAFETY: the caller checked AVX2 support.
-        return (unsafe { lane_sums(power0, power1) }, out);
+        return (unsafe { lane_sums(&split.power, index, Some(team)) }, out);
     }
     let (pairs, sel, dij, kij) = if kept {
         (
@@ -570,36 +585,49 @@ fn unpack(acc: &[F2], split: Option<(&[F2], &[i64])>, fx: &mut [f64], fy: &mut [
     }
 }
 
-/// The one-thread kernel's tally from the two threads' per-pair powers: the
-/// sum over the whole list, lane by lane in chunks of four, then the tail, as
-/// [`kernel`] sums it (`power0[k] + power1[k]` is pair `k`'s power: it is
-/// `+0.0` in one of the two).
+/// The one-thread kernel's tally from the two threads' per-pair powers
+/// `power` ([`TwoThreads::power`](super::pair_table::TwoThreads)): lane by lane
+/// in list order, then the pairs past the last full chunk, as [`kernel`] sums
+/// them (the pairs `index` leaves out add `+0.0` there). With a `team`, lanes
+/// 0-1 and 2-3 on one thread each: each lane is a serial chain of adds (one
+/// per step of the index, 3 cycles each), whose loads do not wait for it, so
+/// two chains of two lanes take about half as long as one of four.
 #[target_feature(enable = "avx2")]
-fn lane_sums(power0: &[f64], power1: &[f64]) -> f64 {
-    let m = power0.len();
-    let power1 = &power1[..m];
-    let full = m / 4 * 4;
-    let mut power = _mm256_setzero_pd();
-    let mut c = 0;
-    while c < full {
-        // SAFETY: c + 4 <= full <= the length of both arrays.
-        let pw = unsafe {
-            _mm256_add_pd(
-                _mm256_loadu_pd(power0.as_ptr().add(c)),
-                _mm256_loadu_pd(power1.as_ptr().add(c)),
-            )
-        };
-        power = _mm256_add_pd(power, pw);
-        c += 4;
-    }
+pub(super) fn lane_sums(power: &[f64], index: &TallyIndex, team: Option<&Team>) -> f64 {
+    // Every slot is below `index.len` (made so).
+    assert!(power.len() == index.len);
+    // (The closures inherit this function's AVX2.)
+    let low = || two_lanes::<0>(power, index);
+    let high = || two_lanes::<2>(power, index);
+    // (Two threads for two lanes each took as long as one for four: the
+    // loads, not the chain, bound it.)
+    let _ = team;
+    let (a, b) = (low(), high());
     let mut tail = 0.0;
-    for c in full..m {
-        tail += power0[c] + power1[c];
+    for &s in &index.tail {
+        tail += power[s as usize];
     }
-    let mut lanes = [0.0; 4];
-    // SAFETY: a store into a local array of four f64.
-    unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), power) };
-    lanes.iter().sum::<f64>() + tail
+    [a[0], a[1], b[0], b[1]].iter().sum::<f64>() + tail
+}
+
+/// Lanes `L` and `L + 1` of [`lane_sums`]; `power` is `index.len` long.
+#[target_feature(enable = "avx2")]
+fn two_lanes<const L: usize>(power: &[f64], index: &TallyIndex) -> [f64; 2] {
+    assert!(L < 3 && power.len() == index.len);
+    let p = power.as_ptr();
+    let mut sum = _mm_setzero_pd();
+    for s in &index.lanes {
+        // SAFETY: two slots below `power.len()` (the index is made so).
+        let v = unsafe {
+            let at = |l: usize| *p.add(*s.get_unchecked(l) as usize);
+            _mm_set_pd(at(L + 1), at(L))
+        };
+        sum = _mm_add_pd(sum, v);
+    }
+    let mut lanes = [0.0; 2];
+    // SAFETY: a store into a local array of two f64.
+    unsafe { _mm_storeu_pd(lanes.as_mut_ptr(), sum) };
+    lanes
 }
 
 /// The pair kernel on the whole list (with `KEPT`, on the kept pairs), into
@@ -617,13 +645,13 @@ unsafe fn kernel<const KEPT: bool, const TALLY: bool, const FILTER: bool, const 
     assert!(acc.len() == k.rows.len());
     assert!(!FILTER || near.len() > k.pairs.len() / 4);
     // SAFETY: forwarded (the caller checked AVX2 support).
-    unsafe { core::<false, KEPT, TALLY, FILTER, WATCH>(k, acc, &[], 0, &[], &mut [], near, worst) }
+    unsafe { core::<false, KEPT, TALLY, FILTER, WATCH>(k, acc, &mut [], near, worst) }
 }
 
 /// One thread's part of a split pass ([`TwoThreads`](super::pair_table::TwoThreads)):
-/// its pairs, added only to the particles it owns (`owner[q] == me`), in `acc`;
-/// with `tally`, the power of each pair whose first particle it owns written at
-/// the pair's place in the whole list (`power`), `+0.0` for the others. With
+/// its pairs, added to both particles in `acc` (only the slots of the particles
+/// it owns are read after); with `tally`, each pair's power written at its
+/// place in the part (`power`, as long as the part). With
 /// `watch` (never with `tally` or a `filter`: [`pair_forces`] checks) it
 /// returns the part's largest relative overlap (`0.0` if none touch), else `0.0`.
 #[target_feature(enable = "avx2")]
@@ -633,7 +661,6 @@ unsafe fn kernel_part(
     rows: &[Row],
     acc: &mut [F2],
     owner: &[i64],
-    me: i64,
     power: &mut [f64],
     b: f64,
     tally: bool,
@@ -644,10 +671,8 @@ unsafe fn kernel_part(
     assert!(acc.len() == n && owner.len() == n);
     let m = part.pairs.len();
     assert!(part.dij.len() == m && part.kij.len() == m && part.at.len() == m);
-    // Every place was taken from the whole list, which `power` is as long as.
-    // Only the tally writes there; a max reduction, not a short-circuit `all`,
-    // so that it vectorises (the scalar loop cost 12 % of the pass, `perf`).
-    assert!(!tally || part.at.iter().map(|&k| k as usize + 1).max().unwrap_or(0) <= power.len());
+    // The tally writes each pair's power at its place in the part.
+    assert!(!tally || power.len() == m);
     let k = Kernel {
         pairs: &part.pairs,
         sel: &[],
@@ -658,7 +683,7 @@ unsafe fn kernel_part(
         rows,
         b,
     };
-    let (at, mut none) = (&part.at[..], Vec::new());
+    let mut none = Vec::new();
     let filtering = filter.is_some();
     let near = match filter {
         Some((_, near, _)) => {
@@ -673,21 +698,15 @@ unsafe fn kernel_part(
     // SAFETY: forwarded (the caller checked AVX2 support); the checks above.
     unsafe {
         match (tally, filtering, watch) {
-            (true, false, _) => {
-                core::<true, false, true, false, false>(&k, acc, owner, me, at, power, near, w)
-            }
+            (true, false, _) => core::<true, false, true, false, false>(&k, acc, power, near, w),
             (false, false, false) => {
-                core::<true, false, false, false, false>(&k, acc, owner, me, &[], &mut [], near, w)
+                core::<true, false, false, false, false>(&k, acc, &mut [], near, w)
             }
             (false, false, true) => {
-                core::<true, false, false, false, true>(&k, acc, owner, me, &[], &mut [], near, w)
+                core::<true, false, false, false, true>(&k, acc, &mut [], near, w)
             }
-            (true, true, _) => {
-                core::<true, false, true, true, false>(&k, acc, owner, me, at, power, near, w)
-            }
-            (false, true, _) => {
-                core::<true, false, false, true, false>(&k, acc, owner, me, &[], &mut [], near, w)
-            }
+            (true, true, _) => core::<true, false, true, true, false>(&k, acc, power, near, w),
+            (false, true, _) => core::<true, false, false, true, false>(&k, acc, &mut [], near, w),
         };
     }
     if let Some((_, near, kept)) = filter {
@@ -698,9 +717,9 @@ unsafe fn kernel_part(
 }
 
 /// The kernel's body: the arithmetic of [`pair_force`], four pairs at a time, and
-/// the scatter in pair order. Without `SPLIT` every particle is added to and the
-/// tally is summed lane by lane and returned; with `SPLIT` only the particles
-/// with `owner[q] == me`, and the tally is written per pair to `power[at[c]]`.
+/// the scatter in pair order, to both particles of every pair. Without `SPLIT`
+/// the tally is summed lane by lane and returned; with `SPLIT` it is written
+/// per pair to `power_out[c]`.
 /// With `KEPT` (one thread, the kept pairs) it sums each pair's power in the
 /// lane of its position `k.sel` in the whole list: the pairs it skips add
 /// `+0.0`, so the tally has the bits of the whole list's. With `FILTER` (not
@@ -717,17 +736,14 @@ unsafe fn core<
 >(
     k: &Kernel,
     acc: &mut [F2],
-    owner: &[i64],
-    me: i64,
-    at: &[u32],
     power_out: &mut [f64],
     near: &mut [u8],
     worst: &mut f64,
 ) -> f64 {
     let n = k.rows.len();
     // Every index was checked against the particle count when the table was
-    // built, and the rows, the accumulators and the owners were sized to it.
-    assert!(acc.len() == n && (!SPLIT || owner.len() == n));
+    // built, and the rows and the accumulators were sized to it.
+    assert!(acc.len() == n);
     let (pairs, dij, kij) = (k.pairs, k.dij, k.kij);
     let sel = k.sel;
     assert!(!(KEPT && (SPLIT || FILTER)));
@@ -735,7 +751,7 @@ unsafe fn core<
     assert!(!FILTER || near.len() > m / 4);
     let sv = _mm256_set1_pd(k.skin);
     assert!(dij.len() == m && kij.len() == m);
-    assert!(!(SPLIT && TALLY) || at.len() == m);
+    assert!(!(SPLIT && TALLY) || power_out.len() == m);
     assert!(!(KEPT && TALLY) || sel.len() == m);
     // With `KEPT`, the whole list's lanes: `a & 3` below `whole`, else the tail (4).
     let whole = k.whole / 4 * 4;
@@ -770,7 +786,6 @@ unsafe fn core<
             _mm_store_pd(a, $op(_mm_load_pd(a), $f));
         }};
     }
-    let mine = |q: u32| !SPLIT || unsafe { *owner.get_unchecked(q as usize) } == me;
     let mut power = zero;
     let mut worst_v = zero;
     let full = m / 4 * 4;
@@ -823,14 +838,9 @@ unsafe fn core<
         if TALLY {
             let pw = _mm256_and_pd(_mm256_mul_pd(_mm256_mul_pd(bv, vn), vn), touch);
             if SPLIT {
-                // Lane l is pair c + l: its power where its first particle is ours.
-                let m = |q: u32| if mine(q) { -1i64 } else { 0 };
-                let own = _mm256_castsi256_pd(_mm256_set_epi64x(m(i3), m(i2), m(i1), m(i0)));
-                let mut lanes = [0.0; 4];
-                _mm256_storeu_pd(lanes.as_mut_ptr(), _mm256_and_pd(pw, own));
-                for (l, v) in lanes.into_iter().enumerate() {
-                    *power_out.get_unchecked_mut(*at.get_unchecked(c + l) as usize) = v;
-                }
+                // Every pair's power at its place in the part (the index
+                // reads a cross pair's from its first particle's owner).
+                _mm256_storeu_pd(power_out.as_mut_ptr().add(c), pw);
             } else if KEPT {
                 // Each pair in its whole-list lane, in list order.
                 let mut lanes = [0.0; 4];
@@ -889,7 +899,7 @@ unsafe fn core<
         }
         if TALLY {
             if SPLIT {
-                power_out[at[c] as usize] = if mine(i) { pw } else { 0.0 };
+                power_out[c] = pw;
             } else if KEPT {
                 kept_power[lane(sel[c])] += pw;
             } else {

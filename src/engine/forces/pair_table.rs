@@ -132,11 +132,18 @@ pub(super) struct TwoThreads {
     /// Per thread, in a filtering pass: bit `c % 4` of `near[c / 4]` marks
     /// pair `c` of its whole part as near.
     pub(super) near: [Vec<u8>; 2],
-    /// Per thread and pair of the whole list: the power the pair's dashpot
-    /// dissipates if the thread owns its first particle, else `+0.0` (the
-    /// tally; summed after the join lane by lane as the one-thread kernel sums
-    /// it, so it is bit-identical too).
-    pub(super) power: [Vec<f64>; 2],
+    /// The tally's per-pair powers of a split pass: each thread writes its
+    /// kernel part's, in part order, into its own region
+    /// ([`TallyIndex::from1`]), and after the join [`TallyIndex`] reads them
+    /// lane by lane in the one-thread kernel's order (so the tally is
+    /// bit-identical too). Thread 1's region is half the list, written in
+    /// order: the whole-list-sized arrays of before, scattered into and read
+    /// whole across the cores, cost the two-thread last run a third of its
+    /// time (issue 17).
+    pub(super) power: Vec<f64>,
+    /// Where the tally finds each pair's power, for the split's whole parts
+    /// (`[0]`) and its kept parts (`[1]`); `None`: not made since they changed.
+    pub(super) tally: [Option<TallyIndex>; 2],
     /// Thread 1's first particle when it owns a contiguous range of the storage
     /// ([`Owners::Index`]).
     pub(super) first1: Option<usize>,
@@ -150,8 +157,82 @@ pub(super) struct TwoThreads {
     /// Per thread: the scratch of its part's [`sweep_order`].
     sweep: [Sweep; 2],
     /// Scratch of [`PairTable::settle_kept`]: per pair of the whole list,
-    /// where its kept copy is in the parts.
-    merge: Vec<u32>,
+    /// where its kept copy is in the parts (and of [`TallyIndex::new`]).
+    pub(super) merge: Vec<u32>,
+}
+
+/// Where a split pass's tally finds each pair's power in
+/// [`TwoThreads::power`], in the order the one-thread kernel sums them: the
+/// pairs of the whole list's full chunks of four in lane `c % 4`, in list
+/// order, then the rest, in list order. A pair of the kernel's list is read
+/// from the part of the thread that owns its first particle (cross pairs are
+/// computed by both); a pair not in it adds `+0.0` on one thread, which
+/// changes no sum, so it is left out here.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub(super) struct TallyIndex {
+    /// Step `s`: the slots of the `s`-th pair of each of the four lanes (the
+    /// `+0.0` slot past a lane's end).
+    pub(super) lanes: Vec<[u32; 4]>,
+    /// The slots of the pairs past the whole list's last full chunk, in order.
+    pub(super) tail: Vec<u32>,
+    /// Where thread 1's region starts (thread 0's at 0): a cache line and more
+    /// past thread 0's end, so the two threads never write one line.
+    pub(super) from1: usize,
+    /// The length of the power buffer; its last slot holds `+0.0`.
+    pub(super) len: usize,
+}
+
+impl TallyIndex {
+    /// The index for the kernel parts `parts` of the whole list of `whole`
+    /// pairs with the owners `owner` (`mark`: scratch).
+    pub(super) fn new(parts: [&Part; 2], owner: &[i64], whole: usize, mark: &mut Vec<u32>) -> Self {
+        const NONE: u32 = u32::MAX;
+        let [a, b] = parts;
+        // Thread 1's region past a gap of eight slots (64 bytes), then the zero slot.
+        let from1 = a.pairs.len() + 8;
+        let zero = from1 + b.pairs.len() + 8;
+        assert!(
+            zero < u32::MAX as usize,
+            "too many pairs for the tally's index"
+        );
+        mark.clear();
+        mark.resize(whole, NONE);
+        for (t, (part, base)) in [(a, 0), (b, from1)].into_iter().enumerate() {
+            for (c, (&[i, _], &at)) in part.pairs.iter().zip(&part.at).enumerate() {
+                if (owner[i as usize] != 0) == (t == 1) {
+                    let w = &mut mark[at as usize];
+                    debug_assert_eq!(*w, NONE, "pair {at} in two parts as its owner's");
+                    *w = (base + c) as u32;
+                }
+            }
+        }
+        let full = whole / 4 * 4;
+        let mut count = [0usize; 4];
+        for (k, &w) in mark[..full].iter().enumerate() {
+            count[k % 4] += (w != NONE) as usize;
+        }
+        let zero32 = zero as u32;
+        let mut lanes = vec![[zero32; 4]; count.into_iter().max().unwrap_or(0)];
+        let mut next = [0usize; 4];
+        for (k, &w) in mark[..full].iter().enumerate() {
+            if w != NONE {
+                let l = k % 4;
+                lanes[next[l]][l] = w;
+                next[l] += 1;
+            }
+        }
+        let tail = mark[full..]
+            .iter()
+            .copied()
+            .filter(|&w| w != NONE)
+            .collect();
+        Self {
+            lanes,
+            tail,
+            from1,
+            len: zero + 1,
+        }
+    }
 }
 
 impl TwoThreads {
@@ -382,6 +463,7 @@ impl PairTable {
             &mut two.sweep,
             team,
         );
+        two.tally = [None, None];
         self.two = Some(two);
         self.fill_parts(cand, team);
     }
@@ -430,11 +512,7 @@ impl PairTable {
         } else {
             cand.pairs.len()
         };
-        // Per pair of the whole list (a pair the kernel skips stays `+0.0`).
-        for power in &mut two.power {
-            power.clear();
-            power.resize(cand.pairs.len(), 0.0);
-        }
+        two.tally[1] = None;
         self.two = Some(two);
         self.split_forces = false;
     }
@@ -448,6 +526,7 @@ impl PairTable {
         self.kept.merge_pending = true;
         let two = self.two.as_mut().expect("a split pass");
         two.list = Some(self.kept.version);
+        two.tally[1] = None;
     }
 
     /// The kept pairs' list, if the last filter left it in the threads' parts:

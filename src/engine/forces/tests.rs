@@ -786,3 +786,88 @@ fn the_sweep_keeps_each_owned_particles_order_and_puts_the_pairs_in_space() {
     want.sort();
     assert_eq!(part.at, want.iter().map(|w| w.1).collect::<Vec<_>>());
 }
+
+#[cfg(target_arch = "x86_64")]
+#[test]
+fn the_tally_index_sums_each_listed_pair_once_from_its_owner_in_the_one_thread_order() {
+    // A whole list over random owners, a random kept subset split into the
+    // two parts (each in a shuffled order, as the sweep reorders them): the
+    // index's lane sums must be the one-thread kernel's sum over the whole
+    // list, lane `c % 4` in list order then the tail, with the pairs left
+    // out adding nothing. The powers a non-owner computed for a cross pair,
+    // the gaps and anything else the index must not read are NaN.
+    use super::pair_table::{Part, TallyIndex};
+    if !avx2() {
+        return;
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    let n = 300;
+    let owner: Vec<i64> = (0..n).map(|_| -(rng.random_bool(0.5) as i64)).collect();
+    for whole in [0usize, 3, 4, 7, 1001, 4003] {
+        let pairs: Vec<[u32; 2]> = (0..whole)
+            .map(|_| [rng.random_range(0..n as u32), rng.random_range(0..n as u32)])
+            .collect();
+        let power: Vec<f64> = (0..whole).map(|_| rng.random_range(0.0..1.0)).collect();
+        let listed: Vec<bool> = (0..whole).map(|_| rng.random_bool(0.7)).collect();
+        let mut parts = [Part::default(), Part::default()];
+        for (k, &[i, j]) in pairs.iter().enumerate() {
+            for (t, part) in parts.iter_mut().enumerate() {
+                let mine = |q: u32| (owner[q as usize] != 0) == (t == 1);
+                if listed[k] && (mine(i) || mine(j)) {
+                    part.pairs.push([i, j]);
+                    part.at.push(k as u32);
+                }
+            }
+        }
+        for part in &mut parts {
+            // Shuffle the part (Fisher-Yates), keeping each pair's place.
+            for a in (1..part.pairs.len()).rev() {
+                let b = rng.random_range(0..=a);
+                part.pairs.swap(a, b);
+                part.at.swap(a, b);
+            }
+        }
+        let index = TallyIndex::new([&parts[0], &parts[1]], &owner, whole, &mut Vec::new());
+        let mut buf = vec![f64::NAN; index.len];
+        *buf.last_mut().unwrap() = 0.0;
+        for (t, (part, base)) in [(&parts[0], 0), (&parts[1], index.from1)]
+            .into_iter()
+            .enumerate()
+        {
+            for (c, (&[i, _], &at)) in part.pairs.iter().zip(&part.at).enumerate() {
+                let owns = (owner[i as usize] != 0) == (t == 1);
+                buf[base + c] = if owns { power[at as usize] } else { f64::NAN };
+            }
+        }
+        // The one-thread kernel's order.
+        let full = whole / 4 * 4;
+        let mut lanes = [0.0f64; 4];
+        let mut tail = 0.0;
+        for k in 0..whole {
+            let v = if listed[k] { power[k] } else { 0.0 };
+            if k < full {
+                lanes[k % 4] += v;
+            } else {
+                tail += v;
+            }
+        }
+        let want = lanes.iter().sum::<f64>() + tail;
+        // SAFETY: AVX2 checked above.
+        let got = unsafe { super::avx2::lane_sums(&buf, &index, None) };
+        assert_eq!(
+            got.to_bits(),
+            want.to_bits(),
+            "{whole} pairs: {got} != {want}"
+        );
+        // Each listed pair once: as many slots as listed pairs, one per lane step.
+        let slots = index
+            .lanes
+            .iter()
+            .flatten()
+            .filter(|&&s| s as usize + 1 != index.len);
+        assert_eq!(
+            slots.count() + index.tail.len(),
+            listed.iter().filter(|&&l| l).count()
+        );
+    }
+}
