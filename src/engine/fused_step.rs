@@ -228,9 +228,13 @@ impl Simulation {
             }
             pending = defer;
             if check {
-                self.health()?;
+                if let Err(e) = self.health() {
+                    self.settle_tally();
+                    return Err(e);
+                }
             }
         }
+        self.settle_tally();
         Ok(())
     }
 

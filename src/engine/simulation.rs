@@ -435,7 +435,20 @@ impl Simulation {
     /// force evaluation just made.
     pub(super) fn tally_step(&mut self, dt: f64, power: [f64; 2]) {
         let Some(t) = &mut self.tally else { return };
-        t.pair += dt * power[0];
+        // A two-thread pass's pair power comes one pass late
+        // ([`PairTable::late_tally`]): the pass before's now, if it was
+        // pending, and this one's with the next (or [`Simulation::settle_tally`]).
+        let (late, deferred) = self.table.late_tally();
+        if let Some(p) = late {
+            t.pair += dt * p;
+        }
+        if !deferred {
+            // A pass that sums its own: first any still pending before it.
+            if let Some(p) = self.table.flush_tally() {
+                t.pair += dt * p;
+            }
+            t.pair += dt * power[0];
+        }
         t.notch += dt * power[1];
         if let Some(c) = &self.sys.cruiser {
             // Region changes since the previous step: the energy the rule created.
@@ -464,6 +477,19 @@ impl Simulation {
             let p = (c.force[0] - gravity[0]) * c.vel[0] + (c.force[1] - gravity[1]) * c.vel[1];
             t.cruiser_work += dt * p;
             t.cruiser_work_positive += dt * p.max(0.0);
+        }
+    }
+
+    /// Add the pair power of the last two-thread pass, still pending
+    /// ([`PairTable::late_tally`]), to the energy budget: at the end of every
+    /// block of [`Simulation::run`], so that no pass is pending between two calls.
+    pub(super) fn settle_tally(&mut self) {
+        if let Some(p) = self.table.flush_tally() {
+            let t = self
+                .tally
+                .as_mut()
+                .expect("only the tally leaves a pass pending");
+            t.pair += self.model.dt * p;
         }
     }
 

@@ -12,6 +12,7 @@ use crate::engine::detection::detector::Moved;
 use crate::engine::team::Team;
 use crate::model::particles::Particles;
 use std::arch::x86_64::*;
+use std::sync::Arc;
 
 /// Inputs of [`kernel`] (a contiguous part of the candidate list).
 struct Kernel<'a> {
@@ -120,30 +121,46 @@ pub(super) fn pair_forces(
         };
         let [f0, f1] = &mut filtering;
         let [part0, part1] = parts;
-        // With the tally: each thread's region of the power buffer, by the
-        // index of the parts it runs (the whole ones when filtering).
-        let which = usize::from(filter.is_none() && split.list.is_some());
+        // With the tally: each thread's region of one power buffer, by the
+        // index of the parts it runs (the whole ones when filtering); the
+        // pass before (its buffer the other) is summed during this one.
+        let before = if tally { t.tally_pending.take() } else { None };
+        let mut index = None;
+        let cur = usize::from(matches!(before, Some((0, _))));
+        let [buf_a, buf_b] = &mut t.tally_power;
+        let (write, read) = if cur == 1 {
+            (buf_b, &*buf_a)
+        } else {
+            (buf_a, &*buf_b)
+        };
         let (power0, power1): (&mut [f64], &mut [f64]) = if tally {
-            let index = split.tally[which].get_or_insert_with(|| {
-                TallyIndex::new(parts, owner, pairs.len(), &mut split.merge)
+            let which = usize::from(filter.is_none() && split.list.is_some());
+            let ix = split.tally[which].get_or_insert_with(|| {
+                Arc::new(TallyIndex::new(parts, owner, pairs.len(), &mut split.merge))
             });
             // Each pass writes both regions whole: only the length (and the
             // zero slot) to set.
-            if split.power.len() != index.len {
-                split.power.clear();
-                split.power.resize(index.len, 0.0);
+            if write.len() != ix.len {
+                write.clear();
+                write.resize(ix.len, 0.0);
             }
-            let (r0, r1) = split.power.split_at_mut(index.from1);
+            index = Some(ix.clone());
+            let (r0, r1) = write.split_at_mut(ix.from1);
             (&mut r0[..part0.pairs.len()], &mut r1[..part1.pairs.len()])
         } else {
             (&mut [], &mut [])
         };
+        let before = before.map(|(_, ix)| ix);
         // SAFETY (every call): the caller checked AVX2 support.
-        let ((w0, mut out), (w1, out1)) = team.join(
+        let ((w0, mut out, late), (w1, out1)) = team.join(
             || {
                 let w =
                     unsafe { kernel_part(part0, rows, acc0, owner, power0, b, tally, f0, watch) };
-                (w, tail(Some((0, owner)), acc0))
+                let out = tail(Some((0, owner)), acc0);
+                // Thread 0 has the lighter part (thread 1 also adds gravity):
+                // the pass before's sum here takes the wait for thread 1.
+                let late = before.map(|ix| unsafe { lane_sums(read, &ix) });
+                (w, out, late)
             },
             || {
                 // Thread 1's accumulators start from gravity, as `acc` does.
@@ -154,6 +171,13 @@ pub(super) fn pair_forces(
                 (w, tail(Some((-1, owner)), acc1))
             },
         );
+        // The pass before's power (if it was pending); this pass's waits.
+        if tally {
+            debug_assert!(t.tally_late.is_none(), "a late power nobody took");
+            t.tally_late = late;
+            t.tally_deferred = true;
+            t.tally_pending = index.map(|ix| (cur, ix));
+        }
         if watch {
             // Maxima: the same in any grouping.
             out.worst[0] = out.worst[0].max(out1.worst[0]).max(w0).max(w1);
@@ -164,14 +188,8 @@ pub(super) fn pair_forces(
             // Each thread kept its near pairs: together, the kept pairs.
             t.kept_from_parts(&p.x, &p.y, skin);
         }
-        let Some(split) = &t.two else { unreachable!() };
-        if !tally {
-            return (0.0, out);
-        }
-        let index = split.tally[which].as_ref().expect("made above");
-        // The one-thread kernel's lane sums, from the parts' powers.
-        // SAFETY: the caller checked AVX2 support.
-        return (unsafe { lane_sums(&split.power, index, Some(team)) }, out);
+        // (With the tally, this pass's pair power comes with the next.)
+        return (0.0, out);
     }
     let (pairs, sel, dij, kij) = if kept {
         (
@@ -586,48 +604,34 @@ fn unpack(acc: &[F2], split: Option<(&[F2], &[i64])>, fx: &mut [f64], fy: &mut [
 }
 
 /// The one-thread kernel's tally from the two threads' per-pair powers
-/// `power` ([`TwoThreads::power`](super::pair_table::TwoThreads)): lane by lane
-/// in list order, then the pairs past the last full chunk, as [`kernel`] sums
-/// them (the pairs `index` leaves out add `+0.0` there). With a `team`, lanes
-/// 0-1 and 2-3 on one thread each: each lane is a serial chain of adds (one
-/// per step of the index, 3 cycles each), whose loads do not wait for it, so
-/// two chains of two lanes take about half as long as one of four.
+/// `power` (a buffer of [`PairTable::tally_power`]): lane by lane in list
+/// order, then the pairs past the last full chunk, as [`kernel`] sums them
+/// (the pairs `index` leaves out add `+0.0` there). One add per step of the
+/// index; the loads from the other core's region bound it (two threads of two
+/// lanes each took as long as one of four, and the order of the regions made
+/// no difference: issue 17).
 #[target_feature(enable = "avx2")]
-pub(super) fn lane_sums(power: &[f64], index: &TallyIndex, team: Option<&Team>) -> f64 {
+pub(super) fn lane_sums(power: &[f64], index: &TallyIndex) -> f64 {
     // Every slot is below `index.len` (made so).
     assert!(power.len() == index.len);
-    // (The closures inherit this function's AVX2.)
-    let low = || two_lanes::<0>(power, index);
-    let high = || two_lanes::<2>(power, index);
-    // (Two threads for two lanes each took as long as one for four: the
-    // loads, not the chain, bound it.)
-    let _ = team;
-    let (a, b) = (low(), high());
+    let p = power.as_ptr();
+    let mut sum = _mm256_setzero_pd();
+    for s in &index.lanes {
+        // SAFETY: four slots below `power.len()`. (Four loads beat a gather.)
+        let v = unsafe {
+            let at = |l: usize| *p.add(*s.get_unchecked(l) as usize);
+            _mm256_set_pd(at(3), at(2), at(1), at(0))
+        };
+        sum = _mm256_add_pd(sum, v);
+    }
     let mut tail = 0.0;
     for &s in &index.tail {
         tail += power[s as usize];
     }
-    [a[0], a[1], b[0], b[1]].iter().sum::<f64>() + tail
-}
-
-/// Lanes `L` and `L + 1` of [`lane_sums`]; `power` is `index.len` long.
-#[target_feature(enable = "avx2")]
-fn two_lanes<const L: usize>(power: &[f64], index: &TallyIndex) -> [f64; 2] {
-    assert!(L < 3 && power.len() == index.len);
-    let p = power.as_ptr();
-    let mut sum = _mm_setzero_pd();
-    for s in &index.lanes {
-        // SAFETY: two slots below `power.len()` (the index is made so).
-        let v = unsafe {
-            let at = |l: usize| *p.add(*s.get_unchecked(l) as usize);
-            _mm_set_pd(at(L + 1), at(L))
-        };
-        sum = _mm_add_pd(sum, v);
-    }
-    let mut lanes = [0.0; 2];
-    // SAFETY: a store into a local array of two f64.
-    unsafe { _mm_storeu_pd(lanes.as_mut_ptr(), sum) };
-    lanes
+    let mut lanes = [0.0; 4];
+    // SAFETY: a store into a local array of four f64.
+    unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), sum) };
+    lanes.iter().sum::<f64>() + tail
 }
 
 /// The pair kernel on the whole list (with `KEPT`, on the kept pairs), into

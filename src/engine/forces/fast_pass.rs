@@ -42,7 +42,9 @@ pub struct FastOut {
     /// The particle forces were left in the kernel's accumulators (`fx`, `fy`
     /// untouched; only on the AVX2 path, when asked).
     pub in_acc: bool,
-    /// Power dissipated by the pair dashpots (when the tally was asked for, else 0).
+    /// Power dissipated by the pair dashpots (when the tally was asked for, else
+    /// 0; also 0 after a two-thread pass, whose power comes one pass late:
+    /// [`PairTable::late_tally`]).
     pub power_pair: f64,
     /// Power dissipated by the notch dashpots (always summed: few contacts).
     pub power_notch: f64,

@@ -11,6 +11,7 @@ use crate::engine::candidates::Candidates;
 use crate::engine::detection::detector::Moved;
 use crate::engine::team::Team;
 use crate::model::particles::Particles;
+use std::sync::Arc;
 
 /// Per-pair constants of the candidate pairs, for the integrator's fast kernel
 /// ([`forces_only`]): `d_ij = (d_i + d_j)/2` and `k_ij = eps / d_ij^2`, computed
@@ -58,6 +59,17 @@ pub struct PairTable {
     pub(super) kept_filter: Option<f64>,
     /// Scratch of a filtering pass: bit `c % 4` of `near[c / 4]` marks pair `c`.
     pub(super) near: Vec<u8>,
+    /// The tally's per-pair powers of the split passes, two buffers: each
+    /// thread writes its kernel part's, in part order, into its own region
+    /// ([`TallyIndex::from1`]) of one, while thread 0 sums the pass before
+    /// from the other ([`PairTable::late_tally`]).
+    pub(super) tally_power: [Vec<f64>; 2],
+    /// The last split pass with the tally, not summed yet: its buffer and index.
+    pub(super) tally_pending: Option<(usize, Arc<TallyIndex>)>,
+    /// The pair power of the pass before the last, summed during the last.
+    pub(super) tally_late: Option<f64>,
+    /// The last pass left its pair power pending.
+    pub(super) tally_deferred: bool,
 }
 
 /// The pairs of the candidate list within `skin` of touching at the positions
@@ -132,18 +144,10 @@ pub(super) struct TwoThreads {
     /// Per thread, in a filtering pass: bit `c % 4` of `near[c / 4]` marks
     /// pair `c` of its whole part as near.
     pub(super) near: [Vec<u8>; 2],
-    /// The tally's per-pair powers of a split pass: each thread writes its
-    /// kernel part's, in part order, into its own region
-    /// ([`TallyIndex::from1`]), and after the join [`TallyIndex`] reads them
-    /// lane by lane in the one-thread kernel's order (so the tally is
-    /// bit-identical too). Thread 1's region is half the list, written in
-    /// order: the whole-list-sized arrays of before, scattered into and read
-    /// whole across the cores, cost the two-thread last run a third of its
-    /// time (issue 17).
-    pub(super) power: Vec<f64>,
-    /// Where the tally finds each pair's power, for the split's whole parts
-    /// (`[0]`) and its kept parts (`[1]`); `None`: not made since they changed.
-    pub(super) tally: [Option<TallyIndex>; 2],
+    /// Where the tally finds each pair's power
+    /// ([`PairTable::tally_power`]), for the split's whole parts (`[0]`) and
+    /// its kept parts (`[1]`); `None`: not made since they changed.
+    pub(super) tally: [Option<Arc<TallyIndex>>; 2],
     /// Thread 1's first particle when it owns a contiguous range of the storage
     /// ([`Owners::Index`]).
     pub(super) first1: Option<usize>,
@@ -618,6 +622,38 @@ impl PairTable {
                 true
             }
             None => false,
+        }
+    }
+
+    /// The pair power of the split passes with the tally, which each reach
+    /// the budget one pass late: thread 0 sums a pass's powers lane by lane
+    /// (a serial chain whose loads come from the other core, about 6 us a
+    /// step at N = 4000) during the next pass, after its part, where it
+    /// would otherwise wait for thread 1. Returns the power summed during
+    /// the last pass (the one before it) and whether the last pass left its
+    /// own pending (then [`PairTable::flush_tally`] or the next split pass
+    /// sums it); both are taken.
+    pub(crate) fn late_tally(&mut self) -> (Option<f64>, bool) {
+        (
+            self.tally_late.take(),
+            std::mem::take(&mut self.tally_deferred),
+        )
+    }
+
+    /// The pair power of the pending split pass, summed now (on this thread),
+    /// if there is one.
+    pub(crate) fn flush_tally(&mut self) -> Option<f64> {
+        let (buf, index) = self.tally_pending.take()?;
+        self.tally_deferred = false;
+        #[cfg(target_arch = "x86_64")]
+        {
+            // SAFETY: only the AVX2 kernel leaves a pass pending.
+            Some(unsafe { super::avx2::lane_sums(&self.tally_power[buf], &index) })
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let _ = (buf, index);
+            unreachable!("only the AVX2 kernel leaves a pass pending")
         }
     }
 

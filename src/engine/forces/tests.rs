@@ -263,7 +263,19 @@ fn fast_pass_on(
             super::avx2::unpack_all(&t, &mut fx, &mut fy, None);
         }
         team.finish();
-        (fx, fy, out.fc, out.power_pair, t.split_forces)
+        // A two-thread pass leaves its pair power pending, to come with the
+        // next pass or a flush.
+        let (late, deferred) = t.late_tally();
+        assert!(late.is_none(), "no pass before this one");
+        assert_eq!(deferred, threads > 1 && avx2());
+        let power = if deferred {
+            assert_eq!(out.power_pair, 0.0);
+            t.flush_tally().expect("the pending pass")
+        } else {
+            out.power_pair
+        };
+        assert!(t.flush_tally().is_none(), "flushed once");
+        (fx, fy, out.fc, power, t.split_forces)
     })
 }
 
@@ -853,7 +865,7 @@ fn the_tally_index_sums_each_listed_pair_once_from_its_owner_in_the_one_thread_o
         }
         let want = lanes.iter().sum::<f64>() + tail;
         // SAFETY: AVX2 checked above.
-        let got = unsafe { super::avx2::lane_sums(&buf, &index, None) };
+        let got = unsafe { super::avx2::lane_sums(&buf, &index) };
         assert_eq!(
             got.to_bits(),
             want.to_bits(),
@@ -870,4 +882,65 @@ fn the_tally_index_sums_each_listed_pair_once_from_its_owner_in_the_one_thread_o
             listed.iter().filter(|&&l| l).count()
         );
     }
+}
+
+#[test]
+fn a_two_thread_pass_sums_the_pass_befores_tally_from_its_own_buffer() {
+    // Two split passes on one table, the velocities changed in between (the
+    // same pairs, other powers): the second returns the first's power, summed
+    // while it wrote its own into the other buffer, and the flush gives the
+    // second's; each the one-thread pass's to the bit.
+    if !avx2() {
+        return;
+    }
+    let mut a = random_system(8);
+    for v in a.particles.vx.iter_mut().chain(a.particles.vy.iter_mut()) {
+        *v *= 30.0;
+    }
+    let mut b = a.clone();
+    for (k, v) in b.particles.vx.iter_mut().enumerate() {
+        *v = if k % 2 == 0 { -*v } else { 2.0 * *v };
+    }
+    let mut cand = Candidates::default();
+    VerletList::new(0.3).update(&a, &mut cand);
+    let ctx = LawContext::new(&ModelParams::default());
+    let one = |s: &System| fast_pass_on(s, &cand, &ctx, 1, false).3;
+    let (pa, pb) = (one(&a), one(&b));
+    assert!(pa > 0.0 && pb > 0.0 && pa != pb);
+    let n = a.particles.len();
+    let team = Team::new();
+    std::thread::scope(|sc| {
+        sc.spawn(|| team.help());
+        let mut t = PairTable::default();
+        t.build(&cand, &a.particles.d, ctx.eps);
+        let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
+        let mut pass = |s: &System, t: &mut PairTable| {
+            let out = forces_only_prepared(
+                s,
+                &cand,
+                t,
+                &ctx,
+                &mut fx,
+                &mut fy,
+                false,
+                false,
+                true,
+                false,
+                Some(&team),
+            );
+            assert_eq!(out.power_pair, 0.0, "a split pass's power comes late");
+            t.late_tally()
+        };
+        assert_eq!(pass(&a, &mut t), (None, true));
+        let (late, deferred) = pass(&b, &mut t);
+        assert!(deferred);
+        assert_eq!(
+            late.map(f64::to_bits),
+            Some(pa.to_bits()),
+            "the first pass's"
+        );
+        assert_eq!(t.flush_tally().map(f64::to_bits), Some(pb.to_bits()));
+        assert_eq!(t.flush_tally(), None);
+        team.finish();
+    });
 }
