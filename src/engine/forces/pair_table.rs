@@ -211,12 +211,8 @@ impl TallyIndex {
             }
         }
         let full = whole / 4 * 4;
-        let mut count = [0usize; 4];
-        for (k, &w) in mark[..full].iter().enumerate() {
-            count[k % 4] += (w != NONE) as usize;
-        }
-        let zero32 = zero as u32;
-        let mut lanes = vec![[zero32; 4]; count.into_iter().max().unwrap_or(0)];
+        // At most `full / 4` steps (every pair listed), cut to the longest lane.
+        let mut lanes = vec![[zero as u32; 4]; full / 4];
         let mut next = [0usize; 4];
         for (k, &w) in mark[..full].iter().enumerate() {
             if w != NONE {
@@ -225,6 +221,7 @@ impl TallyIndex {
                 next[l] += 1;
             }
         }
+        lanes.truncate(next.into_iter().max().unwrap_or(0));
         let tail = mark[full..]
             .iter()
             .copied()
