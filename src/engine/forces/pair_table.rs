@@ -212,13 +212,22 @@ impl TallyIndex {
         }
         let full = whole / 4 * 4;
         // At most `full / 4` steps (every pair listed), cut to the longest lane.
-        let mut lanes = vec![[zero as u32; 4]; full / 4];
+        // Branch-free (a fifth of the list is not kept, at random): every mark
+        // is written at its lane's next step, which moves on past a listed
+        // pair only; what is left at a lane's end is put back to the zero slot.
+        let zero = zero as u32;
+        let mut lanes = vec![[zero; 4]; full / 4];
         let mut next = [0usize; 4];
-        for (k, &w) in mark[..full].iter().enumerate() {
-            if w != NONE {
-                let l = k % 4;
-                lanes[next[l]][l] = w;
-                next[l] += 1;
+        for (c, chunk) in mark[..full].chunks_exact(4).enumerate() {
+            for (l, &w) in chunk.iter().enumerate() {
+                let s = next[l].min(c);
+                lanes[s][l] = w;
+                next[l] += (w != NONE) as usize;
+            }
+        }
+        for (l, &s) in next.iter().enumerate() {
+            if let Some(step) = lanes.get_mut(s) {
+                step[l] = zero;
             }
         }
         lanes.truncate(next.into_iter().max().unwrap_or(0));
@@ -231,7 +240,7 @@ impl TallyIndex {
             lanes,
             tail,
             from1,
-            len: zero + 1,
+            len: zero as usize + 1,
         }
     }
 }
