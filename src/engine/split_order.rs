@@ -86,11 +86,20 @@ impl SplitOrder {
     /// call for a new one (a few particles wandering across a clean cut).
     const CROSS_SLACK: usize = 64;
 
+    /// With the energy budget, the fraction of the particles thread 1 takes
+    /// beyond half: thread 0 also sums the pass before's tally in the kernel's
+    /// fork-join ([`PairTable::late_tally`](crate::engine::forces::PairTable::late_tally)).
+    /// Any cut gives the same bits. Measured (throw-away harness: rapier, two
+    /// threads, 10 000 steps after an ejection, best of five, AMD EPYC Zen 3):
+    /// 38.6 us a step at 0, 37.5 at 0.05, 38.1 at 0.07, 39.7 at 0.1
+    /// (30.8 without the budget).
+    pub(super) const LIGHTER0: f64 = 0.05;
+
     /// Sort `p` for two threads into `self.order` / `self.inv`: the packing
     /// cut into two halves across its longer side, each half in cell order
     /// (cells along the longer side major, so the first `first1` slots are
     /// the lower half); within a cell, ascending original index.
-    fn sort(&mut self, p: &Particles, side: f64) {
+    fn sort(&mut self, p: &Particles, side: f64, lighter0: bool) {
         let n = p.len();
         let (major, minor) = along_longer_side(&p.x, &p.y);
         // Cells about one interaction range wide (as `system::cell_order`),
@@ -124,8 +133,14 @@ impl SplitOrder {
             self.inv[i] = *k;
             *k += 1;
         }
-        // A multiple of four near the middle (the drift pass's lanes).
-        self.first1 = n / 8 * 4;
+        // A multiple of four near the middle (the drift pass's lanes); with
+        // `lighter0`, [`SplitOrder::LIGHTER0`] of the particles before it.
+        let shift = if lighter0 {
+            (n as f64 * Self::LIGHTER0) as usize
+        } else {
+            0
+        };
+        self.first1 = (n / 2 - shift.min(n / 2)) / 4 * 4;
     }
 }
 
@@ -182,7 +197,9 @@ impl SplitOrder {
         // less than a skin) until the cut's crossing pairs have doubled.
         let resort = !reuse && (self.order.len() != n || self.stale);
         if resort {
-            self.sort(st.particles, st.side);
+            // With the budget thread 0 also sums the pass before's tally.
+            let lighter0 = st.tally_region.is_some();
+            self.sort(st.particles, st.side, lighter0);
             self.sorts += 1;
         }
         let (p, o, inv) = (&*st.particles, &self.order[..], &self.inv[..]);
