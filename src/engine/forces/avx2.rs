@@ -157,8 +157,9 @@ pub(super) fn pair_forces(
                 let w =
                     unsafe { kernel_part(part0, rows, acc0, owner, power0, b, tally, f0, watch) };
                 let out = tail(Some((0, owner)), acc0);
-                // Thread 0 has the lighter part (thread 1 also adds gravity):
-                // the pass before's sum here takes the wait for thread 1.
+                // Thread 0 has the lighter part (thread 1 also adds gravity,
+                // and in a segment with the budget owns `SplitOrder::LIGHTER0`
+                // more particles): the pass before's sum takes its wait.
                 let late = before.map(|ix| unsafe { lane_sums(read, &ix) });
                 (w, out, late)
             },
