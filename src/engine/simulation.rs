@@ -444,7 +444,7 @@ impl Simulation {
         }
         if !deferred {
             // A pass that sums its own: first any still pending before it.
-            if let Some(p) = self.table.flush_tally() {
+            if let Some(p) = crate::engine::forces::flush_tally(&mut self.table) {
                 t.pair += dt * p;
             }
             t.pair += dt * power[0];
@@ -484,7 +484,7 @@ impl Simulation {
     /// ([`PairTable::late_tally`]), to the energy budget: at the end of every
     /// block of [`Simulation::run`], so that no pass is pending between two calls.
     pub(super) fn settle_tally(&mut self) {
-        if let Some(p) = self.table.flush_tally() {
+        if let Some(p) = crate::engine::forces::flush_tally(&mut self.table) {
             let t = self
                 .tally
                 .as_mut()

@@ -34,6 +34,23 @@ pub fn forces_only(
     .fc
 }
 
+/// The pair power of the split pass `table` left pending
+/// ([`PairTable::late_tally`]), summed now (on this thread), if there is one.
+pub(crate) fn flush_tally(table: &mut PairTable) -> Option<f64> {
+    let (buf, index) = table.tally_pending.take()?;
+    table.tally_deferred = false;
+    #[cfg(target_arch = "x86_64")]
+    {
+        // SAFETY: only the AVX2 kernel leaves a pass pending.
+        Some(unsafe { avx2::lane_sums(&table.tally_power[buf], &index) })
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = (buf, index);
+        unreachable!("only the AVX2 kernel leaves a pass pending")
+    }
+}
+
 /// What the fast pass returns besides the particle forces.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct FastOut {

@@ -25,6 +25,7 @@ pub mod sinks;
 #[cfg(test)]
 mod tests;
 
+pub(crate) use fast_pass::flush_tally;
 pub use fast_pass::forces_only;
 pub use law_loop::{accumulate, Energies, ForceSink, LawContext};
 pub use pair_table::PairTable;

@@ -637,30 +637,13 @@ impl PairTable {
     /// step at N = 4000) during the next pass, after its part, where it
     /// would otherwise wait for thread 1. Returns the power summed during
     /// the last pass (the one before it) and whether the last pass left its
-    /// own pending (then [`PairTable::flush_tally`] or the next split pass
+    /// own pending (then [`flush_tally`](super::fast_pass::flush_tally) or the next split pass
     /// sums it); both are taken.
     pub(crate) fn late_tally(&mut self) -> (Option<f64>, bool) {
         (
             self.tally_late.take(),
             std::mem::take(&mut self.tally_deferred),
         )
-    }
-
-    /// The pair power of the pending split pass, summed now (on this thread),
-    /// if there is one.
-    pub(crate) fn flush_tally(&mut self) -> Option<f64> {
-        let (buf, index) = self.tally_pending.take()?;
-        self.tally_deferred = false;
-        #[cfg(target_arch = "x86_64")]
-        {
-            // SAFETY: only the AVX2 kernel leaves a pass pending.
-            Some(unsafe { super::avx2::lane_sums(&self.tally_power[buf], &index) })
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        {
-            let _ = (buf, index);
-            unreachable!("only the AVX2 kernel leaves a pass pending")
-        }
     }
 
     /// Pairs the two threads of the split both compute (a particle on each side).

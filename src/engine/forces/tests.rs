@@ -270,11 +270,14 @@ fn fast_pass_on(
         assert_eq!(deferred, threads > 1 && avx2());
         let power = if deferred {
             assert_eq!(out.power_pair, 0.0);
-            t.flush_tally().expect("the pending pass")
+            super::fast_pass::flush_tally(&mut t).expect("the pending pass")
         } else {
             out.power_pair
         };
-        assert!(t.flush_tally().is_none(), "flushed once");
+        assert!(
+            super::fast_pass::flush_tally(&mut t).is_none(),
+            "flushed once"
+        );
         (fx, fy, out.fc, power, t.split_forces)
     })
 }
@@ -939,8 +942,11 @@ fn a_two_thread_pass_sums_the_pass_befores_tally_from_its_own_buffer() {
             Some(pa.to_bits()),
             "the first pass's"
         );
-        assert_eq!(t.flush_tally().map(f64::to_bits), Some(pb.to_bits()));
-        assert_eq!(t.flush_tally(), None);
+        assert_eq!(
+            super::fast_pass::flush_tally(&mut t).map(f64::to_bits),
+            Some(pb.to_bits())
+        );
+        assert_eq!(super::fast_pass::flush_tally(&mut t), None);
         team.finish();
     });
 }
