@@ -154,8 +154,7 @@ pub(super) fn pair_forces(
         // SAFETY (every call): the caller checked AVX2 support.
         let ((w0, mut out, late), (w1, out1)) = team.join(
             || {
-                let w =
-                    unsafe { kernel_part(part0, rows, acc0, owner, power0, b, tally, f0, watch) };
+                let w = unsafe { kernel_part(part0, rows, acc0, power0, b, tally, f0, watch) };
                 let out = tail(Some((0, owner)), acc0);
                 // Thread 0 has the lighter part (thread 1 also adds gravity,
                 // and in a segment with the budget owns `SplitOrder::LIGHTER0`
@@ -167,7 +166,7 @@ pub(super) fn pair_forces(
                 // Thread 1's accumulators start from gravity, as `acc` does.
                 let w = unsafe {
                     gravity(&m[from..], g, &mut acc1[from..]);
-                    kernel_part(part1, rows, acc1, owner, power1, b, tally, f1, watch)
+                    kernel_part(part1, rows, acc1, power1, b, tally, f1, watch)
                 };
                 (w, tail(Some((-1, owner)), acc1))
             },
@@ -665,7 +664,6 @@ unsafe fn kernel_part(
     part: &Part,
     rows: &[Row],
     acc: &mut [F2],
-    owner: &[i64],
     power: &mut [f64],
     b: f64,
     tally: bool,
@@ -673,7 +671,7 @@ unsafe fn kernel_part(
     watch: bool,
 ) -> f64 {
     let n = rows.len();
-    assert!(acc.len() == n && owner.len() == n);
+    assert!(acc.len() == n);
     let m = part.pairs.len();
     assert!(part.dij.len() == m && part.kij.len() == m && part.at.len() == m);
     // The tally writes each pair's power at its place in the part.

@@ -165,8 +165,8 @@ pub(super) struct TwoThreads {
     pub(super) merge: Vec<u32>,
 }
 
-/// Where a split pass's tally finds each pair's power in
-/// [`TwoThreads::power`], in the order the one-thread kernel sums them: the
+/// Where a split pass's tally finds each pair's power in a buffer of
+/// [`PairTable::tally_power`], in the order the one-thread kernel sums them: the
 /// pairs of the whole list's full chunks of four in lane `c % 4`, in list
 /// order, then the rest, in list order. A pair of the kernel's list is read
 /// from the part of the thread that owns its first particle (cross pairs are
