@@ -154,7 +154,17 @@ pub(super) fn pair_forces(
         // SAFETY (every call): the caller checked AVX2 support.
         let ((w0, mut out, late), (w1, out1)) = team.join(
             || {
-                let w = unsafe { kernel_part(part0, rows, acc0, power0, b, tally, f0, watch) };
+                // Thread 1's region of the pass before's powers, prefetched
+                // along thread 0's part: the sum below then reads it from
+                // this core's cache, not line by line from the other's
+                // (its CPU time fell by a third to two thirds, `perf`; the
+                // step by about 6 %: issue 17).
+                let fetch = match &before {
+                    Some(ix) => &read[ix.from1..],
+                    None => &[][..],
+                };
+                let w =
+                    unsafe { kernel_part(part0, rows, acc0, power0, b, tally, f0, watch, fetch) };
                 let out = tail(Some((0, owner)), acc0);
                 // Thread 0 has the lighter part (thread 1 also adds gravity,
                 // and in a segment with the budget owns `SplitOrder::LIGHTER0`
@@ -166,7 +176,7 @@ pub(super) fn pair_forces(
                 // Thread 1's accumulators start from gravity, as `acc` does.
                 let w = unsafe {
                     gravity(&m[from..], g, &mut acc1[from..]);
-                    kernel_part(part1, rows, acc1, power1, b, tally, f1, watch)
+                    kernel_part(part1, rows, acc1, power1, b, tally, f1, watch, &[])
                 };
                 (w, tail(Some((-1, owner)), acc1))
             },
@@ -607,9 +617,12 @@ fn unpack(acc: &[F2], split: Option<(&[F2], &[i64])>, fx: &mut [f64], fy: &mut [
 /// `power` (a buffer of [`PairTable::tally_power`]): lane by lane in list
 /// order, then the pairs past the last full chunk, as [`kernel`] sums them
 /// (the pairs `index` leaves out add `+0.0` there). One add per step of the
-/// index; the loads from the other core's region bound it (two threads of two
-/// lanes each took as long as one of four, and the order of the regions made
-/// no difference: issue 17).
+/// index; the loads from the other core's region bound it unless they were
+/// prefetched ([`pair_forces`] does, along thread 0's part). Two threads of
+/// two lanes each took as long as one of four, the order of the regions made
+/// no difference, and neither did a prefetch in this loop nor this sum in
+/// steps inside thread 0's kernel loop (slower: 39.5 against 35.8 us a step,
+/// issue 17).
 #[target_feature(enable = "avx2")]
 pub(super) fn lane_sums(power: &[f64], index: &TallyIndex) -> f64 {
     // Every slot is below `index.len` (made so).
@@ -649,7 +662,7 @@ unsafe fn kernel<const KEPT: bool, const TALLY: bool, const FILTER: bool, const 
     assert!(acc.len() == k.rows.len());
     assert!(!FILTER || near.len() > k.pairs.len() / 4);
     // SAFETY: forwarded (the caller checked AVX2 support).
-    unsafe { core::<false, KEPT, TALLY, FILTER, WATCH>(k, acc, &mut [], near, worst) }
+    unsafe { core::<false, KEPT, TALLY, FILTER, WATCH, false>(k, acc, &mut [], near, worst, &[]) }
 }
 
 /// One thread's part of a split pass ([`TwoThreads`](super::pair_table::TwoThreads)):
@@ -658,6 +671,8 @@ unsafe fn kernel<const KEPT: bool, const TALLY: bool, const FILTER: bool, const 
 /// place in the part (`power`, as long as the part). With
 /// `watch` (never with `tally` or a `filter`: [`pair_forces`] checks) it
 /// returns the part's largest relative overlap (`0.0` if none touch), else `0.0`.
+/// With `tally`, a non-empty `fetch` is prefetched along the part (a hint:
+/// nothing read or written changes).
 #[target_feature(enable = "avx2")]
 #[allow(clippy::too_many_arguments)]
 unsafe fn kernel_part(
@@ -669,6 +684,7 @@ unsafe fn kernel_part(
     tally: bool,
     filter: &mut Option<(f64, &mut Vec<u8>, &mut Part)>,
     watch: bool,
+    fetch: &[f64],
 ) -> f64 {
     let n = rows.len();
     assert!(acc.len() == n);
@@ -700,16 +716,30 @@ unsafe fn kernel_part(
     let w = &mut worst;
     // SAFETY: forwarded (the caller checked AVX2 support); the checks above.
     unsafe {
-        match (tally, filtering, watch) {
-            (true, false, _) => core::<true, false, true, false, false>(&k, acc, power, near, w),
-            (false, false, false) => {
-                core::<true, false, false, false, false>(&k, acc, &mut [], near, w)
+        let no = &mut [][..];
+        let f = fetch;
+        match (tally, filtering, watch, fetch.is_empty()) {
+            (true, false, _, true) => {
+                core::<true, false, true, false, false, false>(&k, acc, power, near, w, f)
             }
-            (false, false, true) => {
-                core::<true, false, false, false, true>(&k, acc, &mut [], near, w)
+            (true, false, _, false) => {
+                core::<true, false, true, false, false, true>(&k, acc, power, near, w, f)
             }
-            (true, true, _) => core::<true, false, true, true, false>(&k, acc, power, near, w),
-            (false, true, _) => core::<true, false, false, true, false>(&k, acc, &mut [], near, w),
+            (false, false, false, _) => {
+                core::<true, false, false, false, false, false>(&k, acc, no, near, w, f)
+            }
+            (false, false, true, _) => {
+                core::<true, false, false, false, true, false>(&k, acc, no, near, w, f)
+            }
+            (true, true, _, true) => {
+                core::<true, false, true, true, false, false>(&k, acc, power, near, w, f)
+            }
+            (true, true, _, false) => {
+                core::<true, false, true, true, false, true>(&k, acc, power, near, w, f)
+            }
+            (false, true, _, _) => {
+                core::<true, false, false, true, false, false>(&k, acc, no, near, w, f)
+            }
         };
     }
     if let Some((_, near, kept)) = filter {
@@ -727,7 +757,8 @@ unsafe fn kernel_part(
 /// lane of its position `k.sel` in the whole list: the pairs it skips add
 /// `+0.0`, so the tally has the bits of the whole list's. With `FILTER` (not
 /// with `KEPT`) bit `c % 4` of `near[c / 4]` says whether pair `c` is within
-/// `k.skin` of touching.
+/// `k.skin` of touching. With `FETCH` it prefetches `fetch`, one cache line
+/// per chunk from its start.
 #[target_feature(enable = "avx2")]
 #[allow(clippy::too_many_arguments)]
 unsafe fn core<
@@ -736,12 +767,14 @@ unsafe fn core<
     const TALLY: bool,
     const FILTER: bool,
     const WATCH: bool,
+    const FETCH: bool,
 >(
     k: &Kernel,
     acc: &mut [F2],
     power_out: &mut [f64],
     near: &mut [u8],
     worst: &mut f64,
+    fetch: &[f64],
 ) -> f64 {
     let n = k.rows.len();
     // Every index was checked against the particle count when the table was
@@ -792,8 +825,17 @@ unsafe fn core<
     let mut power = zero;
     let mut worst_v = zero;
     let full = m / 4 * 4;
+    // With `FETCH`: lines of `fetch` spread over the part, at most one per
+    // chunk (all at once would stall on the misses outstanding).
+    let stride = fetch.len().div_ceil((m / 4).max(1)).div_ceil(8) * 8;
+    let fp = fetch.as_ptr();
+    let mut ahead = 0;
     let mut c = 0;
     while c < full {
+        if FETCH && ahead < fetch.len() {
+            _mm_prefetch::<_MM_HINT_T0>(fp.add(ahead) as *const i8);
+            ahead += stride;
+        }
         let pc = pairs.as_ptr().add(c);
         let ([i0, j0], [i1, j1], [i2, j2], [i3, j3]) = (*pc, *pc.add(1), *pc.add(2), *pc.add(3));
         // Rows of differences [dx, dy, dvx, dvy] per pair, then transposed.
