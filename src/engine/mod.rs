@@ -1,6 +1,5 @@
 //! The engine: contact detection, force evaluation and the time step.
 //!
-//! - [`balance`]: how a two-thread step cuts its work between the threads
 //! - [`candidates`]: the contact candidates a detector hands to the force loop
 //! - [`detection`]: the backends (native cell + Verlet list, rapier, brute force)
 //! - [`forces`]: the law loop and its fast path (pair table, kernels, fused drift)
@@ -11,7 +10,6 @@
 //!   the two threads of a step's forks; [`split_order`]: the storage order of a
 //!   two-thread segment
 
-pub mod balance;
 pub mod candidates;
 pub mod detection;
 pub mod forces;

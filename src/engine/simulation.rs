@@ -679,7 +679,6 @@ impl Simulation {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::engine::balance::Balance;
     use crate::engine::detection::native::VerletList;
 
     /// Every bit of the state, the forces, the cruiser, the stats and the tally.
@@ -791,28 +790,11 @@ mod tests {
                         StepThreads::One
                     };
                     let mut trace = Vec::new();
-                    let mut cuts = Vec::new();
-                    // A run longer than a block, too; on two threads each
-                    // chunk from its own cuts of the pair loop and the drift
-                    // (any cut gives the same bits; the busy times move them
-                    // on from there).
-                    let shares = [
-                        (0.5, 0.5),
-                        (0.33, 0.66),
-                        (0.68, 0.3),
-                        (0.41, 0.59),
-                        (0.6, 0.45),
-                    ];
-                    for (chunk, (k, d)) in [1, 150, 3, 250, Simulation::BLOCK + 77]
-                        .into_iter()
-                        .zip(shares)
-                    {
-                        s.table.kernel_balance = Balance::new(k);
-                        s.table.drift_balance = Balance::new(d);
+                    // A run longer than a block, too.
+                    for chunk in [1, 150, 3, 250, Simulation::BLOCK + 77] {
                         s.run(chunk).unwrap();
                         trace.push(bits(&s));
                         kept.push((s.kept_pairs(), s.candidates().pairs.len()));
-                        cuts.push(s.split.cut());
                     }
                     (
                         trace,
@@ -822,7 +804,6 @@ mod tests {
                         s.split.sorts,
                         s.split.detections,
                         kept,
-                        cuts,
                     )
                 })
             };
@@ -863,10 +844,6 @@ mod tests {
             // Some detections fell inside a segment (left, and entered again
             // within the step).
             assert!(two.5 >= 1, "no detection inside a segment");
-            let mut cuts = two.7.clone();
-            cuts.sort_unstable();
-            cuts.dedup();
-            assert!(cuts.len() >= 3, "the cuts did not vary: {:?}", two.7);
             for (k, (a, b)) in one.0.iter().zip(&two.0).enumerate() {
                 assert!(
                     a == b,

@@ -8,8 +8,7 @@
 //! saves (issue 17). So while [`Simulation::run`] runs a block on two threads,
 //! the particles are stored in two contiguous halves of the packing, one per
 //! thread, each in cell order: thread 0 owns the slots `..first1`, thread 1
-//! the rest, in every pass, cut where their busy times in the pair loop even
-//! out ([`crate::engine::balance`]).
+//! the rest, in every pass.
 //!
 //! The same bits as one thread in the original order: the candidate list keeps
 //! its order (only its indices are renamed), so every particle receives its
@@ -26,7 +25,6 @@
 //!
 //! [`Simulation::run`]: crate::engine::simulation::Simulation::run
 
-use crate::engine::balance::Balance;
 use crate::engine::candidates::Candidates;
 use crate::engine::forces::pair_table::{along_longer_side, Owners};
 use crate::engine::forces::PairTable;
@@ -89,26 +87,19 @@ impl SplitOrder {
     const CROSS_SLACK: usize = 64;
 
     /// With the energy budget, the fraction of the particles thread 1 takes
-    /// beyond half in a simulation's first segment: thread 0 also sums the
-    /// pass before's tally in the kernel's fork-join
-    /// ([`PairTable::late_tally`](crate::engine::forces::PairTable::late_tally)).
-    /// From there the cut follows the busy times
-    /// ([`PairTable::kernel_balance`]). Any cut gives the same bits. Measured as
-    /// a fixed cut (throw-away harness: rapier, two threads, 10 000 steps after
-    /// an ejection, best of five, AMD EPYC Zen 3): 38.6 us a step at 0, 37.5 at
-    /// 0.05, 38.1 at 0.07, 39.7 at 0.1 (30.8 without the budget).
+    /// beyond half: thread 0 also sums the pass before's tally in the kernel's
+    /// fork-join ([`PairTable::late_tally`](crate::engine::forces::PairTable::late_tally)).
+    /// Any cut gives the same bits. Measured (throw-away harness: rapier, two
+    /// threads, 10 000 steps after an ejection, best of five, AMD EPYC Zen 3):
+    /// 38.6 us a step at 0, 37.5 at 0.05, 38.1 at 0.07, 39.7 at 0.1
+    /// (30.8 without the budget).
     pub(super) const LIGHTER0: f64 = 0.05;
 
-    /// Thread 1's first slot in the last segment (0 before the first).
-    pub fn cut(&self) -> usize {
-        self.first1
-    }
-
     /// Sort `p` for two threads into `self.order` / `self.inv`: the packing
-    /// in cell order, cells along its longer side major (so any cut
-    /// `first1` gives each thread one side of a line across it); within a
-    /// cell, ascending original index.
-    fn sort(&mut self, p: &Particles, side: f64) {
+    /// cut into two halves across its longer side, each half in cell order
+    /// (cells along the longer side major, so the first `first1` slots are
+    /// the lower half); within a cell, ascending original index.
+    fn sort(&mut self, p: &Particles, side: f64, lighter0: bool) {
         let n = p.len();
         let (major, minor) = along_longer_side(&p.x, &p.y);
         // Cells about one interaction range wide (as `system::cell_order`),
@@ -142,6 +133,14 @@ impl SplitOrder {
             self.inv[i] = *k;
             *k += 1;
         }
+        // A multiple of four near the middle (the drift pass's lanes); with
+        // `lighter0`, [`SplitOrder::LIGHTER0`] of the particles before it.
+        let shift = if lighter0 {
+            (n as f64 * Self::LIGHTER0) as usize
+        } else {
+            0
+        };
+        self.first1 = (n / 2 - shift.min(n / 2)) / 4 * 4;
     }
 }
 
@@ -188,33 +187,21 @@ impl SplitOrder {
     ) {
         debug_assert!(!self.active);
         let n = st.particles.len();
-        // The cut: where the last segments' busy times in the pair loop would
-        // have been even (from half, or with the budget, where thread 0 also
-        // sums the pass before's tally, from `LIGHTER0` less).
-        let balance = &mut st.table.kernel_balance;
-        if self.segments == 0 && st.tally_region.is_some() {
-            *balance = Balance::new(0.5 - Self::LIGHTER0);
-        }
-        balance.rebalance();
-        let cut = balance.cut(n);
         // The same list as the last segment's: its order, renamed list,
         // reference and split still hold (a reference moves only with a new
-        // list, and the order decides only locality and balance, never the
-        // bits), unless the cut moved.
+        // list, and the order decides only locality and balance, never the bits).
         let reuse = self.generation == Some(st.table.generation())
             && self.order.len() == n
-            && st.table.resume_split()
-            && cut == self.first1;
+            && st.table.resume_split();
         // After a detection the last order still serves (the particles moved
-        // less than a skin) until the cut's crossing pairs have doubled; a
-        // new cut in it serves as well.
+        // less than a skin) until the cut's crossing pairs have doubled.
         let resort = !reuse && (self.order.len() != n || self.stale);
         if resort {
-            self.sort(st.particles, st.side);
+            // With the budget thread 0 also sums the pass before's tally.
+            let lighter0 = st.tally_region.is_some();
+            self.sort(st.particles, st.side, lighter0);
             self.sorts += 1;
         }
-        let recut = cut != self.first1;
-        self.first1 = cut;
         let (p, o, inv) = (&*st.particles, &self.order[..], &self.inv[..]);
         let Particles {
             id,
@@ -297,7 +284,7 @@ impl SplitOrder {
             );
             self.generation = Some(st.table.generation());
             let cross = st.table.cross_pairs();
-            if resort || recut {
+            if resort {
                 self.cross_sorted = cross;
             }
             self.stale = cross > 2 * self.cross_sorted + Self::CROSS_SLACK;

@@ -7,7 +7,6 @@
 
 use super::law_loop::LawContext;
 use super::pair_table::{keep_near, pair_force, PairTable, Part, Row, TallyIndex, TwoThreads, F2};
-use crate::engine::balance;
 use crate::engine::candidates::Candidates;
 use crate::engine::detection::detector::Moved;
 use crate::engine::team::Team;
@@ -153,11 +152,8 @@ pub(super) fn pair_forces(
         };
         let before = before.map(|(_, ix)| ix);
         // SAFETY (every call): the caller checked AVX2 support.
-        // Each thread's busy time, for the next segment's cut
-        // ([`PairTable::kernel_balance`]).
-        let ((w0, mut out, late, t0), (w1, out1, t1)) = team.join(
+        let ((w0, mut out, late), (w1, out1)) = team.join(
             || {
-                let start = balance::now();
                 // Thread 1's region of the pass before's powers, prefetched
                 // along thread 0's part: the sum below then reads it from
                 // this core's cache, not line by line from the other's
@@ -170,23 +166,21 @@ pub(super) fn pair_forces(
                 let w =
                     unsafe { kernel_part(part0, rows, acc0, power0, b, tally, f0, watch, fetch) };
                 let out = tail(Some((0, owner)), acc0);
-                // Thread 0's part is the lighter one (the cut evens the busy
-                // times out): the pass before's sum takes its wait.
+                // Thread 0 has the lighter part (thread 1 also adds gravity,
+                // and in a segment with the budget owns `SplitOrder::LIGHTER0`
+                // more particles): the pass before's sum takes its wait.
                 let late = before.map(|ix| unsafe { lane_sums(read, &ix) });
-                (w, out, late, balance::now().wrapping_sub(start))
+                (w, out, late)
             },
             || {
-                let start = balance::now();
                 // Thread 1's accumulators start from gravity, as `acc` does.
                 let w = unsafe {
                     gravity(&m[from..], g, &mut acc1[from..]);
                     kernel_part(part1, rows, acc1, power1, b, tally, f1, watch, &[])
                 };
-                let out = tail(Some((-1, owner)), acc1);
-                (w, out, balance::now().wrapping_sub(start))
+                (w, tail(Some((-1, owner)), acc1))
             },
         );
-        t.kernel_balance.record([t0, t1]);
         // The pass before's power (if it was pending); this pass's waits.
         if tally {
             debug_assert!(t.tally_late.is_none(), "a late power nobody took");

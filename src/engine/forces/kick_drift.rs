@@ -7,8 +7,6 @@ use super::avx2;
 use super::pair_table::PairTable;
 #[cfg(target_arch = "x86_64")]
 use super::pair_table::{Row, F2};
-#[cfg(target_arch = "x86_64")]
-use crate::engine::balance;
 use crate::engine::detection::detector::Moved;
 use crate::engine::team::Team;
 use crate::model::particles::Particles;
@@ -58,9 +56,9 @@ pub(crate) fn kick_drift_pass(
                 (true, Some(s)) => Some((&table.acc1[..n], &s.owner[..n])),
                 _ => None,
             };
-            // Where the drift's busy times balance (any cut: a particle's
-            // force comes from its owner's accumulators).
-            let cut = table.drift_balance.cut(n);
+            // Where the pair loop's owners split the storage, if they do (each
+            // thread then writes the rows it reads next).
+            let cut = table.first1().unwrap_or(n / 8 * 4);
             let n_ = n;
             let d = avx2::Drift {
                 x: &mut p.x[..n_],
@@ -92,14 +90,7 @@ pub(crate) fn kick_drift_pass(
                 // Element-wise, and the two largest displacements of the whole are
                 // the two largest of the two halves': the same bits as one thread.
                 let (d0, d1) = d.split_at(cut);
-                let timed = |d| {
-                    let t = balance::now();
-                    let r = run(d);
-                    (r, balance::now().wrapping_sub(t))
-                };
-                let ((a, t0), (b, t1)) = team.join(|| timed(d0), || timed(d1));
-                table.drift_balance.record([t0, t1]);
-                table.drift_balance.rebalance();
+                let (a, b) = team.join(|| run(d0), || run(d1));
                 let both = |a: Option<Moved>, b: Option<Moved>| {
                     a.zip(b).map(|(mut a, b)| {
                         a.insert(b.m1);

@@ -7,7 +7,6 @@
 //! arithmetic of [`crate::model::contact_laws::pair`] and the scatter order of the
 //! law loop, so its sums are bit-identical to [`super::law_loop::accumulate`]'s.
 
-use crate::engine::balance::Balance;
 use crate::engine::candidates::Candidates;
 use crate::engine::detection::detector::Moved;
 use crate::engine::team::Team;
@@ -65,14 +64,6 @@ pub struct PairTable {
     /// ([`TallyIndex::from1`]) of one, while thread 0 sums the pass before
     /// from the other ([`PairTable::late_tally`]).
     pub(super) tally_power: [Vec<f64>; 2],
-    /// The cut of a split pass's pair loop between the threads (thread 0's
-    /// share of a segment's particles, [`crate::engine::split_order`]) and
-    /// the kernel's busy times that move it.
-    pub(crate) kernel_balance: Balance,
-    /// The cut of the two-thread drift pass ([`super::kick_drift`]), moved by
-    /// its own busy times: any cut reads each particle's force from its
-    /// owner's accumulators.
-    pub(crate) drift_balance: Balance,
     /// The last split pass with the tally, not summed yet: its buffer and index.
     pub(super) tally_pending: Option<(usize, Arc<TallyIndex>)>,
     /// The pair power of the pass before the last, summed during the last.
