@@ -157,8 +157,8 @@ pub(super) fn pair_forces(
                 // Thread 1's region of the pass before's powers, prefetched
                 // along thread 0's part: the sum below then reads it from
                 // this core's cache, not line by line from the other's
-                // (its CPU time fell by a third to two thirds, `perf`; the
-                // step by about 6 %: issue 17).
+                // (its CPU time fell by 36 % and 72 % in two runs, `perf`;
+                // the step by about 6 %: issue 17).
                 let fetch = match &before {
                     Some(ix) => &read[ix.from1..],
                     None => &[][..],
@@ -826,7 +826,7 @@ unsafe fn core<
     let mut worst_v = zero;
     let full = m / 4 * 4;
     // With `FETCH`: lines of `fetch` spread over the part, at most one per
-    // chunk (all at once would stall on the misses outstanding).
+    // chunk, so that their misses overlap the kernel's own work.
     let stride = fetch.len().div_ceil((m / 4).max(1)).div_ceil(8) * 8;
     let fp = fetch.as_ptr();
     let mut ahead = 0;
