@@ -662,7 +662,7 @@ unsafe fn kernel<const KEPT: bool, const TALLY: bool, const FILTER: bool, const 
     assert!(acc.len() == k.rows.len());
     assert!(!FILTER || near.len() > k.pairs.len() / 4);
     // SAFETY: forwarded (the caller checked AVX2 support).
-    unsafe { core::<false, KEPT, TALLY, FILTER, WATCH, false>(k, acc, &mut [], near, worst, &[]) }
+    unsafe { core::<false, KEPT, TALLY, FILTER, WATCH>(k, acc, &mut [], near, worst, &[]) }
 }
 
 /// One thread's part of a split pass ([`TwoThreads`](super::pair_table::TwoThreads)):
@@ -716,30 +716,17 @@ unsafe fn kernel_part(
     let w = &mut worst;
     // SAFETY: forwarded (the caller checked AVX2 support); the checks above.
     unsafe {
-        let no = &mut [][..];
-        let f = fetch;
-        match (tally, filtering, watch, fetch.is_empty()) {
-            (true, false, _, true) => {
-                core::<true, false, true, false, false, false>(&k, acc, power, near, w, f)
+        let (no, f) = (&mut [][..], fetch);
+        match (tally, filtering, watch) {
+            (true, false, _) => core::<true, false, true, false, false>(&k, acc, power, near, w, f),
+            (false, false, false) => {
+                core::<true, false, false, false, false>(&k, acc, no, near, w, f)
             }
-            (true, false, _, false) => {
-                core::<true, false, true, false, false, true>(&k, acc, power, near, w, f)
+            (false, false, true) => {
+                core::<true, false, false, false, true>(&k, acc, no, near, w, f)
             }
-            (false, false, false, _) => {
-                core::<true, false, false, false, false, false>(&k, acc, no, near, w, f)
-            }
-            (false, false, true, _) => {
-                core::<true, false, false, false, true, false>(&k, acc, no, near, w, f)
-            }
-            (true, true, _, true) => {
-                core::<true, false, true, true, false, false>(&k, acc, power, near, w, f)
-            }
-            (true, true, _, false) => {
-                core::<true, false, true, true, false, true>(&k, acc, power, near, w, f)
-            }
-            (false, true, _, _) => {
-                core::<true, false, false, true, false, false>(&k, acc, no, near, w, f)
-            }
+            (true, true, _) => core::<true, false, true, true, false>(&k, acc, power, near, w, f),
+            (false, true, _) => core::<true, false, false, true, false>(&k, acc, no, near, w, f),
         };
     }
     if let Some((_, near, kept)) = filter {
@@ -757,7 +744,7 @@ unsafe fn kernel_part(
 /// lane of its position `k.sel` in the whole list: the pairs it skips add
 /// `+0.0`, so the tally has the bits of the whole list's. With `FILTER` (not
 /// with `KEPT`) bit `c % 4` of `near[c / 4]` says whether pair `c` is within
-/// `k.skin` of touching. With `FETCH` it prefetches `fetch`, one cache line
+/// `k.skin` of touching. A non-empty `fetch` is prefetched, one cache line
 /// per chunk from its start.
 #[target_feature(enable = "avx2")]
 #[allow(clippy::too_many_arguments)]
@@ -767,7 +754,6 @@ unsafe fn core<
     const TALLY: bool,
     const FILTER: bool,
     const WATCH: bool,
-    const FETCH: bool,
 >(
     k: &Kernel,
     acc: &mut [F2],
@@ -825,14 +811,15 @@ unsafe fn core<
     let mut power = zero;
     let mut worst_v = zero;
     let full = m / 4 * 4;
-    // With `FETCH`: lines of `fetch` spread over the part, at most one per
-    // chunk, so that their misses overlap the kernel's own work.
+    // Lines of `fetch` spread over the part, at most one per chunk, so that
+    // their misses overlap the kernel's own work (with none, one compare a
+    // chunk).
     let stride = fetch.len().div_ceil((m / 4).max(1)).div_ceil(8) * 8;
     let fp = fetch.as_ptr();
     let mut ahead = 0;
     let mut c = 0;
     while c < full {
-        if FETCH && ahead < fetch.len() {
+        if ahead < fetch.len() {
             _mm_prefetch::<_MM_HINT_T0>(fp.add(ahead) as *const i8);
             ahead += stride;
         }
